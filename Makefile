@@ -1,0 +1,63 @@
+# blockroots_ros: two commands on a fresh machine, `make demo` and `make test`.
+# Everything below installs from the project's own pinned files; nothing by hand.
+
+SHELL := /bin/bash
+PYTHON ?= python3.11
+VENV := .venv
+VENV_PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-$(shell cksum < requirements.lock | cut -d' ' -f1)
+WS := .colcon
+INSTALL := $(abspath $(WS)/install)
+STEPS ?= 3000
+PYTEST_ARGS ?=
+
+# ROS 2 must never multicast onto the network here, and parallel runs must not
+# cross-talk: discovery stays on localhost and each make run picks its own domain.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+ifndef ROS_DOMAIN_ID
+ROS_DOMAIN_ID := $(shell echo $$(( RANDOM % 90 + 10 )))
+endif
+export ROS_DOMAIN_ID
+# ament_index must see the wheels' share folders (the venv) and our install.
+export AMENT_PREFIX_PATH := $(INSTALL):$(abspath $(VENV))
+export PYTHONPATH := $(INSTALL)/lib/python3.11/site-packages
+export PATH := $(abspath $(VENV))/bin:$(PATH)
+export MPLBACKEND := Agg
+
+.PHONY: all venv build test lint demo bench clean
+
+all: build
+
+$(STAMP): requirements.lock
+	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found; set PYTHON=..." >&2; exit 1; }
+	rm -rf $(VENV)
+	$(PYTHON) -m venv $(VENV)
+	$(VENV_PY) -m pip install --disable-pip-version-check -q -r requirements.lock
+	touch $(VENV)/COLCON_IGNORE $@
+
+venv: $(STAMP)
+
+build: $(STAMP)
+	mkdir -p $(WS) && touch $(WS)/COLCON_IGNORE
+	$(VENV)/bin/colcon --log-base $(WS)/log build --merge-install --base-paths . \
+	    --build-base $(WS)/build --install-base $(WS)/install \
+	    --event-handlers console_cohesion- status- summary+
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
+# pytest exits 5 when it collects nothing; that is a failure here, never a pass.
+test: build
+	@echo "ROS_DOMAIN_ID=$$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$$ROS_AUTOMATIC_DISCOVERY_RANGE"
+	@$(VENV_PY) -m pytest test -p no:cacheprovider $(PYTEST_ARGS); status=$$?; \
+	if [ $$status -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; \
+	exit $$status
+
+demo: build
+	$(INSTALL)/lib/blockroots_ros/paper_tables
+
+bench: build
+	$(VENV_PY) benchmarks/bench_placement.py
+
+clean:
+	rm -rf $(WS) build install log runs

@@ -1,0 +1,82 @@
+"""Pure numerical core of blockroots_ros: no ROS imports anywhere below here."""
+
+from .canonical_forms import (
+    CanonicalForm,
+    block_controllable_form,
+    block_observable_form,
+    controllability_transform,
+    observability_transform,
+    observable_form_coefficients,
+    observable_realization,
+)
+from .exceptions import (
+    ConjugatePairError,
+    ConvergenceWarning,
+    DesignError,
+    IllConditionedWarning,
+    InsufficientDataError,
+    NonFiniteError,
+    NotBlockControllableError,
+    NotBlockObservableError,
+    NotRealError,
+    ShapeError,
+    SingularVandermondeError,
+    UnstableRootsError,
+)
+from .kalman import KalmanFilter, KalmanGain, kalman_gain
+from .matrix_polynomial import (
+    block_companion,
+    block_vandermonde,
+    evaluate_left,
+    evaluate_right,
+    latent_roots,
+    monic_coefficients,
+)
+from .placement import block_transpose, feedback_gain, feedforward_gain, observer_gain
+from .solvents import (
+    check_stable,
+    group_eigenvalues,
+    solvent,
+    solvent_eigenvalues,
+    solvents_from_eigenvalues,
+)
+
+__all__ = [
+    'CanonicalForm',
+    'block_controllable_form',
+    'block_observable_form',
+    'controllability_transform',
+    'observability_transform',
+    'observable_form_coefficients',
+    'observable_realization',
+    'ConjugatePairError',
+    'ConvergenceWarning',
+    'DesignError',
+    'IllConditionedWarning',
+    'InsufficientDataError',
+    'NonFiniteError',
+    'NotBlockControllableError',
+    'NotBlockObservableError',
+    'NotRealError',
+    'ShapeError',
+    'SingularVandermondeError',
+    'UnstableRootsError',
+    'KalmanFilter',
+    'KalmanGain',
+    'kalman_gain',
+    'block_companion',
+    'block_vandermonde',
+    'evaluate_left',
+    'evaluate_right',
+    'latent_roots',
+    'monic_coefficients',
+    'block_transpose',
+    'feedback_gain',
+    'feedforward_gain',
+    'observer_gain',
+    'check_stable',
+    'group_eigenvalues',
+    'solvent',
+    'solvent_eigenvalues',
+    'solvents_from_eigenvalues',
+]

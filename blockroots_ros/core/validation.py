@@ -1,0 +1,121 @@
+"""Input validation shared by the numerical core.
+
+Each public core function validates its input once, with these helpers, so
+that every error names the offending argument and states the expected and the
+actual shape.
+"""
+
+from typing import Optional, Sequence, Union
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .exceptions import NonFiniteError, NotRealError, ShapeError
+
+__all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'shape_text']
+
+Dimension = Optional[int]
+
+
+def shape_text(shape: Sequence[Union[int, str, None]]) -> str:
+    """Format a shape such as ``(4, None)`` as ``'(4, any)'``."""
+    parts = ['any' if size is None else str(size) for size in shape]
+    if len(parts) == 1:
+        return f'({parts[0]},)'
+    return '(' + ', '.join(parts) + ')'
+
+
+def _check_shape(name: str, array: np.ndarray, shape: Optional[Sequence[Dimension]]) -> None:
+    if shape is None:
+        return
+    if array.ndim != len(shape) or any(
+        expected is not None and expected != actual
+        for expected, actual in zip(shape, array.shape)
+    ):
+        raise ShapeError(
+            f'{name} must have shape {shape_text(shape)}, got {shape_text(array.shape)}'
+        )
+
+
+def _check_finite(name: str, array: np.ndarray) -> None:
+    if not np.all(np.isfinite(array)):
+        count = int(np.size(array) - np.count_nonzero(np.isfinite(array)))
+        raise NonFiniteError(f'{name} holds {count} NaN or Inf value(s)')
+
+
+def as_real_array(
+    name: str,
+    value: ArrayLike,
+    shape: Optional[Sequence[Dimension]] = None,
+    finite: bool = True,
+) -> NDArray[np.float64]:
+    """Return ``value`` as a new float64 array after checking it.
+
+    Parameters
+    ----------
+    name : str
+        Name used in error messages, e.g. ``'A'``.
+    value : array_like
+        The input.
+    shape : sequence of int or None, optional
+        Expected shape; ``None`` entries match any size.
+    finite : bool, optional
+        Reject NaN and Inf (default).
+
+    Returns
+    -------
+    array : ndarray of float64
+        A copy, so that later changes by the caller cannot alter stored state.
+
+    Raises
+    ------
+    NotRealError
+        If the value is complex with a non-zero imaginary part, or not numeric.
+    ShapeError
+        If the shape does not match.
+    NonFiniteError
+        If ``finite`` and the value holds NaN or Inf.
+    """
+    try:
+        array = np.array(value, copy=True)
+    except (TypeError, ValueError) as error:
+        raise NotRealError(f'{name} must be a real numeric array: {error}') from error
+    if array.dtype == object or not np.issubdtype(array.dtype, np.number):
+        if array.dtype != bool:
+            raise NotRealError(f'{name} must be a real numeric array, got dtype {array.dtype}')
+    if np.iscomplexobj(array):
+        if np.any(array.imag != 0):
+            raise NotRealError(f'{name} must be real, got complex values')
+        array = array.real
+    array = array.astype(np.float64)
+    _check_shape(name, array, shape)
+    if finite:
+        _check_finite(name, array)
+    return array
+
+
+def as_complex_array(
+    name: str,
+    value: ArrayLike,
+    shape: Optional[Sequence[Dimension]] = None,
+) -> NDArray[np.complex128]:
+    """Return ``value`` as a finite complex128 array, checked like :func:`as_real_array`."""
+    try:
+        array = np.array(value, dtype=np.complex128, copy=True)
+    except (TypeError, ValueError) as error:
+        raise NotRealError(f'{name} must be a numeric array: {error}') from error
+    _check_shape(name, array, shape)
+    _check_finite(name, array)
+    return array
+
+
+def as_square_matrix(name: str, value: ArrayLike, size: Dimension = None) -> NDArray[np.float64]:
+    """Return a finite real square matrix, of order ``size`` when given."""
+    matrix = as_real_array(name, value)
+    if matrix.ndim != 2 or matrix.shape[0] != matrix.shape[1]:
+        raise ShapeError(f'{name} must be a square matrix, got shape {shape_text(matrix.shape)}')
+    if size is not None and matrix.shape[0] != size:
+        raise ShapeError(
+            f'{name} must have shape {shape_text((size, size))}, got {shape_text(matrix.shape)}'
+        )
+    return matrix

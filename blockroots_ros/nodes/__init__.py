@@ -1,0 +1,1 @@
+"""ROS 2 nodes: thin translators between messages, parameters, time and the core."""

@@ -1,0 +1,66 @@
+"""The package as colcon installs it: ament index, executables, metadata and lint."""
+
+import os
+import pathlib
+import subprocess
+import sys
+import xml.etree.ElementTree as ElementTree
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def test_package_xml_is_format_3_ament_python():
+    tree = ElementTree.parse(ROOT / 'package.xml').getroot()
+    assert tree.get('format') == '3'
+    assert tree.findtext('name') == 'blockroots_ros'
+    assert tree.find('export').findtext('build_type') == 'ament_python'
+    depends = {element.text for element in tree.iter('exec_depend')}
+    assert {'rclpy', 'std_msgs', 'sensor_msgs'} <= depends
+
+
+def test_core_never_imports_rclpy():
+    offenders = [str(path.relative_to(ROOT)) for path in (ROOT / 'blockroots_ros/core').rglob(
+        '*.py') if 'rclpy' in path.read_text()]
+    assert offenders == []
+
+
+def test_core_imports_without_ros():
+    code = ('import sys, blockroots_ros.core; '
+            "sys.exit(1 if any(m.startswith('rclpy') for m in sys.modules) else 0)")
+    subprocess.run([sys.executable, '-c', code], check=True, cwd=ROOT)
+
+
+def _installed_prefix():
+    ament_index = pytest.importorskip('ament_index_python')
+    if 'AMENT_PREFIX_PATH' not in os.environ:
+        pytest.fail('AMENT_PREFIX_PATH is not set: run the tests with `make test`')
+    try:
+        return pathlib.Path(ament_index.get_package_prefix('blockroots_ros'))
+    except ament_index.PackageNotFoundError:
+        pytest.fail('blockroots_ros is not in the ament index: run `make build` first')
+
+
+def test_ament_index_finds_the_package_and_its_share():
+    prefix = _installed_prefix()
+    from ament_index_python.packages import get_package_share_directory
+    share = pathlib.Path(get_package_share_directory('blockroots_ros'))
+    assert (share / 'package.xml').is_file()
+    assert share.parent.parent == prefix
+
+
+def test_executable_runs_the_way_ros2_run_finds_it():
+    executable = _installed_prefix() / 'lib' / 'blockroots_ros' / 'paper_tables'
+    assert executable.is_file() and os.access(executable, os.X_OK)
+    result = subprocess.run([str(executable)], capture_output=True, text=True, timeout=120,
+                            check=True)
+    assert 'Example 1' in result.stdout and 'Example 3' in result.stdout
+
+
+def test_lint_is_clean():
+    ruff = pytest.importorskip('ruff')
+    del ruff
+    result = subprocess.run([sys.executable, '-m', 'ruff', 'check', '.'], cwd=ROOT,
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
