@@ -7,6 +7,7 @@ error, matched optimally, for both methods on the same systems.
 """
 
 import argparse
+import functools
 import time
 
 import numpy as np
@@ -62,13 +63,13 @@ def main():
             A, B, roots = draw(rng, size, inputs)
             solvents = solvents_from_eigenvalues(roots, inputs)
             C = B.T
-            K, seconds = timed(lambda: feedback_gain(A, B, solvents), options.repeats)
+            K, seconds = timed(functools.partial(feedback_gain, A, B, solvents), options.repeats)
             results['feedback'][0].append(seconds)
             results['feedback'][1].append(placement_error(np.linalg.eigvals(A - B @ K), roots))
-            L, seconds = timed(lambda: observer_gain(A, C, solvents), options.repeats)
+            L, seconds = timed(functools.partial(observer_gain, A, C, solvents), options.repeats)
             results['observer'][0].append(seconds)
             results['observer'][1].append(placement_error(np.linalg.eigvals(A - L @ C), roots))
-            placed, seconds = timed(lambda: scipy.signal.place_poles(A, B, roots),
+            placed, seconds = timed(functools.partial(scipy.signal.place_poles, A, B, roots),
                                     options.repeats)
             results['scipy'][0].append(seconds)
             results['scipy'][1].append(placement_error(
