@@ -58,6 +58,7 @@ demo: build
 
 bench: build
 	$(VENV_PY) benchmarks/bench_placement.py
+	$(VENV_PY) benchmarks/bench_armax.py
 
 clean:
 	rm -rf $(WS) build install log runs

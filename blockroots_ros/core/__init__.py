@@ -1,5 +1,14 @@
 """Pure numerical core of blockroots_ros: no ROS imports anywhere below here."""
 
+from .armax import ArmaxModel, InnovationsForm, relative_parameter_error, theta_size
+from .armax_data import (
+    ArmaxData,
+    example2_data,
+    example2_model,
+    simulate_armax_snr,
+    simulate_switched,
+)
+from .armax_fit import ArmaxFitResult, armax_loss, fit_armax, hannan_rissanen
 from .canonical_forms import (
     CanonicalForm,
     block_controllable_form,
@@ -24,6 +33,14 @@ from .exceptions import (
     UnstableRootsError,
 )
 from .kalman import KalmanFilter, KalmanGain, kalman_gain
+from .polynomial_filter import (
+    inverse_polynomial_filter,
+    polynomial_filter,
+    spectral_radius,
+)
+from .recursive_armax import RecursiveArmax
+from .signals import noise_scale_for_snr, prbs
+from .whiteness import WhitenessResult, whiteness_test
 from .matrix_polynomial import (
     block_companion,
     block_vandermonde,
@@ -42,6 +59,27 @@ from .solvents import (
 )
 
 __all__ = [
+    'ArmaxModel',
+    'InnovationsForm',
+    'relative_parameter_error',
+    'theta_size',
+    'ArmaxData',
+    'example2_data',
+    'example2_model',
+    'simulate_armax_snr',
+    'simulate_switched',
+    'ArmaxFitResult',
+    'armax_loss',
+    'fit_armax',
+    'hannan_rissanen',
+    'inverse_polynomial_filter',
+    'polynomial_filter',
+    'spectral_radius',
+    'RecursiveArmax',
+    'noise_scale_for_snr',
+    'prbs',
+    'WhitenessResult',
+    'whiteness_test',
     'CanonicalForm',
     'block_controllable_form',
     'block_observable_form',

@@ -1,0 +1,225 @@
+"""The MIMO ARMAX model of eq. 38 and its block observable innovations form.
+
+``A(q^-1) y(k) = B(q^-1) u(k) + D(q^-1) e(k)`` with
+``A = I + A_1 q^-1 + ... + A_l q^-l``, ``B = B_1 q^-1 + ... + B_l q^-l`` and
+``D = I + D_1 q^-1 + ... + D_l q^-l``; all matrices full. Coefficient arrays
+have index 0 for the ``q^-1`` term (NOTES.md).
+"""
+
+from typing import NamedTuple, Optional
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .exceptions import ShapeError
+from .polynomial_filter import inverse_polynomial_filter, polynomial_filter, spectral_radius
+from .validation import as_real_array, shape_text
+
+__all__ = ['ArmaxModel', 'InnovationsForm', 'relative_parameter_error', 'theta_size']
+
+
+class InnovationsForm(NamedTuple):
+    """Block observable innovations form (eq. 20, 37, 39).
+
+    ``x(k+1) = A_o x(k) + B_o u(k) + L_o e(k)``, ``y(k) = C_o x(k) + e(k)``.
+
+    Attributes
+    ----------
+    A_o : (l p, l p) ndarray
+        Last block column ``[-A_l; ...; -A_1]``.
+    B_o : (l p, m) ndarray
+        ``[B_l; ...; B_1]``.
+    C_o : (p, l p) ndarray
+        ``[0 ... 0 I_p]``.
+    L_o : (l p, p) ndarray
+        ``[D_l - A_l; ...; D_1 - A_1]`` (eq. 39).
+    """
+
+    A_o: NDArray[np.float64]
+    B_o: NDArray[np.float64]
+    C_o: NDArray[np.float64]
+    L_o: NDArray[np.float64]
+
+
+def theta_size(outputs: int, inputs: int, order: int) -> int:
+    """Length of ``theta`` for ``p`` outputs, ``m`` inputs and order ``l``."""
+    return order * (2 * outputs * outputs + outputs * inputs)
+
+
+def relative_parameter_error(theta: ArrayLike, theta_hat: ArrayLike) -> float:
+    """``xi = |theta - theta_hat|^2 / |theta|^2``, the paper's convergence measure."""
+    reference = np.asarray(theta, dtype=float)
+    estimate = np.asarray(theta_hat, dtype=float)
+    if reference.shape != estimate.shape:
+        raise ShapeError(
+            f'theta_hat must have shape {shape_text(reference.shape)}, '
+            f'got {shape_text(estimate.shape)}')
+    return float(np.sum((reference - estimate) ** 2) / np.sum(reference ** 2))
+
+
+class ArmaxModel:
+    """MIMO ARMAX model ``A(q^-1) y = B(q^-1) u + D(q^-1) e`` (eq. 38).
+
+    Parameters
+    ----------
+    A : (l, p, p) array_like
+        ``A_1 .. A_l``.
+    B : (l, p, m) array_like
+        ``B_1 .. B_l``.
+    D : (l, p, p) array_like
+        ``D_1 .. D_l``.
+    noise_cov : (p, p) array_like, optional
+        Covariance of the innovations ``e``; ``None`` when unknown.
+    dt : float
+        Sample time in seconds.
+    """
+
+    def __init__(self, A: ArrayLike, B: ArrayLike, D: ArrayLike,
+                 noise_cov: Optional[ArrayLike] = None, dt: float = 1.0):
+        a_stack = as_real_array('A', A)
+        if a_stack.ndim != 3 or a_stack.shape[1] != a_stack.shape[2] or a_stack.shape[0] < 1:
+            raise ShapeError(f'A must have shape (l, p, p), got {shape_text(a_stack.shape)}')
+        order, outputs, _ = a_stack.shape
+        b_stack = as_real_array('B', B, (order, outputs, None))
+        d_stack = as_real_array('D', D, (order, outputs, outputs))
+        covariance = None
+        if noise_cov is not None:
+            covariance = as_real_array('noise_cov', noise_cov, (outputs, outputs))
+            if not np.allclose(covariance, covariance.T) or np.linalg.eigvalsh(
+                    covariance).min() < 0:
+                raise ValueError('noise_cov must be symmetric positive semi-definite')
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f'dt must be a positive number of seconds, got {dt!r}')
+        self._set(a_stack, b_stack, d_stack, covariance, float(dt))
+
+    def _set(self, A, B, D, noise_cov, dt):
+        self.A, self.B, self.D = A, B, D
+        self.noise_cov = noise_cov
+        self.dt = dt
+
+    @classmethod
+    def _trusted(cls, A, B, D, noise_cov=None, dt=1.0) -> 'ArmaxModel':
+        """Build without validation, for estimators that already hold checked arrays."""
+        model = cls.__new__(cls)
+        model._set(A, B, D, noise_cov, dt)
+        return model
+
+    @property
+    def order(self) -> int:
+        """``l``."""
+        return self.A.shape[0]
+
+    @property
+    def outputs(self) -> int:
+        """``p``."""
+        return self.A.shape[1]
+
+    @property
+    def inputs(self) -> int:
+        """``m``."""
+        return self.B.shape[2]
+
+    @property
+    def theta(self) -> NDArray[np.float64]:
+        """Parameters in eq. 42's order: ``[col(A_1^T) .. col(A_l^T), B..., D...]``.
+
+        ``col(A_i^T)`` stacks the rows of ``A_i``, so ``theta`` is
+        ``[A.ravel(), B.ravel(), D.ravel()]``.
+        """
+        return np.concatenate([self.A.ravel(), self.B.ravel(), self.D.ravel()])
+
+    @classmethod
+    def from_theta(cls, theta: ArrayLike, outputs: int, inputs: int, order: int,
+                   noise_cov: Optional[ArrayLike] = None, dt: float = 1.0) -> 'ArmaxModel':
+        """Inverse of :attr:`theta`."""
+        vector = as_real_array('theta', theta, (theta_size(outputs, inputs, order),))
+        a_end = order * outputs * outputs
+        b_end = a_end + order * outputs * inputs
+        return cls(vector[:a_end].reshape(order, outputs, outputs),
+                   vector[a_end:b_end].reshape(order, outputs, inputs),
+                   vector[b_end:].reshape(order, outputs, outputs), noise_cov, dt)
+
+    def _check_data(self, name: str, data: ArrayLike, width: int) -> NDArray:
+        array = as_real_array(name, data)
+        if array.ndim == 1 and width == 1:
+            array = array[:, None]
+        if array.ndim != 2 or array.shape[1] != width:
+            raise ShapeError(f'{name} must have shape (N, {width}), got {shape_text(array.shape)}')
+        return array
+
+    def simulate(self, u: ArrayLike, e: ArrayLike) -> NDArray[np.float64]:
+        """Output ``y = A^-1 (B u + D e)`` from zero initial conditions.
+
+        Parameters
+        ----------
+        u : (N, m) array_like
+        e : (N, p) array_like
+            Innovations.
+
+        Returns
+        -------
+        y : (N, p) ndarray
+        """
+        inputs = self._check_data('u', u, self.inputs)
+        noise = self._check_data('e', e, self.outputs)
+        if noise.shape[0] != inputs.shape[0]:
+            raise ShapeError(f'u and e must have the same length, got {inputs.shape[0]} '
+                             f'and {noise.shape[0]}')
+        driven = polynomial_filter(self.B, inputs, monic=False) + polynomial_filter(self.D, noise)
+        return inverse_polynomial_filter(self.A, driven)
+
+    def residuals(self, y: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+        """One-step prediction errors ``e = D^-1 (A y - B u)`` (Algorithm 2, step 1).
+
+        Parameters
+        ----------
+        y : (N, p) array_like
+        u : (N, m) array_like
+
+        Returns
+        -------
+        e : (N, p) ndarray
+            From zero initial conditions.
+        """
+        outputs = self._check_data('y', y, self.outputs)
+        inputs = self._check_data('u', u, self.inputs)
+        if outputs.shape[0] != inputs.shape[0]:
+            raise ShapeError(f'y and u must have the same length, got {outputs.shape[0]} '
+                             f'and {inputs.shape[0]}')
+        return _residuals(self.A, self.B, self.D, outputs, inputs)
+
+    def predict(self, y: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+        """One-step-ahead predictions ``y_hat(k | k-1) = y(k) - e(k)``."""
+        outputs = self._check_data('y', y, self.outputs)
+        return outputs - self.residuals(outputs, u)
+
+    def innovations_form(self) -> InnovationsForm:
+        """``(A_o, B_o, C_o, L_o)`` of the block observable innovations form (eq. 20, 39)."""
+        order, outputs = self.order, self.outputs
+        size = order * outputs
+        A_o = np.zeros((size, size))
+        A_o[outputs:, :-outputs] = np.eye(size - outputs)
+        A_o[:, -outputs:] = -np.concatenate(list(self.A[::-1]), axis=0)
+        B_o = np.concatenate(list(self.B[::-1]), axis=0)
+        C_o = np.zeros((outputs, size))
+        C_o[:, -outputs:] = np.eye(outputs)
+        L_o = np.concatenate(list((self.D - self.A)[::-1]), axis=0)  # eq. 39: L_oi = D_i - A_i
+        return InnovationsForm(A_o, B_o, C_o, L_o)
+
+    def is_stable(self) -> bool:
+        """Whether ``det A(q^-1)`` has all its roots inside the unit circle (in ``q``)."""
+        return spectral_radius(self.A) < 1.0
+
+    def is_minimum_phase(self) -> bool:
+        """Whether ``D`` is inversely stable, so that the predictor is stable (eq. 38)."""
+        return spectral_radius(self.D) < 1.0
+
+    def __repr__(self) -> str:
+        return (f'ArmaxModel(p={self.outputs}, m={self.inputs}, l={self.order}, '
+                f'dt={self.dt:g})')
+
+
+def _residuals(A: NDArray, B: NDArray, D: NDArray, y: NDArray, u: NDArray) -> NDArray:
+    # eq. 41: D(q^-1) e(k) = A(q^-1) y(k) - B(q^-1) u(k)
+    return inverse_polynomial_filter(
+        D, polynomial_filter(A, y) - polynomial_filter(B, u, monic=False))

@@ -1,0 +1,343 @@
+"""Recursive MIMO ARMAX estimation: recursive ML (RPEM) and RELS, for online use.
+
+Both update ``theta`` (eq. 42's order) one sample at a time,
+
+``eps(k) = y(k) - Phi(k) theta(k-1)``,
+``K(k) = P psi^T (lambda Lambda + psi P psi^T)^-1``,
+``theta(k) = theta(k-1) + K eps``, ``P = (P - K psi P) / lambda``,
+
+with ``Phi(k) = I_p kron [-y^T(k-1) .. -y^T(k-l), u^T(k-1) .., e^T(k-1) ..]``
+(eq. 42) built from a-posteriori residuals ``e``. RELS uses ``psi = Phi``;
+the recursive maximum-likelihood (recursive prediction-error, Ljung and
+Soderstrom) method uses the gradient ``psi = D(q^-1)^-1 Phi``, filtered with
+the current ``D``, and ``Lambda`` the running innovation covariance. An update
+that would make ``D`` non-minimum-phase is halved until it does not.
+
+Started from zero, the recursion can crawl for thousands of samples when ``D``
+has roots near the unit circle (Example 2's reach 0.91). ``warmup`` gives it
+the off-line start that Ljung and Soderstrom recommend: after ``warmup``
+samples the state is replaced once by the batch ML fit of those samples
+(``theta``, ``P`` = its covariance, ``Lambda`` = its residual covariance) and
+the recursion continues from there.
+"""
+
+from typing import Literal, Optional
+
+import warnings
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .armax import ArmaxModel, theta_size
+from .armax_fit import _jacobian, fit_armax
+from .exceptions import InsufficientDataError, ShapeError
+from .validation import as_real_array
+
+__all__ = ['RecursiveArmax']
+
+_MINIMUM_PHASE_RADIUS = 0.995
+
+
+class RecursiveArmax:
+    """Online ARMAX estimator with ``update(y, u_prev)``.
+
+    Parameters
+    ----------
+    p, m : int
+        Outputs and inputs.
+    order : int
+        ``l``.
+    method : {'rml', 'rels'}
+        Recursive maximum likelihood (filtered regressor) or recursive
+        extended least squares (plain regressor).
+    forgetting : float
+        Forgetting factor ``lambda`` in (0, 1]; with ``forgetting_rate`` it is
+        the initial ``lambda(0)``.
+    forgetting_rate : float, optional
+        ``lambda0`` of the schedule ``lambda(k) = lambda0 lambda(k-1) + (1 - lambda0)``,
+        which lets ``lambda`` grow from ``lambda(0)`` towards 1.
+    initial_covariance : float
+        ``P(0) = initial_covariance * I``.
+    initial : ArmaxModel, optional
+        ``theta(0)``; zeros by default.
+    warmup : int, optional
+        If positive, after this many samples re-initialise once from the
+        batch ML fit (:func:`fit_armax`) of the samples seen so far; if those
+        do not excite the system enough, try again after as many more. That
+        update takes a batch fit's time (tens of ms), the others do not.
+        ``None`` (default) picks ``20 d / p`` samples (240 for Example 2),
+        at least what :func:`fit_armax` needs; ``0`` disables the warm start.
+    dt : float
+        Sample time passed to the returned models.
+
+    Attributes
+    ----------
+    theta : (d,) ndarray
+    samples : int
+        Updates made.
+    skipped_samples : int
+        Samples with NaN or Inf, which were not used to update ``theta``.
+    halved_updates : int
+        Updates shortened to keep ``D`` minimum phase.
+    warm_started : bool
+        Whether the batch re-initialisation has happened.
+    """
+
+    def __init__(self, p: int, m: int, order: int,
+                 method: Literal['rml', 'rels'] = 'rml', forgetting: float = 1.0,
+                 forgetting_rate: Optional[float] = None, initial_covariance: float = 100.0,
+                 initial: Optional[ArmaxModel] = None, warmup: Optional[int] = None,
+                 dt: float = 1.0):
+        for name, value in (('p', p), ('m', m), ('order', order)):
+            if not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f'{name} must be a positive integer, got {value!r}')
+        self.p, self.m, self.order = int(p), int(m), int(order)
+        self.dimension = theta_size(self.p, self.m, self.order)
+        self.method = method
+        self.forgetting = forgetting
+        self.forgetting_rate = forgetting_rate
+        if not (initial_covariance > 0 and np.isfinite(initial_covariance)):
+            raise ValueError(f'initial_covariance must be positive, got {initial_covariance!r}')
+        self.initial_covariance = float(initial_covariance)
+        if initial is not None and (initial.outputs, initial.inputs, initial.order) != (
+                self.p, self.m, self.order):
+            raise ShapeError(f'initial must have p = {p}, m = {m}, l = {order}')
+        self._initial_theta = np.zeros(self.dimension) if initial is None else initial.theta
+        if warmup is None:
+            minimum = 10 * self.order * (2 * self.p + self.m) + self.order
+            warmup = max(minimum, -(-20 * self.dimension // self.p))
+        if not isinstance(warmup, (int, np.integer)) or warmup < 0:
+            raise ValueError(f'warmup must be a non-negative integer, got {warmup!r}')
+        self.warmup = int(warmup)
+        self.dt = float(dt)
+        self._build_index()
+        self.reset()
+
+    # ------------------------------------------------------------------ settings
+    @property
+    def method(self) -> str:
+        """``'rml'`` or ``'rels'``; may be changed between updates."""
+        return self._method
+
+    @method.setter
+    def method(self, value: str) -> None:
+        if value not in ('rml', 'rels'):
+            raise ValueError(f"method must be 'rml' or 'rels', got {value!r}")
+        self._method = value
+
+    @property
+    def forgetting(self) -> float:
+        """The current forgetting factor ``lambda(k)``."""
+        return self._forgetting
+
+    @forgetting.setter
+    def forgetting(self, value: float) -> None:
+        if not (0.5 <= value <= 1.0):
+            raise ValueError(f'forgetting must lie in [0.5, 1], got {value!r}')
+        self._forgetting = float(value)
+
+    @property
+    def forgetting_rate(self) -> Optional[float]:
+        """``lambda0`` of the forgetting schedule, or ``None`` for a fixed factor."""
+        return self._forgetting_rate
+
+    @forgetting_rate.setter
+    def forgetting_rate(self, value: Optional[float]) -> None:
+        if value is not None and not (0.0 <= value < 1.0):
+            raise ValueError(f'forgetting_rate must lie in [0, 1), got {value!r}')
+        self._forgetting_rate = None if value is None else float(value)
+
+    # ------------------------------------------------------------------ state
+    def reset(self, initial: Optional[ArmaxModel] = None) -> None:
+        """Restart from ``theta(0)`` (or ``initial``) and ``P(0)``, clearing the history."""
+        if initial is not None:
+            if (initial.outputs, initial.inputs, initial.order) != (self.p, self.m, self.order):
+                raise ShapeError(f'initial must have p = {self.p}, m = {self.m}, '
+                                 f'l = {self.order}')
+            self._initial_theta = initial.theta
+        self.theta = self._initial_theta.copy()
+        self.P = np.eye(self.dimension) * self.initial_covariance
+        self.innovation_covariance = np.eye(self.p)
+        self._y_history = np.zeros((self.order, self.p))
+        self._u_history = np.zeros((self.order, self.m))
+        self._e_history = np.zeros((self.order, self.p))
+        self._psi_history = np.zeros((self.order, self.p, self.dimension))
+        self._regressor = np.zeros((self.p, self.dimension))
+        self.samples = 0
+        self.skipped_samples = 0
+        self.halved_updates = 0
+        self.last_prediction_error = np.zeros(self.p)
+        self.warm_started = False
+        self._warmup_due = self.warmup
+        self._record_y = []
+        self._record_u = []
+        self._model = None
+
+    @property
+    def covariance(self) -> NDArray[np.float64]:
+        """``P(k)``, the estimate's covariance (up to the noise scale absorbed in Lambda)."""
+        return self.P.copy()
+
+    @property
+    def model(self) -> ArmaxModel:
+        """The current estimate as an :class:`ArmaxModel` (cached until the next update)."""
+        if self._model is None:
+            p, m, order = self.p, self.m, self.order
+            a_end = order * p * p
+            b_end = a_end + order * p * m
+            theta = self.theta
+            self._model = ArmaxModel._trusted(
+                theta[:a_end].reshape(order, p, p), theta[a_end:b_end].reshape(order, p, m),
+                theta[b_end:].reshape(order, p, p), self.innovation_covariance.copy(), self.dt)
+        return self._model
+
+    def _build_index(self) -> None:
+        """Index arrays that scatter the lag vector into the Kronecker regressor (eq. 42)."""
+        p, m, order = self.p, self.m, self.order
+        rows, columns, values = [], [], []
+        offset, value_offset = 0, 0
+        for width in (p, m, p):  # y lags, u lags, e lags
+            for lag in range(order):
+                for row in range(p):
+                    for column in range(width):
+                        rows.append(row)
+                        columns.append(offset + lag * p * width + row * width + column)
+                        values.append(value_offset + lag * width + column)
+            offset += order * p * width
+            value_offset += order * width
+        self._rows = np.array(rows)
+        self._columns = np.array(columns)
+        self._values = np.array(values)
+
+    # ------------------------------------------------------------------ update
+    def update(self, y: ArrayLike, u_prev: ArrayLike) -> ArmaxModel:
+        """Take ``y(k)`` and ``u(k-1)``; return the updated model.
+
+        A sample holding NaN or Inf does not change ``theta``; it is counted
+        in :attr:`skipped_samples` and the history carries the prediction in
+        place of the missing ``y(k)`` (and the last input in place of ``u``).
+
+        Parameters
+        ----------
+        y : (p,) array_like
+        u_prev : (m,) array_like
+        """
+        output = np.asarray(y, dtype=np.float64).reshape(-1)
+        control = np.asarray(u_prev, dtype=np.float64).reshape(-1)
+        if output.shape != (self.p,) or control.shape != (self.m,):
+            raise ShapeError(f'update needs y of shape ({self.p},) and u_prev of shape '
+                             f'({self.m},), got {output.shape} and {control.shape}')
+        finite = bool(np.isfinite(output).all() and np.isfinite(control).all())
+        if not np.isfinite(control).all():
+            control = self._u_history[0].copy()
+        self._u_history[1:] = self._u_history[:-1]
+        self._u_history[0] = control
+        lags = np.concatenate([-self._y_history.ravel(), self._u_history.ravel(),
+                               self._e_history.ravel()])
+        regressor = self._regressor
+        regressor[self._rows, self._columns] = lags[self._values]  # Phi(k), eq. 42
+        prediction = regressor @ self.theta
+        if not finite:
+            self.skipped_samples += 1
+            output = np.where(np.isfinite(output), output, prediction)
+            self._push(output, np.zeros(self.p), regressor)
+            return self.model
+        error = output - prediction
+        D = self.theta[-self.order * self.p * self.p:].reshape(self.order, self.p, self.p)
+        if self._method == 'rml':
+            # psi(k) = D(q^-1)^-1 Phi(k): the gradient of the prediction
+            psi = regressor - np.einsum('ipq,iqd->pd', D, self._psi_history)
+        else:
+            psi = regressor
+        forgetting = self._forgetting
+        P_psi = self.P @ psi.T
+        weight = forgetting * self.innovation_covariance + psi @ P_psi
+        gain = np.linalg.solve(weight, P_psi.T).T
+        step = gain @ error
+        theta = self.theta + step
+        for _ in range(10):
+            if self._d_radius(theta) < _MINIMUM_PHASE_RADIUS:
+                break
+            step *= 0.5
+            theta = self.theta + step
+            self.halved_updates += 1
+        else:
+            theta = self.theta
+        self.theta = theta
+        covariance = (self.P - gain @ P_psi.T) / forgetting
+        self.P = 0.5 * (covariance + covariance.T)
+        self.samples += 1
+        rate = max(1.0 / self.samples, 1.0 - forgetting, 0.01)
+        self.innovation_covariance += rate * (np.outer(error, error) - self.innovation_covariance)
+        if self._forgetting_rate is not None:
+            self._forgetting = self._forgetting_rate * forgetting + (1.0 - self._forgetting_rate)
+        self.last_prediction_error = error
+        posterior = output - regressor @ theta  # a-posteriori residual
+        self._push(output, posterior, psi)
+        if self.warmup and not self.warm_started:
+            self._record_y.append(output)
+            self._record_u.append(control)
+            if len(self._record_y) >= self._warmup_due:
+                self._warm_start()
+        return self.model
+
+    def _push(self, output, residual, psi) -> None:
+        self._y_history[1:] = self._y_history[:-1]
+        self._y_history[0] = output
+        self._e_history[1:] = self._e_history[:-1]
+        self._e_history[0] = residual
+        self._psi_history[1:] = self._psi_history[:-1]
+        self._psi_history[0] = psi
+        self._model = None
+
+    def _warm_start(self) -> None:
+        """Replace the state by the batch ML fit of the recorded samples (see ``warmup``)."""
+        y = np.array(self._record_y)
+        # the record pairs y(k) with u(k-1); the batch convention pairs y(k) with u(k)
+        u = np.zeros((y.shape[0], self.m))
+        u[:-1] = np.array(self._record_u)[1:]
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter('ignore')
+                result = fit_armax(y, u, self.order, dt=self.dt)
+        except InsufficientDataError:
+            self._warmup_due += self.warmup
+            return
+        order = self.order
+        model = result.model
+        self.theta = model.theta
+        self.P = 0.5 * (result.covariance + result.covariance.T)
+        self.innovation_covariance = model.noise_cov.copy()
+        jacobian = _jacobian(model.D, y, u, result.residuals, order)
+        self._y_history[:] = y[::-1][:order]
+        self._e_history[:] = result.residuals[::-1][:order]
+        self._psi_history[:] = -jacobian[::-1][:order]  # psi = d y_hat / d theta = -de/dtheta
+        self._u_history[:] = u[::-1][1:order + 1]  # u(k-2), u(k-3), ... before the next update
+        self.warm_started = True
+        self._record_y, self._record_u = [], []
+        self._model = None
+
+    def _d_radius(self, theta: NDArray) -> float:
+        p, order = self.p, self.order
+        D = theta[-order * p * p:].reshape(order, p, p)
+        if order == 1:
+            return float(np.abs(np.linalg.eigvals(-D[0])).max())
+        companion = np.zeros((order * p, order * p))
+        companion[:p, :] = -D.transpose(1, 0, 2).reshape(p, order * p)
+        companion[p:, :-p] = np.eye((order - 1) * p)
+        return float(np.abs(np.linalg.eigvals(companion)).max())
+
+    def run(self, y: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+        """Feed a whole record; return ``theta`` after every sample, shape (N, d).
+
+        ``y[k]`` is paired with ``u[k-1]`` (zero before the start).
+        """
+        outputs = as_real_array('y', y, (None, self.p), finite=False)
+        inputs = as_real_array('u', u, (outputs.shape[0], self.m), finite=False)
+        history = np.empty((outputs.shape[0], self.dimension))
+        previous = np.zeros(self.m)
+        for k in range(outputs.shape[0]):
+            self.update(outputs[k], previous)
+            previous = inputs[k]
+            history[k] = self.theta
+        return history

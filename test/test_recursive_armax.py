@@ -1,0 +1,111 @@
+import numpy as np
+import pytest
+
+from blockroots_ros.core import (
+    ArmaxModel,
+    ShapeError,
+    RecursiveArmax,
+    example2_data,
+    example2_model,
+    fit_armax,
+    prbs,
+    relative_parameter_error,
+    simulate_armax_snr,
+    simulate_switched,
+)
+
+
+@pytest.mark.parametrize('seed', [0, 3, 5])
+def test_rml_is_within_twice_batch_ml(seed):
+    data = example2_data(np.random.default_rng(seed), samples=5000)
+    batch = relative_parameter_error(data.model.theta, fit_armax(data.y, data.u, 2).model.theta)
+    errors = {}
+    for method in ('rml', 'rels'):
+        estimator = RecursiveArmax(2, 2, 2, method=method)
+        estimator.run(data.y, data.u)
+        errors[method] = relative_parameter_error(data.model.theta, estimator.theta)
+    print(f'seed {seed}: batch {batch:.4%}, RML {errors["rml"]:.4%}, RELS {errors["rels"]:.4%}')
+    assert errors['rml'] <= 2 * batch
+
+
+def test_warm_start_equals_the_batch_fit_of_the_same_samples(rng):
+    data = example2_data(rng, samples=400)
+    estimator = RecursiveArmax(2, 2, 2, warmup=300)
+    estimator.run(data.y[:300], data.u[:300])
+    assert estimator.warm_started
+    batch = fit_armax(data.y[:300], np.vstack([data.u[:299], np.zeros((1, 2))]), 2)
+    np.testing.assert_allclose(estimator.theta, batch.model.theta, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(estimator.covariance, batch.covariance, rtol=1e-9, atol=1e-12)
+
+
+def test_rml_recovers_from_a_parameter_jump():
+    base = example2_model()
+    A = base.A.copy()
+    A[0] += np.diag([0.2, -0.2])
+    jumped = ArmaxModel(A, base.B * 1.3, base.D)
+    assert jumped.is_stable()
+    for seed in (0, 1):
+        data = example2_data(np.random.default_rng(seed), samples=5000)
+        y = simulate_switched([data.model, jumped], [2500], data.u, data.e)
+        estimator = RecursiveArmax(2, 2, 2, method='rml', forgetting=0.99)
+        history = estimator.run(y, data.u)
+        after = np.array([relative_parameter_error(jumped.theta, t) for t in history[2500:]])
+        recovered = int(np.argmax(after < 0.02)) if np.any(after < 0.02) else None
+        print(f'seed {seed}: xi under 2 % {recovered} samples after the jump')
+        assert recovered is not None and recovered <= 1500
+
+
+def test_cold_start_recursion_converges_on_a_simple_process(rng):
+    model = ArmaxModel([[[-0.7]]], [[[1.0]]], [[[0.4]]])
+    data = simulate_armax_snr(model, prbs(3000, 1, rng), 20.0, rng)
+    for method in ('rml', 'rels'):
+        estimator = RecursiveArmax(1, 1, 1, method=method, warmup=0)
+        estimator.run(data.y, data.u)
+        assert relative_parameter_error(model.theta, estimator.theta) < 0.01
+
+
+def test_non_finite_samples_are_skipped_and_counted(rng):
+    data = example2_data(rng, samples=300)
+    estimator = RecursiveArmax(2, 2, 2, warmup=0)
+    estimator.run(data.y[:100], data.u[:100])
+    before = estimator.theta.copy()
+    estimator.update([np.nan, 1.0], data.u[99])
+    assert estimator.skipped_samples == 1
+    np.testing.assert_array_equal(estimator.theta, before)
+    estimator.update(data.y[101], [np.inf, 0.0])
+    assert estimator.skipped_samples == 2
+    estimator.update(data.y[102], data.u[101])
+    assert np.all(np.isfinite(estimator.theta))
+
+
+def test_forgetting_schedule():
+    estimator = RecursiveArmax(1, 1, 1, forgetting=0.95, forgetting_rate=0.99, warmup=0)
+    expected = 0.95
+    for k in range(5):
+        estimator.update([0.1 * k], [1.0])
+        expected = 0.99 * expected + 0.01
+        assert estimator.forgetting == pytest.approx(expected)
+
+
+def test_reset_and_method_switch(rng):
+    data = example2_data(rng, samples=200)
+    estimator = RecursiveArmax(2, 2, 2, warmup=0)
+    estimator.run(data.y, data.u)
+    estimator.method = 'rels'
+    estimator.reset()
+    assert estimator.samples == 0 and np.all(estimator.theta == 0)
+    np.testing.assert_array_equal(estimator.covariance, np.eye(24) * 100.0)
+    model = estimator.update(data.y[0], data.u[0])
+    assert isinstance(model, ArmaxModel) and model.theta.shape == (24,)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="method must be 'rml' or 'rels'"):
+        RecursiveArmax(2, 2, 2, method='rls')
+    with pytest.raises(ValueError, match='forgetting must lie in'):
+        RecursiveArmax(2, 2, 2, forgetting=1.5)
+    with pytest.raises(ValueError, match='p must be a positive integer'):
+        RecursiveArmax(0, 2, 2)
+    estimator = RecursiveArmax(2, 2, 2)
+    with pytest.raises(ShapeError, match=r'y of shape \(2,\)'):
+        estimator.update([1.0, 2.0, 3.0], [0.0, 0.0])
