@@ -33,7 +33,7 @@ def test_warm_start_equals_the_batch_fit_of_the_same_samples(rng):
     estimator = RecursiveArmax(2, 2, 2, warmup=300)
     estimator.run(data.y[:300], data.u[:300])
     assert estimator.warm_started
-    batch = fit_armax(data.y[:300], np.vstack([data.u[:299], np.zeros((1, 2))]), 2)
+    batch = fit_armax(data.y[:300], np.vstack([data.u[:299], np.zeros((1, 2))]), 2, restarts=8)
     np.testing.assert_allclose(estimator.theta, batch.model.theta, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(estimator.covariance, batch.covariance, rtol=1e-9, atol=1e-12)
 

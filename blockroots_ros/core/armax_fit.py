@@ -216,6 +216,8 @@ def fit_armax(
     tolerance: float = 1e-9,
     initial: Optional[ArmaxModel] = None,
     dt: float = 1.0,
+    restarts: int = 0,
+    seed: int = 0,
 ) -> ArmaxFitResult:
     """Maximum-likelihood MIMO ARMAX estimate (Algorithm 2).
 
@@ -239,6 +241,14 @@ def fit_armax(
     initial : ArmaxModel, optional
         Start here instead of the Hannan-Rissanen estimate.
     dt : float
+    restarts : int
+        Extra searches from the start with every parameter scaled by a
+        random factor ``1 + 0.3 N(0, 1)`` (``D`` pulled back inside the unit
+        circle); the lowest loss wins. The likelihood of a plant with near
+        pole-zero cancellations can have local minima that every
+        Hannan-Rissanen start falls into.
+    seed : int
+        Seeds the restarts.
 
     Returns
     -------
@@ -269,6 +279,17 @@ def fit_armax(
     search = _search_gauss_newton if method == 'gauss-newton' else _search_steepest_descent
     theta, e, loss, iterations, converged = search(
         start_model.theta, outputs, inputs, order, max_iterations, tolerance)
+    rng = np.random.default_rng(seed)
+    for _ in range(restarts):
+        scaled = start_model.theta * (1.0 + 0.3 * rng.standard_normal(start_model.theta.size))
+        A0, B0, D0 = _split(scaled, p, m, order)
+        candidate_start = np.concatenate([A0.ravel(), B0.ravel(), _stabilise(D0).ravel()])
+        try:
+            candidate = search(candidate_start, outputs, inputs, order, max_iterations, tolerance)
+        except InsufficientDataError:
+            continue
+        if candidate[2] < loss:
+            theta, e, loss, iterations, converged = candidate
     if not converged:
         warnings.warn(f'fit_armax ({method}) did not converge in {max_iterations} iterations; '
                       f'loss {loss:.6g}', ConvergenceWarning, stacklevel=2)

@@ -34,12 +34,14 @@ def _check_covariance(name: str, value: ArrayLike, size: int) -> NDArray[np.floa
     return 0.5 * (matrix + matrix.T)
 
 
-def kalman_gain(A: ArrayLike, C: ArrayLike, Q: ArrayLike, R: ArrayLike) -> KalmanGain:
+def kalman_gain(A: ArrayLike, C: ArrayLike, Q: ArrayLike, R: ArrayLike,
+                S: Optional[ArrayLike] = None) -> KalmanGain:
     """Steady-state Kalman predictor gain (eq. 34-35).
 
     Solves ``P = A P A^T + Q - A P C^T (C P C^T + R)^-1 C P A^T`` and returns
     ``L = A P C^T (C P C^T + R)^-1``, the gain of
-    ``x(k+1) = A x(k) + B u(k) + L (y(k) - C x(k))``.
+    ``x(k+1) = A x(k) + B u(k) + L (y(k) - C x(k))``. With a cross-covariance
+    ``S = E[w v^T]`` the terms ``A P C^T`` become ``A P C^T + S``.
 
     Parameters
     ----------
@@ -49,6 +51,8 @@ def kalman_gain(A: ArrayLike, C: ArrayLike, Q: ArrayLike, R: ArrayLike) -> Kalma
         Process noise covariance ``M W M^T``.
     R : (p, p) array_like
         Measurement noise covariance ``V``, positive definite.
+    S : (n, p) array_like, optional
+        Cross-covariance of process and measurement noise; zero in eq. 22.
 
     Returns
     -------
@@ -64,15 +68,19 @@ def kalman_gain(A: ArrayLike, C: ArrayLike, Q: ArrayLike, R: ArrayLike) -> Kalma
     output_matrix = as_real_array('C', C, (None, size))
     process = _check_covariance('Q', Q, size)
     measurement = _check_covariance('R', R, output_matrix.shape[0])
+    cross = None if S is None else as_real_array('S', S, (size, output_matrix.shape[0]))
     try:
         covariance = scipy.linalg.solve_discrete_are(
-            state_matrix.T, output_matrix.T, process, measurement)
+            state_matrix.T, output_matrix.T, process, measurement, s=cross)
     except (np.linalg.LinAlgError, ValueError) as error:
         raise DesignError(f'the Kalman Riccati equation (eq. 35) has no solution: {error}') \
             from error
     innovation_covariance = output_matrix @ covariance @ output_matrix.T + measurement
+    correlation = state_matrix @ covariance @ output_matrix.T
+    if cross is not None:
+        correlation = correlation + cross
     # eq. 34: L = A P C^T (C P C^T + V)^-1
-    gain = np.linalg.solve(innovation_covariance, output_matrix @ covariance @ state_matrix.T).T
+    gain = np.linalg.solve(innovation_covariance, correlation.T).T
     return KalmanGain(L=gain, P=covariance)
 
 

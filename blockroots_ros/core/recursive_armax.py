@@ -31,11 +31,19 @@ from numpy.typing import ArrayLike, NDArray
 from .armax import ArmaxModel, theta_size
 from .armax_fit import _jacobian, fit_armax
 from .exceptions import InsufficientDataError, ShapeError
+from .polynomial_filter import spectral_radius
 from .validation import as_real_array
 
 __all__ = ['RecursiveArmax']
 
 _MINIMUM_PHASE_RADIUS = 0.995
+#: A warm-start fit is retried with more data while its D has a root beyond this radius
+#: (the optimum on the stability boundary means the data do not determine the model yet),
+#: or while it has not converged, up to this many times the warm-up length.
+_WARMUP_MAX_D_RADIUS = 0.98
+_WARMUP_TRIES = 10
+#: Random restarts of the warm-start fit (see fit_armax), against local minima.
+_WARMUP_RESTARTS = 8
 
 
 class RecursiveArmax:
@@ -64,7 +72,11 @@ class RecursiveArmax:
         If positive, after this many samples re-initialise once from the
         batch ML fit (:func:`fit_armax`) of the samples seen so far; if those
         do not excite the system enough, try again after as many more. That
-        update takes a batch fit's time (tens of ms), the others do not.
+        update takes a batch fit's time (tens of ms), the others do not. A fit
+        that has not converged, or whose ``D`` has a root of modulus 0.98 or
+        more, is not taken either; it is tried again after ``warmup`` more
+        samples, up to ten times the warm-up length. The fit uses eight random
+        restarts against local minima of the likelihood.
         ``None`` (default) picks ``20 d / p`` samples (240 for Example 2),
         at least what :func:`fit_armax` needs; ``0`` disables the warm start.
     dt : float
@@ -81,6 +93,8 @@ class RecursiveArmax:
         Updates shortened to keep ``D`` minimum phase.
     warm_started : bool
         Whether the batch re-initialisation has happened.
+    warmup_retries : int
+        Warm-start fits put off for lack of data.
     """
 
     def __init__(self, p: int, m: int, order: int,
@@ -168,6 +182,7 @@ class RecursiveArmax:
         self.halved_updates = 0
         self.last_prediction_error = np.zeros(self.p)
         self.warm_started = False
+        self.warmup_retries = 0
         self._warmup_due = self.warmup
         self._record_y = []
         self._record_u = []
@@ -296,12 +311,19 @@ class RecursiveArmax:
         # the record pairs y(k) with u(k-1); the batch convention pairs y(k) with u(k)
         u = np.zeros((y.shape[0], self.m))
         u[:-1] = np.array(self._record_u)[1:]
+        last_try = self._warmup_due >= _WARMUP_TRIES * self.warmup
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter('ignore')
-                result = fit_armax(y, u, self.order, dt=self.dt)
+                result = fit_armax(y, u, self.order, dt=self.dt, restarts=_WARMUP_RESTARTS)
         except InsufficientDataError:
             self._warmup_due += self.warmup
+            return
+        boundary = spectral_radius(result.model.D) >= _WARMUP_MAX_D_RADIUS
+        if (not result.converged or boundary) and not last_try:
+            # too few samples to pin the model down: try again with more data
+            self._warmup_due += self.warmup
+            self.warmup_retries += 1
             return
         order = self.order
         model = result.model

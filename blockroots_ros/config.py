@@ -1,0 +1,189 @@
+"""Loop parameters: one flat set shared by the ROS nodes and the offline simulator.
+
+The files in ``config/`` are ROS 2 parameter files (``--params-file``); the
+offline simulator reads the same files. :data:`DEFAULTS` lists every
+parameter with its default; :func:`build_plant`, :func:`build_controller` and
+:func:`build_reference` turn a parameter set into core objects, validating it
+first so that a bad configuration fails before the run starts.
+"""
+
+import os
+from typing import Any, Dict, Mapping, Optional
+
+import numpy as np
+
+from .core.plants import PLANT_NAMES, StateSpacePlant, make_plant
+from .core.self_tuning import DesiredRoots, SelfTuningController
+from .core.simulation import square_wave
+
+__all__ = ['DEFAULTS', 'load_parameters', 'config_path', 'desired_roots', 'build_plant',
+           'build_controller', 'build_reference', 'ConfigError']
+
+
+class ConfigError(ValueError):
+    """A loop parameter is missing, of the wrong type, or out of range."""
+
+
+DEFAULTS: Dict[str, Any] = {
+    'plant': 'two_link_robot',
+    'order': 2,
+    'seed': 0,
+    'snr_db': 30.0,
+    'uncertainty': 0.04,
+    'sample_time': 0.05,
+    'schedule': [''],
+    'desired_poles_real': [0.85, 0.8, 0.75, 0.7],
+    'desired_poles_imag': [0.0, 0.0, 0.0, 0.0],
+    'desired_solvents': [0.0],
+    'solvent_choice': 'robust',
+    'identifier_method': 'rml',
+    'forgetting': 1.0,
+    'dither': 0.1,
+    'excitation': 1.0,
+    'u_min': [-20.0, -20.0],
+    'u_max': [20.0, 20.0],
+    'design_method': 'controllable',
+    'close_loop_xi': 0.01,
+    'reference_amplitude': [0.5, 0.25],
+    'reference_period': 600,
+    'reference_start': 0,
+}
+
+
+def config_path(plant: str) -> str:
+    """The shipped parameter file for a plant: the installed share folder, else the source tree."""
+    name = f'{plant}.yaml'
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidate = os.path.join(get_package_share_directory('blockroots_ros'), 'config', name)
+        if os.path.isfile(candidate):
+            return candidate
+    except (ImportError, LookupError, ValueError, OSError):
+        pass  # not installed, or no ament index in this environment: use the source tree
+    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
+                        name)
+
+
+def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = None
+                    ) -> Dict[str, Any]:
+    """Merge :data:`DEFAULTS`, each ``ros__parameters`` section of ``path``, then ``overrides``."""
+    import yaml
+
+    parameters = dict(DEFAULTS)
+    if path is not None:
+        try:
+            with open(path, encoding='utf-8') as stream:
+                content = yaml.safe_load(stream) or {}
+        except OSError as error:
+            raise ConfigError(f'cannot read parameter file {path}: {error}') from error
+        except yaml.YAMLError as error:
+            raise ConfigError(f'parameter file {path} is not valid YAML: {error}') from error
+        if not isinstance(content, Mapping):
+            raise ConfigError(f'parameter file {path} must map node names to parameters')
+        for section in content.values():
+            if isinstance(section, Mapping) and isinstance(section.get('ros__parameters'),
+                                                           Mapping):
+                parameters.update(section['ros__parameters'])
+    if overrides:
+        parameters.update({key: value for key, value in overrides.items() if value is not None})
+    return parameters
+
+
+def _numbers(parameters: Mapping, key: str, count: Optional[int] = None) -> np.ndarray:
+    try:
+        values = np.array(parameters[key], dtype=float).reshape(-1)
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f'{key} must be a list of numbers: {error}') from error
+    if count is not None and values.size != count:
+        raise ConfigError(f'{key} must hold {count} numbers, got {values.size}')
+    if not np.all(np.isfinite(values)):
+        raise ConfigError(f'{key} holds NaN or Inf')
+    return values
+
+
+def desired_roots(parameters: Mapping, inputs: int, order: int) -> DesiredRoots:
+    """``DesiredRoots`` from ``desired_solvents`` (if given) or ``desired_poles_real/imag``."""
+    count = inputs * order
+    try:
+        given = parameters.get('desired_solvents', []) or []
+        if len(given) > 1:  # [] or [0.0] mean "none" (ROS parameters cannot be empty arrays)
+            flat = _numbers(parameters, 'desired_solvents', order * inputs * inputs)
+            return DesiredRoots.from_solvents(flat.reshape(order, inputs, inputs))
+        real = _numbers(parameters, 'desired_poles_real')
+        imag = _numbers(parameters, 'desired_poles_imag')
+        if real.size != count:
+            raise ConfigError(f'desired_poles_real must hold n = m l = {count} poles for this '
+                              f'plant and order, got {real.size}')
+        if imag.size != real.size:
+            raise ConfigError(f'desired_poles_imag must hold {real.size} numbers like '
+                              f'desired_poles_real, got {imag.size}')
+        latent = 'unit' if parameters.get('solvent_choice') == 'unit' else 'minimum_gain'
+        return DesiredRoots.from_eigenvalues(real + 1j * imag, inputs, latent=latent)
+    except ConfigError:
+        raise
+    except ValueError as error:
+        raise ConfigError(f'desired roots: {error}') from error
+
+
+def build_plant(parameters: Mapping) -> StateSpacePlant:
+    """The plant named by ``plant`` (a built-in name or a YAML file)."""
+    name = str(parameters['plant'])
+    options: Dict[str, Any] = {'seed': int(parameters['seed'])}
+    schedule = [item for item in (parameters.get('schedule', []) or []) if item]
+    if name == 'two_link_robot':
+        options.update(snr_db=float(parameters['snr_db']),
+                       uncertainty=float(parameters['uncertainty']), schedule=schedule)
+    elif name == 'jet':
+        options.update(snr_db=float(parameters['snr_db']), dt=float(parameters['sample_time']),
+                       schedule=schedule)
+    elif name == 'armax_example':
+        options.update(snr_db=float(parameters['snr_db']), schedule=schedule)
+    elif name.endswith(('.yaml', '.yml')):
+        options.update(snr_db=float(parameters['snr_db']))
+    else:
+        raise ConfigError(f'unknown plant {name!r}; choose one of {", ".join(PLANT_NAMES)} or '
+                          'a .yaml file')
+    try:
+        return make_plant(name, **options)
+    except ConfigError:
+        raise
+    except ValueError as error:
+        raise ConfigError(f'plant {name}: {error}') from error
+
+
+def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningController:
+    """A controller for ``plant`` from the parameters; checks the order fits the plant."""
+    order = int(parameters['order'])
+    if order < 1 or plant.n != order * plant.p:
+        raise ConfigError(f'order {order} does not fit the plant {plant.name}: it has n = '
+                          f'{plant.n} states and p = {plant.p} outputs, so l = n / p = '
+                          f'{plant.n // plant.p}')
+    desired = desired_roots(parameters, plant.m, order)
+    method = str(parameters['identifier_method'])
+    if method not in ('rml', 'rels'):
+        raise ConfigError(f"identifier_method must be 'rml' or 'rels', got {method!r}")
+    forgetting = float(parameters['forgetting'])
+    if not 0.5 <= forgetting <= 1.0:
+        raise ConfigError(f'forgetting must lie in [0.5, 1], got {forgetting}')
+    try:
+        return SelfTuningController(
+            plant.p, plant.m, order, desired, method=method, forgetting=forgetting,
+            dither=parameters['dither'], excitation=parameters['excitation'],
+            u_min=_numbers(parameters, 'u_min', plant.m),
+            u_max=_numbers(parameters, 'u_max', plant.m),
+            design_method=str(parameters['design_method']),
+            close_loop_xi=float(parameters['close_loop_xi']), seed=int(parameters['seed']),
+            dt=plant.dt, solvent_objective=str(parameters['solvent_choice'])
+            if parameters['solvent_choice'] != 'unit' else 'robust')
+    except ValueError as error:
+        raise ConfigError(str(error)) from error
+
+
+def build_reference(parameters: Mapping, steps: int, outputs: int) -> np.ndarray:
+    """Square-wave references (Fig. 5): ``reference_amplitude`` per output."""
+    amplitude = _numbers(parameters, 'reference_amplitude', outputs)
+    period = int(parameters['reference_period'])
+    if period < 2:
+        raise ConfigError(f'reference_period must be at least 2 steps, got {period}')
+    return square_wave(steps, amplitude, [period] * outputs,
+                       start=int(parameters['reference_start']))

@@ -1,0 +1,520 @@
+"""The self-tuning block-root controller: the joint algorithm of Fig. 4, one sample a step.
+
+Each :meth:`SelfTuningController.step` does, for the sample ``k``:
+
+1. **identify** -- the recursive ML (or RELS) estimator takes ``y(k)`` and
+   ``u(k-1)`` and returns ``A_hat, B_hat, D_hat``;
+2. **observe** -- the adaptive block observer (eq. 39-40) with the Kalman gain
+   ``L_o = D_hat - A_hat`` gives the innovation ``e_bar(k) = y(k) - C_o x_bar(k)``;
+3. **design** -- block-root assignment on the estimated block observable model
+   gives ``K_FB`` (eq. 45, placed in block controllable coordinates by default)
+   and ``K_FF`` (eq. 48); a design that fails a check is rejected, with its
+   reason, and the last good gains are kept;
+4. **control** -- ``u(k) = -K_FB x_bar(k) + K_FF r(k)`` (eq. 43) plus a PRBS
+   dither, clipped to the input limits;
+5. **predict** -- ``x_bar(k+1) = A_o x_bar + B_o u + L_o e_bar`` (eq. 40).
+
+Start-up rule: the loop stays open, driven by a PRBS of amplitude
+``excitation``, until all of these hold, and is closed for good at that step:
+
+* at least ``min_open_loop_steps`` samples have been seen (by default the
+  estimator's warm-start length, so that its batch re-initialisation is done);
+* the estimator's own estimate of its relative error,
+  ``xi_hat = trace(P) / |theta|^2``, is at most ``close_loop_xi``;
+* a design on the current estimate passes every check.
+
+Solvents: given solvents (or eigenvalues with latent vectors) are used as
+they are. Given only eigenvalues, the controller uses the unit-vector
+solvents until the loop closes, then chooses the latent vectors on the model
+it has (the freedom Section 4.2 describes): by default from the robust
+eigenstructure (:func:`robust_solvents`), or for the smallest gain
+(``solvent_objective='gain'`` or ``'balanced'``). It chooses again when the
+model has moved by more than ``rechoose_change`` (10 %) of ``|theta|`` or
+``|K_FB|`` has tripled, at most every ``rechoose_interval`` steps.
+"""
+
+from dataclasses import dataclass, field
+from typing import Dict, Literal, Optional, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .armax import ArmaxModel, InnovationsForm
+from .exceptions import (
+    ConjugatePairError,
+    DesignError,
+    NotBlockControllableError,
+    ShapeError,
+    SingularVandermondeError,
+)
+from .matrix_polynomial import monic_coefficients
+from .placement import feedback_gain, feedforward_gain
+from .recursive_armax import RecursiveArmax
+from .signals import prbs
+from .solvent_design import choose_solvents
+from .solvents import check_conjugate_closed, check_stable, group_eigenvalues
+from .solvents import solvent_eigenvalues, solvents_from_eigenvalues
+from .validation import as_real_array
+
+__all__ = ['DesiredRoots', 'Design', 'SelfTuningController', 'REJECTION_REASONS']
+
+#: The reasons a design is rejected, as counted in ``rejected_designs``.
+REJECTION_REASONS = ('not_block_controllable', 'ill_conditioned', 'design_failed')
+
+
+@dataclass(frozen=True)
+class DesiredRoots:
+    """Desired closed-loop block roots.
+
+    Attributes
+    ----------
+    eigenvalues : (m l,) complex ndarray
+        The poles to place: the union of the solvents' eigenvalues.
+    solvents : (l, m, m) ndarray or None
+        The solvents; ``None`` means the controller chooses them, with
+        :func:`minimum_gain_solvents`, on the model it has when it closes the
+        loop (and again if the model changes a lot).
+    order : int
+        ``m``, the size of a solvent.
+    """
+
+    eigenvalues: NDArray
+    solvents: Optional[NDArray]
+    order: int
+
+    @classmethod
+    def from_eigenvalues(cls, eigenvalues: ArrayLike, order: int,
+                         vectors: Optional[Sequence[ArrayLike]] = None,
+                         groups: Optional[Sequence[Sequence[int]]] = None,
+                         latent: Literal['minimum_gain', 'unit'] = 'minimum_gain'
+                         ) -> 'DesiredRoots':
+        """From ``m l`` roots.
+
+        With ``vectors`` (and optionally ``groups``) the solvents follow eq. 5.
+        Without them, ``latent='minimum_gain'`` (default) leaves the latent
+        vectors to the controller, which picks those of smallest ``|K_FB|``;
+        ``latent='unit'`` uses the default grouping of :func:`group_eigenvalues`
+        with unit latent vectors (block-diagonal solvents).
+        """
+        values = check_conjugate_closed('desired poles', eigenvalues)
+        check_stable('desired poles', values)
+        if values.size % order:
+            raise ShapeError(f'{values.size} desired poles cannot form solvents of size {order}')
+        if vectors is None and groups is None and latent == 'minimum_gain':
+            if order > 1:
+                group_eigenvalues(values, order)  # fails early if no real grouping exists
+            return cls(values, None, order)
+        if latent not in ('minimum_gain', 'unit'):
+            raise ValueError(f"latent must be 'minimum_gain' or 'unit', got {latent!r}")
+        return cls.from_solvents(solvents_from_eigenvalues(values, order, vectors, groups))
+
+    @classmethod
+    def from_solvents(cls, solvents: ArrayLike) -> 'DesiredRoots':
+        """From the solvents themselves."""
+        stack = np.asarray(solvents)
+        if stack.ndim != 3 or stack.shape[1] != stack.shape[2]:
+            raise ShapeError(f'desired solvents must have shape (l, m, m), got {stack.shape}')
+        if not np.all(np.isfinite(stack)):
+            raise ValueError('desired solvents hold NaN or Inf')
+        values = solvent_eigenvalues(stack)
+        check_stable('desired poles (eigenvalues of the solvents)', values)
+        monic_coefficients(stack)  # raises on a singular Vandermonde or unpaired conjugates
+        return cls(values, stack, stack.shape[1])
+
+    def unit_solvents(self) -> NDArray:
+        """The default-grouping solvents with unit latent vectors."""
+        return solvents_from_eigenvalues(self.eigenvalues, self.order)
+
+
+@dataclass
+class Design:
+    """One set of gains and the model they were designed on.
+
+    Attributes
+    ----------
+    step : int
+    K : (m, n) ndarray
+        ``K_FB``.
+    F : (m, m) ndarray
+        ``K_FF``.
+    placed : (n,) complex ndarray
+        ``eig(A_o - B_o K)`` on the estimated model.
+    model : ArmaxModel
+    """
+
+    step: int
+    K: NDArray
+    F: NDArray
+    placed: NDArray
+    model: ArmaxModel
+
+
+@dataclass
+class _Counters:
+    gain_updates: int = 0
+    rejected: Dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECTION_REASONS, 0))
+    last_rejection: str = ''
+    saturated_steps: int = 0
+    missing_samples: int = 0
+    solvent_choices: int = 0
+
+
+class SelfTuningController:
+    """Self-tuning block-root controller (Fig. 4), stepping one sample at a time.
+
+    Parameters
+    ----------
+    outputs, inputs : int
+        ``p`` and ``m``; the feedforward of eq. 48 needs ``p = m``.
+    order : int
+        ``l``; the model has ``n = l p`` states.
+    desired : DesiredRoots
+        The closed-loop block roots, ``l`` solvents of size ``m``; without
+        solvents, the controller chooses minimum-gain ones (see module doc).
+    method : {'rml', 'rels', 'fixed'}
+        The identifier; ``'fixed'`` uses ``model`` and never adapts (the
+        design with a known model).
+    forgetting, forgetting_rate : float
+        See :class:`RecursiveArmax`.
+    dither : float or (m,) array_like
+        Amplitude of the PRBS added to ``u`` once the loop is closed.
+    excitation : float or (m,) array_like
+        Amplitude of the PRBS that drives the open-loop start-up.
+    u_min, u_max : (m,) array_like
+        Input limits; ``u`` is clipped to them.
+    design_method : {'controllable', 'paper'}
+        Passed to :func:`feedback_gain`; ``'paper'`` is eq. 45 literally and
+        does not place the roots.
+    design_interval : int
+        Re-design every this many steps.
+    close_loop_xi : float
+        Start-up rule threshold on ``xi_hat``.
+    min_open_loop_steps : int, optional
+        Start-up rule minimum; the estimator's warm-start length by default.
+    max_gain_norm : float
+        Designs with ``|K_FB|_F`` above this are rejected as ill-conditioned.
+    model : ArmaxModel, optional
+        Initial (or, for ``'fixed'``, the only) model.
+    seed : int
+        Seeds the PRBS.
+    dt : float
+    warmup : int, optional
+        Passed to :class:`RecursiveArmax`.
+    solvent_objective : {'robust', 'balanced', 'gain'}
+        How solvents are chosen when only eigenvalues are given (see
+        :func:`choose_solvents`).
+    rechoose_change : float
+        Chosen solvents are chosen again when the model has moved by more than
+        this fraction, ``|theta - theta_chosen| > rechoose_change |theta|``, or
+        when ``|K_FB|`` has grown past three times its value at the choice.
+    rechoose_interval : int
+        At most one such new choice every this many steps.
+    """
+
+    def __init__(self, outputs: int, inputs: int, order: int, desired: DesiredRoots,
+                 method: Literal['rml', 'rels', 'fixed'] = 'rml', forgetting: float = 1.0,
+                 forgetting_rate: Optional[float] = None, dither: ArrayLike = 0.05,
+                 excitation: ArrayLike = 1.0, u_min: Optional[ArrayLike] = None,
+                 u_max: Optional[ArrayLike] = None,
+                 design_method: Literal['controllable', 'paper'] = 'controllable',
+                 design_interval: int = 1, close_loop_xi: float = 0.01,
+                 min_open_loop_steps: Optional[int] = None, max_gain_norm: float = 1e4,
+                 model: Optional[ArmaxModel] = None, seed: int = 0, dt: float = 1.0,
+                 warmup: Optional[int] = None, solvent_objective: str = 'robust',
+                 rechoose_change: float = 0.1, rechoose_interval: int = 50):
+        if outputs != inputs:
+            raise ShapeError(f'the feedforward gain (eq. 48) needs as many outputs as inputs; '
+                             f'got p = {outputs}, m = {inputs}')
+        self.p, self.m, self.order = int(outputs), int(inputs), int(order)
+        self.n = self.order * self.p
+        self.dt = float(dt)
+        if method == 'fixed' and model is None:
+            raise ValueError("method 'fixed' needs a model")
+        if model is not None and (model.outputs, model.inputs, model.order) != (
+                self.p, self.m, self.order):
+            raise ShapeError(f'model must have p = {self.p}, m = {self.m}, l = {self.order}')
+        self._fixed_model = model
+        self.estimator = RecursiveArmax(self.p, self.m, self.order, method='rml',
+                                        forgetting=forgetting, forgetting_rate=forgetting_rate,
+                                        initial=model, warmup=warmup, dt=self.dt)
+        self.method = method
+        self.desired = desired
+        self.u_min = self._limits('u_min', u_min, -np.inf)
+        self.u_max = self._limits('u_max', u_max, np.inf)
+        if np.any(self.u_min >= self.u_max):
+            raise ValueError('every u_min must be below its u_max')
+        self.dither = dither
+        self.excitation = excitation
+        if design_method not in ('controllable', 'paper'):
+            raise ValueError(f"design_method must be 'controllable' or 'paper', "
+                             f'got {design_method!r}')
+        self.design_method = design_method
+        if design_interval < 1:
+            raise ValueError(f'design_interval must be at least 1, got {design_interval}')
+        self.design_interval = int(design_interval)
+        self.close_loop_xi = float(close_loop_xi)
+        self.min_open_loop_steps = (self.estimator.warmup if min_open_loop_steps is None
+                                    else int(min_open_loop_steps))
+        if method == 'fixed' and min_open_loop_steps is None:
+            self.min_open_loop_steps = 0
+        self.max_gain_norm = float(max_gain_norm)
+        self.seed = int(seed)
+        if solvent_objective not in ('robust', 'balanced', 'gain'):
+            raise ValueError(f"solvent_objective must be 'robust', 'balanced' or 'gain', "
+                             f'got {solvent_objective!r}')
+        self.solvent_objective = solvent_objective
+        self.rechoose_change = float(rechoose_change)
+        self.rechoose_interval = int(rechoose_interval)
+        self.reset()
+
+    # ---------------------------------------------------------------- settings
+    def _limits(self, name, value, default) -> NDArray:
+        if value is None:
+            return np.full(self.m, default)
+        limits = np.asarray(value, dtype=float).reshape(-1)
+        if limits.size == 1:
+            limits = np.full(self.m, limits[0])
+        if limits.shape != (self.m,) or np.any(np.isnan(limits)):
+            raise ShapeError(f'{name} must hold {self.m} numbers, got {value!r}')
+        return limits
+
+    def _amplitude(self, name, value) -> NDArray:
+        amplitude = np.asarray(value, dtype=float).reshape(-1)
+        if amplitude.size == 1:
+            amplitude = np.full(self.m, amplitude[0])
+        if amplitude.shape != (self.m,) or np.any(~np.isfinite(amplitude)) or np.any(
+                amplitude < 0):
+            raise ValueError(f'{name} must be {self.m} non-negative numbers, got {value!r}')
+        return amplitude
+
+    @property
+    def method(self) -> str:
+        """``'rml'``, ``'rels'`` or ``'fixed'``; may change at run time."""
+        return self._method
+
+    @method.setter
+    def method(self, value: str) -> None:
+        if value not in ('rml', 'rels', 'fixed'):
+            raise ValueError(f"method must be 'rml', 'rels' or 'fixed', got {value!r}")
+        if value == 'fixed' and self._fixed_model is None:
+            raise ValueError("method 'fixed' needs a model")
+        if value != 'fixed':
+            self.estimator.method = value
+        self._method = value
+
+    @property
+    def desired(self) -> DesiredRoots:
+        """The desired block roots; setting them re-designs at the next step."""
+        return self._desired
+
+    @desired.setter
+    def desired(self, value: DesiredRoots) -> None:
+        if value.order != self.m or value.eigenvalues.size != self.n:
+            raise ShapeError(f'desired roots must be {self.n} poles in solvents of size {self.m}'
+                             f', got {value.eigenvalues.size} in size {value.order}')
+        self._desired = value
+        if value.solvents is not None:
+            self._solvents = value.solvents
+            self._chosen = True
+        else:
+            self._solvents = value.unit_solvents()
+            self._chosen = False
+        self._chosen_norm = np.inf
+        self._chosen_at = -10 ** 9
+        self._chosen_theta = np.zeros(0)
+        self._redesign_now = True
+
+    @property
+    def solvents(self) -> NDArray:
+        """The solvents in use (given, or chosen for minimum gain)."""
+        return self._solvents
+
+    def choose_solvents(self) -> bool:
+        """Pick minimum-gain solvents for the desired eigenvalues on the current model.
+
+        Returns whether it succeeded; on failure the solvents in use stay.
+        """
+        form = self.model.innovations_form()
+        try:
+            choice = choose_solvents(form.A_o, form.B_o, self._desired.eigenvalues,
+                                     objective=self.solvent_objective, seed=self.seed)
+        except (NotBlockControllableError, DesignError, ValueError) as error:
+            self._reject('design_failed', f'choosing solvents: {error}')
+            return False
+        self._solvents = choice.solvents
+        self._chosen = True
+        self._chosen_norm = choice.gain_norm
+        self._chosen_at = self.k
+        self._chosen_theta = self.model.theta
+        self.counters.solvent_choices += 1
+        return True
+
+    @property
+    def dither(self) -> NDArray:
+        """Closed-loop PRBS amplitude per input."""
+        return self._dither
+
+    @dither.setter
+    def dither(self, value: ArrayLike) -> None:
+        self._dither = self._amplitude('dither', value)
+
+    @property
+    def excitation(self) -> NDArray:
+        """Open-loop PRBS amplitude per input."""
+        return self._excitation
+
+    @excitation.setter
+    def excitation(self, value: ArrayLike) -> None:
+        self._excitation = self._amplitude('excitation', value)
+
+    # ---------------------------------------------------------------- state
+    def reset(self) -> None:
+        """Back to step 0: open loop, estimator restarted, no gains."""
+        self.estimator.reset()
+        self.k = 0
+        self.x = np.zeros(self.n)
+        self.u = np.zeros(self.m)
+        self.closed_loop = False
+        self.closed_at: Optional[int] = None
+        self.design: Optional[Design] = None
+        self.counters = _Counters()
+        self.innovation = np.zeros(self.p)
+        self._prbs = prbs(4096, self.m, np.random.default_rng(self.seed))
+        self._redesign_now = True
+
+    @property
+    def model(self) -> ArmaxModel:
+        """The model in use: the estimate, or the fixed model."""
+        if self._method == 'fixed':
+            return self._fixed_model
+        return self.estimator.model
+
+    @property
+    def xi_estimate(self) -> float:
+        """``trace(P) / |theta|^2``: the estimator's own estimate of its ``xi``."""
+        if self._method == 'fixed':
+            return 0.0
+        theta = self.estimator.theta
+        norm = float(theta @ theta)
+        return float(np.trace(self.estimator.P) / norm) if norm > 0 else float('inf')
+
+    @property
+    def rejected_designs(self) -> Dict[str, int]:
+        """Rejected designs counted by reason (:data:`REJECTION_REASONS`)."""
+        return dict(self.counters.rejected)
+
+    # ---------------------------------------------------------------- design
+    def redesign(self, form: Optional[InnovationsForm] = None) -> Optional[Design]:
+        """Design ``K_FB, K_FF`` on the current model; keep the last good ones on failure.
+
+        Returns the new design, or ``None`` if it was rejected (the reason is in
+        :attr:`counters`).
+        """
+        model = self.model
+        form = model.innovations_form() if form is None else form
+        try:
+            K = feedback_gain(form.A_o, form.B_o, self._solvents,
+                              method=self.design_method, C=None)
+        except NotBlockControllableError as error:
+            return self._reject('not_block_controllable', str(error))
+        except (SingularVandermondeError, ConjugatePairError) as error:
+            return self._reject('ill_conditioned', str(error))
+        except (DesignError, ShapeError, np.linalg.LinAlgError) as error:
+            return self._reject('design_failed', str(error))
+        norm = float(np.linalg.norm(K))
+        if not np.isfinite(norm):
+            return self._reject('design_failed', 'the feedback gain is not finite')
+        if norm > self.max_gain_norm:
+            return self._reject('ill_conditioned', f'|K_FB| = {norm:.3g} exceeds '
+                                f'max_gain_norm = {self.max_gain_norm:.3g}')
+        placed = np.linalg.eigvals(form.A_o - form.B_o @ K)
+        if self.design_method == 'controllable':
+            error = _spectrum_distance(placed, self._desired.eigenvalues)
+            if error > 1e-6:
+                return self._reject('design_failed', f'placed poles miss the desired ones by '
+                                    f'{error:.3g}')
+        try:
+            F = feedforward_gain(form.A_o, form.B_o, form.C_o, K)  # eq. 48
+        except DesignError as error:
+            return self._reject('design_failed', str(error))
+        self.design = Design(self.k, K, F, placed, model)
+        self.counters.gain_updates += 1
+        return self.design
+
+    def _reject(self, reason: str, message: str) -> None:
+        self.counters.rejected[reason] += 1
+        self.counters.last_rejection = f'step {self.k}: {reason}: {message}'
+        return None
+
+    def _model_moved(self) -> bool:
+        theta = self.model.theta
+        change = np.linalg.norm(theta - self._chosen_theta)
+        grown = self.design is not None and np.linalg.norm(self.design.K) > 3 * self._chosen_norm
+        return bool(grown or change > self.rechoose_change * np.linalg.norm(theta))
+
+    def _may_close(self) -> bool:
+        return (self.k >= self.min_open_loop_steps
+                and (self._method == 'fixed' or self.estimator.warm_started
+                     or self.estimator.warmup == 0)
+                and self.xi_estimate <= self.close_loop_xi
+                and self.design is not None)
+
+    # ---------------------------------------------------------------- step
+    def step(self, y: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
+        """One sample of the joint algorithm; return ``u(k)``.
+
+        Parameters
+        ----------
+        y : (p,) array_like
+            ``y(k)``; NaN entries mark a lost sample (counted, not used).
+        r : (p,) array_like
+            The reference ``r(k)``.
+        """
+        output = np.asarray(y, dtype=np.float64).reshape(-1)
+        reference = as_real_array('r', r, (self.p,))
+        if output.shape != (self.p,):
+            raise ShapeError(f'y must have shape ({self.p},), got {output.shape}')
+        measured = bool(np.all(np.isfinite(output)))
+        if not measured:
+            self.counters.missing_samples += 1
+        if self._method != 'fixed':
+            self.estimator.update(output, self.u)  # 1. identify with y(k), u(k-1)
+        form = self.model.innovations_form()  # L_o = D - A (eq. 39)
+        # 2. observe, eq. 40: e_bar(k) = y(k) - C_o x_bar(k)
+        self.innovation = output - self.x[-self.p:] if measured else np.zeros(self.p)
+        # 3. design
+        if self._redesign_now or self.k % self.design_interval == 0:
+            if self.redesign(form) is not None:
+                self._redesign_now = False
+        if not self.closed_loop and self._may_close():
+            if self._desired.solvents is None:
+                if self.choose_solvents():
+                    self.redesign(form)
+            self.closed_loop = True
+            self.closed_at = self.k
+        elif (self.closed_loop and self._desired.solvents is None
+              and self.k - self._chosen_at >= self.rechoose_interval and self._model_moved()):
+            if self.choose_solvents():  # the model moved far from the one they were chosen on
+                self.redesign(form)
+        # 4. control, eq. 43: u = -K_FB x_bar + K_FF r, plus dither
+        probe = self._prbs[self.k % self._prbs.shape[0]]
+        if self.closed_loop:
+            u = -self.design.K @ self.x + self.design.F @ reference + self._dither * probe
+        else:
+            u = self._excitation * probe
+        clipped = np.clip(u, self.u_min, self.u_max)
+        if np.any(clipped != u):
+            self.counters.saturated_steps += 1
+        # 5. predict, eq. 40: x_bar(k+1) = A_o x_bar + B_o u + L_o e_bar
+        self.x = form.A_o @ self.x + form.B_o @ clipped + form.L_o @ self.innovation
+        self.u = clipped
+        self.k += 1
+        return clipped.copy()
+
+
+def _spectrum_distance(got: NDArray, wanted: NDArray) -> float:
+    from scipy.optimize import linear_sum_assignment
+
+    cost = np.abs(np.asarray(got)[:, None] - np.asarray(wanted)[None, :])
+    rows, cols = linear_sum_assignment(cost)
+    return float(cost[rows, cols].max())

@@ -1,0 +1,221 @@
+"""Offline closed-loop runs of a plant and the self-tuning controller, and their summary."""
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .armax import relative_parameter_error
+from .plants import StateSpacePlant
+from .self_tuning import SelfTuningController, _spectrum_distance
+
+__all__ = ['square_wave', 'SimulationRecord', 'simulate', 'summarize', 'closed_loop_matrix',
+           'step_metrics']
+
+
+def square_wave(steps: int, amplitudes: ArrayLike, periods: ArrayLike,
+                start: int = 0) -> NDArray[np.float64]:
+    """Square-wave references, ``+a`` for the first half period then ``-a``, zero before ``start``.
+
+    Parameters
+    ----------
+    steps : int
+    amplitudes : (p,) array_like
+    periods : (p,) array_like of int
+        Full periods, in samples.
+    start : int
+        The references are zero before this step.
+
+    Returns
+    -------
+    r : (steps, p) ndarray
+    """
+    amplitude = np.asarray(amplitudes, dtype=float).reshape(-1)
+    period = np.asarray(periods, dtype=int).reshape(-1)
+    if amplitude.shape != period.shape or np.any(period < 2):
+        raise ValueError('amplitudes and periods must have the same length, periods >= 2')
+    k = np.arange(steps)[:, None] - start
+    phase = (k % period) < period // 2
+    r = np.where(phase, amplitude, -amplitude)
+    r[k[:, 0] < 0] = 0.0
+    return r
+
+
+@dataclass
+class SimulationRecord:
+    """Everything a run produced, sample by sample.
+
+    Attributes
+    ----------
+    y, u, r : (N, p), (N, m), (N, p) ndarray
+    xi : (N,) ndarray
+        ``xi(k)`` of the estimate against the plant's own innovations ARMAX.
+    closed : (N,) bool ndarray
+        Whether the loop was closed at each step.
+    pole_steps : (M,) ndarray
+        Steps at which the poles were recorded.
+    achieved_poles : (M, n) complex ndarray
+        ``eig(A_o - B_o K)`` of the true plant (its block observable form) with the
+        gains in use at that step; NaN while the loop is open.
+    """
+
+    plant: str
+    dt: float
+    desired_poles: NDArray
+    y: NDArray
+    u: NDArray
+    r: NDArray
+    xi: NDArray
+    closed: NDArray
+    pole_steps: NDArray
+    achieved_poles: NDArray
+    gain_updates: int = 0
+    rejected_designs: Dict[str, int] = field(default_factory=dict)
+    last_rejection: str = ''
+    closed_at: Optional[int] = None
+    switch_steps: List[int] = field(default_factory=list)
+    final: Dict[str, Any] = field(default_factory=dict)
+
+
+def closed_loop_matrix(plant: StateSpacePlant, controller: SelfTuningController) -> NDArray:
+    """The true loop of plant and adaptive observer with the current gains (2n states).
+
+    ``[x; x_bar](k+1) = [[A, -B K], [L_o C, A_o - B_o K - L_o C_o]] [x; x_bar]``
+    with the plant's ``A, B, C`` and the controller's model ``A_o, B_o, L_o``.
+    """
+    form = controller.model.innovations_form()
+    K = controller.design.K
+    top = np.hstack([plant.A, -plant.B @ K])
+    bottom = np.hstack([form.L_o @ plant.C, form.A_o - form.B_o @ K - form.L_o @ form.C_o])
+    return np.vstack([top, bottom])
+
+
+def _true_state_feedback_poles(plant: StateSpacePlant, K: NDArray, step: int) -> NDArray:
+    form = plant.innovations_model(step).innovations_form()
+    return np.linalg.eigvals(form.A_o - form.B_o @ K)
+
+
+def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference: NDArray,
+             steps: Optional[int] = None, pole_interval: int = 10) -> SimulationRecord:
+    """Run the loop for ``steps`` samples (the length of ``reference`` by default)."""
+    reference = np.asarray(reference, dtype=float)
+    steps = reference.shape[0] if steps is None else steps
+    y = np.zeros((steps, plant.p))
+    u = np.zeros((steps, plant.m))
+    xi = np.full(steps, np.nan)
+    closed = np.zeros(steps, dtype=bool)
+    pole_steps: List[int] = []
+    poles: List[NDArray] = []
+    for k in range(steps):
+        y[k] = plant.output()
+        u[k] = controller.step(y[k], reference[k])
+        plant.step(u[k])
+        closed[k] = controller.closed_loop
+        xi[k] = relative_parameter_error(plant.innovations_model(k).theta, controller.model.theta)
+        if k % pole_interval == 0 or k == steps - 1:
+            pole_steps.append(k)
+            if controller.design is None or not controller.closed_loop:
+                poles.append(np.full(controller.n, np.nan + 0j))  # no gains applied yet
+            else:
+                poles.append(_true_state_feedback_poles(plant, controller.design.K, k))
+    record = SimulationRecord(
+        plant=plant.name, dt=plant.dt, desired_poles=controller.desired.eigenvalues, y=y, u=u,
+        r=reference[:steps], xi=xi, closed=closed, pole_steps=np.array(pole_steps),
+        achieved_poles=np.array(poles), gain_updates=controller.counters.gain_updates,
+        rejected_designs=controller.rejected_designs,
+        last_rejection=controller.counters.last_rejection, closed_at=controller.closed_at,
+        switch_steps=plant.switch_steps())
+    if controller.design is not None:
+        full = closed_loop_matrix(plant, controller)
+        record.final = {
+            'loop_spectral_radius': float(np.abs(np.linalg.eigvals(full)).max()),
+            'gain_norm': float(np.linalg.norm(controller.design.K)),
+        }
+    record.final['saturated_steps'] = controller.counters.saturated_steps
+    return record
+
+
+def step_metrics(y: NDArray, r: NDArray, start: int, settle_fraction: float = 0.25):
+    """Per reference step after ``start``: steady-state error and overshoot, as step fractions.
+
+    The steady-state error of a step is ``|mean(y - r)|`` over the last
+    ``settle_fraction`` of the segment, divided by the step size; the overshoot
+    is how far ``y`` passes the new level in the step's direction, divided by
+    the step size.
+
+    Returns
+    -------
+    steady_error, overshoot : (p,) ndarray
+        The worst over the steps of each output (NaN where no full step).
+    """
+    outputs = r.shape[1]
+    steady = np.full(outputs, np.nan)
+    overshoot = np.full(outputs, np.nan)
+    for channel in range(outputs):
+        changes = np.flatnonzero(np.diff(r[:, channel]) != 0) + 1
+        edges = [edge for edge in changes if edge >= start]
+        for begin, end in zip(edges[:-1], edges[1:]):
+            size = r[begin, channel] - r[begin - 1, channel]
+            if size == 0:
+                continue
+            segment = y[begin:end, channel]
+            target = r[begin, channel]
+            tail = segment[int(len(segment) * (1 - settle_fraction)):]
+            error = abs(np.mean(tail) - target) / abs(size)
+            passed = max(0.0, float(np.max((segment - target) * np.sign(size)))) / abs(size)
+            steady[channel] = np.nanmax([steady[channel], error])
+            overshoot[channel] = np.nanmax([overshoot[channel], passed])
+    return steady, overshoot
+
+
+def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
+              ) -> Dict[str, Any]:
+    """The ``summary.json`` of a run.
+
+    Keys: ``plant, steps, dt, xi_final, xi_1000, tracking_rms`` (per output, last third),
+    ``steady_state_error`` and ``overshoot`` (per output, worst step of the last
+    third, as fractions of the step size), ``desired_poles, achieved_poles``
+    (true plant with the final gains), ``pole_error``, ``stable``,
+    ``gain_updates, rejected_designs, closed_at, switch_steps``.
+    """
+    steps = record.y.shape[0]
+    third = steps - steps // 3
+    error = record.y[third:] - record.r[third:]
+    steady, overshoot = step_metrics(record.y, record.r, third)
+    achieved = record.achieved_poles[-1]
+    summary = {
+        'plant': record.plant,
+        'steps': int(steps),
+        'dt': record.dt,
+        'xi_final': float(record.xi[-1]),
+        'xi_1000': float(record.xi[min(999, steps - 1)]),
+        'tracking_rms': [float(value) for value in np.sqrt(np.mean(error ** 2, axis=0))],
+        'steady_state_error': _floats(steady),
+        'overshoot': _floats(overshoot),
+        'desired_poles': _complex_list(record.desired_poles),
+        'achieved_poles': _complex_list(achieved),
+        'pole_error': (float(_spectrum_distance(achieved, record.desired_poles))
+                       if np.all(np.isfinite(achieved)) else None),
+        'stable': bool(record.final.get('loop_spectral_radius', np.inf) < 1.0),
+        'loop_spectral_radius': record.final.get('loop_spectral_radius'),
+        'gain_norm': record.final.get('gain_norm'),
+        'gain_updates': int(record.gain_updates),
+        'rejected_designs': dict(record.rejected_designs),
+        'last_rejection': record.last_rejection,
+        'closed_at': record.closed_at,
+        'switch_steps': list(record.switch_steps),
+        'saturated_steps': record.final.get('saturated_steps', 0),
+    }
+    if extra:
+        summary.update(extra)
+    return summary
+
+
+def _floats(values: Sequence[float]) -> List[Optional[float]]:
+    return [None if not np.isfinite(value) else float(value) for value in values]
+
+
+def _complex_list(values: NDArray) -> List[List[float]]:
+    """Complex numbers as ``[re, im]`` pairs (JSON has no complex type)."""
+    return [[float(np.real(value)), float(np.imag(value))] for value in values]

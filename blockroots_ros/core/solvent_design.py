@@ -1,0 +1,337 @@
+"""Choosing solvents for given eigenvalues: the freedom of Section 4.2, used for small gains.
+
+The same closed-loop eigenvalues can be assigned by many sets of solvents; the
+latent vectors (and the grouping of eigenvalues into solvents) decide the
+feedback gain. :func:`minimum_gain_solvents` picks them to minimise
+``|K_FB|_F`` for a given model, which keeps the control effort and the noise
+fed back small. It starts from the plant's own latent vectors
+(Theorem 1: ``v_i = T_c1 V_i``) and from unit vectors, and refines with
+L-BFGS over the real parameters of the latent vectors.
+"""
+
+import itertools
+from typing import List, NamedTuple, Optional, Sequence
+
+import numpy as np
+import scipy.optimize
+import scipy.signal
+from numpy.typing import ArrayLike, NDArray
+
+from .canonical_forms import _controllability_transform
+from .exceptions import ConjugatePairError, DesignError
+from .matrix_polynomial import VANDERMONDE_CONDITION_LIMIT, _vandermonde
+from .solvents import _PAIR_TOLERANCE, check_conjugate_closed, group_eigenvalues
+from .validation import as_real_array, as_square_matrix
+
+__all__ = ['SolventChoice', 'minimum_gain_solvents', 'robust_solvents', 'choose_solvents']
+
+
+class SolventChoice(NamedTuple):
+    """Solvents chosen for a set of eigenvalues.
+
+    Attributes
+    ----------
+    solvents : (l, m, m) ndarray
+    gain_norm : float
+        ``|K_FB|_F`` they give on the model they were chosen for.
+    groups : list of (m,) ndarray
+        The eigenvalues of each solvent.
+    """
+
+    solvents: NDArray
+    gain_norm: float
+    groups: List[NDArray]
+
+
+def _is_complex(value: complex) -> bool:
+    return abs(value.imag) > _PAIR_TOLERANCE * max(1.0, abs(value))
+
+
+def _groupings(eigenvalues: NDArray, order: int, limit: int = 12) -> List[List[NDArray]]:
+    """Distinct groupings into real solvents (conjugate pairs kept together), at most ``limit``."""
+    units: List[List[complex]] = []
+    used = [False] * eigenvalues.size
+    for index, value in enumerate(eigenvalues):
+        if used[index]:
+            continue
+        used[index] = True
+        if _is_complex(value):
+            partner = next(j for j in range(eigenvalues.size) if not used[j]
+                           and abs(eigenvalues[j] - np.conj(value)) <= 1e-9 * max(1, abs(value)))
+            used[partner] = True
+            units.append([value, np.conj(value)])
+        else:
+            units.append([value])
+    found: List[List[NDArray]] = []
+    seen = set()
+
+    def place(remaining, groups):
+        if len(found) >= limit:
+            return
+        if not remaining:
+            key = tuple(sorted(tuple(sorted(np.round(g, 12), key=lambda z: (z.real, z.imag)))
+                               for g in groups))
+            if key not in seen:
+                seen.add(key)
+                found.append([np.array(g, dtype=complex) for g in groups])
+            return
+        unit, rest = remaining[0], remaining[1:]
+        for index, group in enumerate(groups):
+            if len(group) + len(unit) <= order:
+                groups[index] = group + unit
+                place(rest, groups)
+                groups[index] = group
+            if not group:
+                break  # empty groups are interchangeable
+
+    place(units, [[] for _ in range(eigenvalues.size // order)])
+    if not found:
+        found.append(group_eigenvalues(eigenvalues, order))
+    return found
+
+
+def _vectors_from_parameters(group: NDArray, parameters: NDArray) -> NDArray:
+    """Latent vectors from a real (m, m) matrix: a real root takes a column, a pair two (a, b)."""
+    order = group.size
+    columns = parameters.reshape(order, order)
+    vectors = np.zeros((order, order), dtype=complex)
+    k = 0
+    while k < order:
+        if _is_complex(group[k]):
+            a, b = columns[:, k], columns[:, k + 1]
+            vectors[:, k] = a + 1j * b
+            vectors[:, k + 1] = a - 1j * b
+            k += 2
+        else:
+            vectors[:, k] = columns[:, k]
+            k += 1
+    return vectors
+
+
+def _canonical_group(group: NDArray) -> NDArray:
+    """Order a group so that every complex pair is adjacent, upper half first."""
+    ordered: List[complex] = []
+    rest = list(group)
+    while rest:
+        value = rest.pop(0)
+        if _is_complex(value):
+            partner = min(range(len(rest)), key=lambda j: abs(rest[j] - np.conj(value)))
+            rest.pop(partner)
+            upper = value if value.imag > 0 else np.conj(value)
+            ordered += [upper, np.conj(upper)]
+        else:
+            ordered.append(complex(value.real, 0.0))
+    return np.array(ordered)
+
+
+class _GainEvaluator:
+    """``|K|_F`` for solvents on one model, with the controllability transform done once."""
+
+    def __init__(self, A: NDArray, B: NDArray):
+        self.m = B.shape[1]
+        self.degree = A.shape[0] // self.m
+        transform = _controllability_transform(A, B)
+        self.inverse = np.linalg.inv(transform)
+        controllable = self.inverse @ A @ transform
+        self.last_row = controllable[-self.m:, :]  # -[A_l, ..., A_1]
+
+    def gain(self, solvents: NDArray) -> NDArray:
+        vandermonde = _vandermonde(solvents, 'right')
+        if np.linalg.cond(vandermonde) > VANDERMONDE_CONDITION_LIMIT:
+            raise DesignError('singular Vandermonde')
+        powers = np.concatenate([np.linalg.matrix_power(s, self.degree) for s in solvents], axis=1)
+        # desired last row of A_c - B_c K_c is [S_1^l ... S_l^l] V_R^-1
+        desired_row = np.linalg.solve(vandermonde.T, powers.T).T
+        gain_c = self.last_row - desired_row
+        return np.real_if_close(gain_c @ self.inverse, tol=1e6)
+
+
+def _solvents_for(groups: Sequence[NDArray], parameters: NDArray) -> NDArray:
+    order = groups[0].size
+    stack = []
+    for index, group in enumerate(groups):
+        block = parameters[index * order * order:(index + 1) * order * order]
+        vectors = _vectors_from_parameters(group, block)
+        stack.append(np.linalg.solve(vectors.T, (vectors * group).T).T)
+    solvents = np.array(stack)
+    if np.abs(solvents.imag).max() > 1e-8 * max(1.0, np.abs(solvents).max()):
+        raise ConjugatePairError('complex solvent')
+    return solvents.real
+
+
+def _plant_start(evaluator_A: NDArray, evaluator: _GainEvaluator, groups) -> NDArray:
+    """Parameters from the plant's latent vectors ``v_i = T_c1 V_i`` (Theorem 1)."""
+    values, vectors = np.linalg.eig(evaluator_A)
+    latent = evaluator.inverse[:evaluator.m] @ vectors
+    order = groups[0].size
+    available = list(range(values.size))
+    parameters = []
+    for group in groups:
+        columns = np.zeros((order, order))
+        k = 0
+        while k < order:
+            target = group[k]
+            pick = min(available, key=lambda j: abs(values[j] - target))
+            available.remove(pick)
+            vector = latent[:, pick]
+            if _is_complex(group[k]):
+                if abs(vector.imag).max() < 1e-12:
+                    partner = min(available, key=lambda j: abs(values[j] - np.conj(target)))
+                    available.remove(partner)
+                    columns[:, k], columns[:, k + 1] = vector.real, latent[:, partner].real
+                else:
+                    conjugate = min(available,
+                                    key=lambda j: abs(values[j] - np.conj(values[pick])))
+                    available.remove(conjugate)
+                    columns[:, k], columns[:, k + 1] = vector.real, vector.imag
+                k += 2
+            else:
+                if abs(vector.imag).max() > 1e-12:  # a real root takes one of a complex pair
+                    conjugate = min(available,
+                                    key=lambda j: abs(values[j] - np.conj(values[pick])))
+                    columns[:, k] = vector.real
+                    if k + 1 < order and not _is_complex(group[k + 1]):
+                        available.remove(conjugate)
+                        columns[:, k + 1] = vector.imag
+                        k += 1
+                else:
+                    columns[:, k] = vector.real
+                k += 1
+        parameters.append(columns.ravel())
+    return np.concatenate(parameters)
+
+
+def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
+                          starts: int = 1, seed: int = 0, max_groupings: int = 6,
+                          objective: str = 'balanced') -> SolventChoice:
+    """Solvents with the given eigenvalues that minimise ``|K_FB|_F`` for ``(A, B)``.
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+    B : (n, m) array_like
+        A block controllable pair, ``n = m l``.
+    eigenvalues : (n,) array_like
+        The closed-loop eigenvalues, closed under conjugation.
+    starts : int
+        Random starts per grouping, besides the plant's latent vectors and
+        unit vectors.
+    seed : int
+    max_groupings : int
+        How many groupings of the eigenvalues into solvents to try.
+    objective : {'balanced', 'gain'}
+        ``'gain'`` minimises ``|K_FB|_F``; ``'balanced'`` (default) minimises
+        ``|K_FB|_F cond(X)`` with ``X`` the closed-loop eigenvectors, which also
+        keeps the placed poles insensitive to model errors and the transients
+        free of peaking (the criterion of robust pole placement).
+
+    Returns
+    -------
+    SolventChoice
+
+    Raises
+    ------
+    NotBlockControllableError
+        If ``(A, B)`` is not block controllable.
+    DesignError
+        If no start gives a valid design.
+    """
+    state = as_square_matrix('A', A)
+    inputs = as_real_array('B', B, (state.shape[0], None))
+    values = check_conjugate_closed('eigenvalues', eigenvalues)
+    order = inputs.shape[1]
+    evaluator = _GainEvaluator(state, inputs)
+    if objective not in ('balanced', 'gain'):
+        raise ValueError(f"objective must be 'balanced' or 'gain', got {objective!r}")
+    rng = np.random.default_rng(seed)
+    best: Optional[SolventChoice] = None
+    best_cost = np.inf
+    for raw_groups in itertools.islice(_groupings(values, order), max_groupings):
+        groups = [_canonical_group(group) for group in raw_groups]
+
+        def cost(parameters, groups=groups):
+            try:
+                gain = evaluator.gain(_solvents_for(groups, parameters))
+            except (np.linalg.LinAlgError, DesignError, ConjugatePairError):
+                return 1e12
+            norm = float(np.linalg.norm(gain))
+            if not (np.isfinite(norm) and norm > 0):
+                return 1e12
+            value = np.log(norm)
+            if objective == 'balanced':
+                _, vectors = np.linalg.eig(state - inputs @ gain)
+                value += np.log(np.linalg.cond(vectors))
+            return value if np.isfinite(value) else 1e12
+
+        size = len(groups) * order * order
+        candidates = [np.tile(np.eye(order).ravel(), len(groups))]
+        try:
+            candidates.append(_plant_start(state, evaluator, groups))
+        except (ValueError, np.linalg.LinAlgError):
+            pass
+        candidates += [rng.normal(size=size) for _ in range(starts)]
+        for start in candidates:
+            result = scipy.optimize.minimize(cost, start, method='L-BFGS-B',
+                                             options={'maxiter': 200})
+            if result.fun >= 1e11:
+                continue
+            if best is None or result.fun < best_cost:
+                solvents = _solvents_for(groups, result.x)
+                best_cost = result.fun
+                best = SolventChoice(solvents, float(np.linalg.norm(evaluator.gain(solvents))),
+                                     [g.copy() for g in groups])
+    if best is None:
+        raise DesignError('no choice of latent vectors gave a valid design')
+    return best
+
+
+def robust_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike) -> SolventChoice:
+    """Solvents whose latent vectors come from a robust eigenstructure.
+
+    The closed-loop eigenvectors ``X`` of robust pole placement
+    (:func:`scipy.signal.place_poles`, Kautsky-Nichols-Van Dooren / Tits-Yang,
+    which minimise their conditioning) give the latent vectors by Theorem 1,
+    ``v_i = T_c1 X_i``; eq. 5 then builds the solvents from the default
+    grouping of :func:`group_eigenvalues`. The block-root gain of these
+    solvents is the robust gain: same eigenvalues, same eigenvectors.
+    """
+    state = as_square_matrix('A', A)
+    inputs = as_real_array('B', B, (state.shape[0], None))
+    values = check_conjugate_closed('eigenvalues', eigenvalues)
+    order = inputs.shape[1]
+    evaluator = _GainEvaluator(state, inputs)
+    try:
+        placed = scipy.signal.place_poles(state, inputs, values)
+    except (ValueError, np.linalg.LinAlgError) as error:
+        raise DesignError(f'robust placement failed: {error}') from error
+    latent = evaluator.inverse[:order] @ placed.X  # Theorem 1: v_i = T_c1 X_i
+    computed = placed.computed_poles
+    groups = [_canonical_group(group) for group in group_eigenvalues(values, order)]
+    available = list(range(computed.size))
+    stack = []
+    for group in groups:
+        picks = []
+        for value in group:
+            pick = min(available, key=lambda j: abs(computed[j] - value))
+            available.remove(pick)
+            picks.append(pick)
+        vectors = latent[:, picks]
+        root = np.linalg.solve(vectors.T, (vectors * computed[picks]).T).T
+        stack.append(root)
+    solvents = np.array(stack)
+    if np.abs(solvents.imag).max() > 1e-7 * max(1.0, np.abs(solvents).max()):
+        raise DesignError('robust latent vectors gave a complex solvent')
+    solvents = np.ascontiguousarray(solvents.real)
+    return SolventChoice(solvents, float(np.linalg.norm(evaluator.gain(solvents))), groups)
+
+
+def choose_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
+                    objective: str = 'robust', seed: int = 0) -> SolventChoice:
+    """Solvents for ``eigenvalues`` on ``(A, B)`` by ``objective``.
+
+    ``'robust'`` -- :func:`robust_solvents` (fast, well-conditioned, the default);
+    ``'gain'`` and ``'balanced'`` -- :func:`minimum_gain_solvents` (seconds).
+    """
+    if objective == 'robust':
+        return robust_solvents(A, B, eigenvalues)
+    return minimum_gain_solvents(A, B, eigenvalues, seed=seed, objective=objective)

@@ -1,0 +1,74 @@
+"""The run report figure (matplotlib, Agg): outputs, inputs, xi(k) and poles."""
+
+from typing import Optional
+
+import numpy as np
+
+__all__ = ['report_figure']
+
+
+def report_figure(time, y, r, u, xi, pole_time, achieved, desired, path: str,
+                  title: str = '', closed_at: Optional[float] = None,
+                  switches=()) -> None:
+    """Write ``report.png``: four panels (outputs and references, inputs, xi, poles).
+
+    Parameters
+    ----------
+    time : (N,) ndarray
+        Seconds.
+    y, r : (N, p) ndarray
+    u : (N, m) ndarray
+    xi : (N,) ndarray
+    pole_time : (M,) ndarray
+    achieved : (M, n) complex ndarray
+        Placed closed-loop poles of the true plant over time.
+    desired : (n,) complex ndarray
+    path : str
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(2, 2, figsize=(13, 8.5))
+    top_left, top_right = axes[0]
+    bottom_left, bottom_right = axes[1]
+    colours = plt.rcParams['axes.prop_cycle'].by_key()['color']
+    for index in range(y.shape[1]):
+        colour = colours[index % len(colours)]
+        top_left.plot(time, y[:, index], color=colour, lw=0.8, label=f'y{index + 1}')
+        top_left.plot(time, r[:, index], color=colour, lw=1.2, ls='--', label=f'r{index + 1}')
+    top_left.set_title('outputs and references')
+    top_left.set_xlabel('t [s]')
+    top_left.legend(loc='upper right', fontsize=8, ncol=2)
+    for index in range(u.shape[1]):
+        top_right.plot(time, u[:, index], lw=0.7, label=f'u{index + 1}')
+    top_right.set_title('inputs')
+    top_right.set_xlabel('t [s]')
+    top_right.legend(loc='upper right', fontsize=8)
+    bottom_left.semilogy(time, np.maximum(xi, 1e-12), lw=1.0)
+    bottom_left.axhline(0.01, color='grey', ls=':', lw=1, label='1 %')
+    bottom_left.set_title(r'parameter error $\xi(k) = |\theta - \hat\theta|^2 / |\theta|^2$')
+    bottom_left.set_xlabel('t [s]')
+    bottom_left.legend(fontsize=8)
+    finite = np.isfinite(achieved)
+    bottom_right.scatter(np.real(achieved[finite]), np.imag(achieved[finite]),
+                         c=np.repeat(pole_time, achieved.shape[1]).reshape(achieved.shape)[finite],
+                         s=6, cmap='viridis', label='achieved (colour = time)')
+    bottom_right.scatter(np.real(desired), np.imag(desired), marker='x', s=80, color='red',
+                         label='desired')
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 400))
+    bottom_right.plot(circle.real, circle.imag, color='grey', lw=0.6)
+    bottom_right.set_xlim(-1.3, 1.3)
+    bottom_right.set_ylim(-1.3, 1.3)
+    bottom_right.set_aspect('equal')
+    bottom_right.set_title('closed-loop poles of the true plant with the current gains')
+    bottom_right.legend(fontsize=8, loc='lower left')
+    for axis in (top_left, top_right, bottom_left):
+        if closed_at is not None:
+            axis.axvline(closed_at, color='green', lw=0.8, ls='--')
+        for moment in switches:
+            axis.axvline(moment, color='red', lw=0.8, ls=':')
+    figure.suptitle(title)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)

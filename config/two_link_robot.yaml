@@ -1,0 +1,26 @@
+# Two-link robot (Example 3), T = 0.05 s. Read by every node (ros2 run ... --ros-args
+# --params-file) and by `python -m blockroots_ros.sim --config`.
+/**:
+  ros__parameters:
+    plant: two_link_robot
+    order: 2                      # l: n = l p = 4 states
+    seed: 0
+    snr_db: 30.0                  # per output, against unit white torques
+    uncertainty: 0.04             # |delta H|_inf / |H|_inf
+    # Desired closed-loop poles: the open loop's 0.90 +- 0.08j, 0.87, 0.72 made
+    # faster and well damped. The solvents are chosen from them ('robust').
+    desired_poles_real: [0.85, 0.8, 0.75, 0.7]
+    desired_poles_imag: [0.0, 0.0, 0.0, 0.0]
+    desired_solvents: [0.0]       # l*m*m numbers, row-major, to give solvents instead; [0.0] = none
+    solvent_choice: robust        # robust | gain | balanced | unit
+    identifier_method: rml        # rml | rels
+    forgetting: 1.0
+    dither: 0.1                   # closed-loop PRBS amplitude, N m
+    excitation: 1.0               # open-loop start-up PRBS amplitude, N m
+    u_min: [-20.0, -20.0]
+    u_max: [20.0, 20.0]
+    design_method: controllable   # controllable | paper (eq. 45 literally; does not place)
+    close_loop_xi: 0.01
+    reference_amplitude: [0.5, 0.25]   # rad, square waves as in Fig. 5
+    reference_period: 600              # steps (30 s)
+    reference_start: 0

@@ -1,0 +1,152 @@
+import numpy as np
+import pytest
+import scipy.signal
+
+from blockroots_ros.core import example2_model, relative_parameter_error, spectral_radius
+from blockroots_ros.core.paper_examples import example1_jet, example3_robot
+from blockroots_ros.core.plants import (
+    PlantSwitch,
+    armax_example,
+    jet,
+    load_plant_file,
+    plant_from_config,
+    robot_variant,
+    two_link_robot,
+)
+from blockroots_ros.core.realization import frequency_response, hinf_norm
+
+
+def printed_robot_response(points=512):
+    robot = example3_robot()
+    z = np.exp(1j * np.linspace(0, np.pi, points))
+    return np.array([sum(robot.N[i] * w ** (3 - i) for i in range(4)) / np.polyval(
+        robot.delta, w) for w in z])
+
+
+def test_robot_is_a_4_state_realisation_within_1_percent():
+    plant = two_link_robot(uncertainty=0.0)
+    assert (plant.n, plant.m, plant.p) == (4, 2, 2)
+    printed = printed_robot_response()
+    ours = frequency_response(plant.A, plant.B, plant.C)
+    error = hinf_norm(ours - printed) / hinf_norm(printed)
+    print(f'4-state realisation: |H - H_printed|_inf / |H_printed|_inf = {error:.4f}')
+    assert error < 0.01
+
+
+@pytest.mark.parametrize('uncertainty', [0.01, 0.04])
+def test_robot_uncertainty_is_the_requested_fraction(uncertainty):
+    nominal = two_link_robot(uncertainty=0.0)
+    perturbed = two_link_robot(seed=3, uncertainty=uncertainty)
+    base = frequency_response(nominal.A, nominal.B, nominal.C)
+    delta = frequency_response(perturbed.A, perturbed.B, perturbed.C) - base
+    assert hinf_norm(delta) / hinf_norm(base) == pytest.approx(uncertainty, rel=1e-3)
+
+
+def test_plants_are_seeded_and_deterministic():
+    def outputs(seed):
+        plant = two_link_robot(seed=seed)
+        values = []
+        for k in range(50):
+            values.append(plant.output())
+            plant.step([np.sin(k), np.cos(k)])
+        return np.array(values)
+    np.testing.assert_array_equal(outputs(4), outputs(4))
+    assert not np.allclose(outputs(4), outputs(5))
+
+
+@pytest.mark.parametrize('make', [two_link_robot, jet, armax_example])
+def test_innovations_model_whitens_the_plant(make):
+    plant = make(seed=2)
+    model = plant.innovations_model()
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal((4000, plant.m))
+    y = np.zeros((4000, plant.p))
+    for k in range(4000):
+        y[k] = plant.output()
+        plant.step(u[k])
+    residuals = model.residuals(y, u)[200:]
+    np.testing.assert_allclose(np.cov(residuals.T), model.noise_cov, rtol=0.1,
+                               atol=0.1 * np.abs(model.noise_cov).max())
+    lag_one = residuals[1:].T @ residuals[:-1] / residuals.shape[0]
+    assert np.abs(lag_one).max() < 0.1 * np.abs(model.noise_cov).max()
+    assert model.is_minimum_phase()
+
+
+def test_armax_example_is_example2():
+    plant = armax_example()
+    assert relative_parameter_error(example2_model().theta,
+                                    plant.innovations_model().theta) < 1e-20
+
+
+def test_jet_is_zero_order_hold():
+    example = example1_jet()
+    plant = jet(dt=0.1)
+    A, B, *_ = scipy.signal.cont2discrete((example.A, example.B, example.C, np.zeros((2, 2))),
+                                          0.1, method='zoh')
+    np.testing.assert_allclose(plant.A, A, atol=1e-12)
+    np.testing.assert_allclose(plant.B, B, atol=1e-12)
+
+
+def test_schedule_switches_to_the_variants():
+    plant = two_link_robot(schedule=['unstable@10', 'nonminimum_phase@20'])
+    assert spectral_radius(plant.innovations_model(0).A) < 1
+    assert spectral_radius(plant.innovations_model(15).A) == pytest.approx(1.03, abs=1e-9)
+    model = plant.innovations_model(25)
+    zeros = np.linalg.eigvals(-np.linalg.solve(model.B[0], model.B[1]))
+    assert np.abs(zeros).max() == pytest.approx(1.3, abs=1e-9)
+    for _ in range(12):
+        plant.step([0.0, 0.0])
+    assert plant.regime.label == 'unstable'
+
+
+def test_variant_rejects_unknown_kind():
+    plant = two_link_robot()
+    with pytest.raises(ValueError, match="'unstable' or 'nonminimum_phase'"):
+        robot_variant(plant.A, plant.B, plant.C, 'faster')
+
+
+def test_user_plant_from_yaml(tmp_path):
+    path = tmp_path / 'plant.yaml'
+    path.write_text('type: state_space\ndt: 0.1\nA: [[0.9, 0.1], [0.0, 0.8]]\nB: [[0.0], [1.0]]\n'
+                    'C: [[1.0, 0.0]]\nsnr_db: 25\nschedule:\n  - {step: 5, A: [[0.9, 0.1], '
+                    '[0.0, 1.1]], label: unstable}\n')
+    plant = load_plant_file(str(path), seed=1)
+    assert (plant.n, plant.m, plant.p, plant.dt) == (2, 1, 1, 0.1)
+    assert plant.switch_steps() == [5]
+    armax = tmp_path / 'armax.yaml'
+    armax.write_text('type: armax\nA: [[[-0.5]]]\nB: [[[1.0]]]\nD: [[[0.3]]]\n'
+                     'noise_cov: [[0.01]]\n')
+    assert load_plant_file(str(armax)).innovations_model().order == 1
+
+
+@pytest.mark.parametrize('config, message', [
+    ({'type': 'state_space', 'A': [[0.5]], 'B': [[1.0]]}, "missing 'C'"),
+    ({'type': 'state_space', 'A': [[0.5]], 'B': [[1.0]], 'C': [[1.0]], 'D': [[1.0]]},
+     'feedthrough'),
+    ({'type': 'state_space', 'A': [[0.5, 0.0]], 'B': [[1.0]], 'C': [[1.0]]}, 'square'),
+    ({'type': 'state_space', 'A': [[0.5]], 'B': [[1.0]], 'C': [[1.0]], 'colour': 1},
+     'unknown key'),
+    ({'type': 'transfer'}, "type must be 'state_space' or 'armax'"),
+    ({'type': 'armax', 'A': [[[0.5]]], 'B': [[[1.0]]], 'D': [[[1.5]]], 'noise_cov': [[1.0]]},
+     'minimum phase'),
+    ({'type': 'state_space', 'A': [['a']], 'B': [[1.0]], 'C': [[1.0]]}, 'numeric'),
+])
+def test_malformed_plants_are_refused(config, message):
+    with pytest.raises(ValueError, match=message):
+        plant_from_config(config)
+
+
+def test_malformed_yaml_file(tmp_path):
+    path = tmp_path / 'broken.yaml'
+    path.write_text('A: [[0.5\n')
+    with pytest.raises(ValueError, match='not valid YAML'):
+        load_plant_file(str(path))
+    with pytest.raises(ValueError, match='cannot read plant file'):
+        load_plant_file(str(tmp_path / 'missing.yaml'))
+
+
+def test_switch_steps_must_increase():
+    plant = two_link_robot()
+    with pytest.raises(ValueError, match='increasing'):
+        type(plant)(plant.A, plant.B, plant.C, plant.G, plant.H, 0.05,
+                    schedule=[PlantSwitch(5), PlantSwitch(5)])

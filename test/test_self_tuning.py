@@ -1,0 +1,134 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from blockroots_ros.config import ConfigError, build_controller, build_plant, config_path
+from blockroots_ros.config import load_parameters
+from blockroots_ros.core import ArmaxModel, NotBlockControllableError, UnstableRootsError
+from blockroots_ros.core.self_tuning import DesiredRoots, SelfTuningController
+from blockroots_ros.core.solvent_design import minimum_gain_solvents, robust_solvents
+from blockroots_ros.core.plants import two_link_robot
+from blockroots_ros.sim import run
+
+ROBOT = config_path('two_link_robot')
+
+
+@pytest.fixture(scope='module')
+def robot_runs():
+    return [run(load_parameters(ROBOT, {'seed': seed}), 3000) for seed in (0, 1, 3)]
+
+
+def test_robot_loop_is_stable_and_tracks(robot_runs):
+    for summary in robot_runs:
+        print({key: summary[key] for key in ('seed', 'xi_1000', 'steady_state_error',
+                                             'pole_error', 'closed_at')})
+        assert summary['stable']
+        assert summary['xi_1000'] < 0.01
+        assert max(summary['steady_state_error']) < 0.02
+        assert summary['closed_at'] is not None and summary['closed_at'] < 1200
+        assert summary['gain_updates'] > 1000
+
+
+def test_summary_has_the_documented_keys(robot_runs):
+    keys = {'plant', 'steps', 'xi_final', 'tracking_rms', 'desired_poles', 'achieved_poles',
+            'stable', 'gain_updates', 'rejected_designs'}
+    assert keys <= set(robot_runs[0])
+    assert len(robot_runs[0]['tracking_rms']) == 2
+    assert set(robot_runs[0]['rejected_designs']) == {'not_block_controllable',
+                                                      'ill_conditioned', 'design_failed'}
+
+
+def test_poles_approach_the_design_once_xi_is_small():
+    """At 60 dB xi reaches about 1e-4; the true closed-loop poles are then within 5e-3.
+
+    At the default 30 dB the pole error is 2e-2 to 5e-1: the robot's poles are very
+    sensitive to its coefficients (see the issue notes)."""
+    summary = run(load_parameters(ROBOT, {'seed': 0, 'snr_db': 60.0}), 3000)
+    assert summary['xi_final'] < 2e-4
+    assert summary['pole_error'] < 5e-3
+
+
+def test_robust_solvents_reproduce_the_robust_gain():
+    import scipy.signal
+    form = two_link_robot().innovations_model().innovations_form()
+    poles = [0.85, 0.8, 0.75, 0.7]
+    choice = robust_solvents(form.A_o, form.B_o, poles)
+    from blockroots_ros.core import feedback_gain
+    K = feedback_gain(form.A_o, form.B_o, choice.solvents)
+    robust = scipy.signal.place_poles(form.A_o, form.B_o, poles).gain_matrix
+    np.testing.assert_allclose(K, robust, rtol=1e-6, atol=1e-8)
+
+
+def test_minimum_gain_solvents_beat_unit_vectors():
+    from blockroots_ros.core import feedback_gain, solvents_from_eigenvalues
+    form = two_link_robot().innovations_model().innovations_form()
+    poles = [0.85, 0.8, 0.75, 0.7]
+    unit = np.linalg.norm(feedback_gain(form.A_o, form.B_o, solvents_from_eigenvalues(poles, 2)))
+    chosen = minimum_gain_solvents(form.A_o, form.B_o, poles, objective='gain')
+    placed = np.linalg.eigvals(form.A_o - form.B_o @ feedback_gain(form.A_o, form.B_o,
+                                                                  chosen.solvents))
+    np.testing.assert_allclose(np.sort(placed.real), sorted(poles), atol=1e-8)
+    assert chosen.gain_norm < 0.1 * unit
+
+
+def test_rejected_designs_keep_the_last_good_gains():
+    plant = two_link_robot()
+    desired = DesiredRoots.from_eigenvalues([0.85, 0.8, 0.75, 0.7], 2, latent='unit')
+    controller = SelfTuningController(2, 2, 2, desired, method='fixed',
+                                      model=plant.innovations_model())
+    good = controller.redesign()
+    assert good is not None
+    degenerate = ArmaxModel(np.zeros((2, 2, 2)), np.zeros((2, 2, 2)), np.zeros((2, 2, 2)))
+    controller._fixed_model = degenerate
+    assert controller.redesign() is None
+    assert controller.rejected_designs['not_block_controllable'] == 1
+    assert 'not block controllable' in controller.counters.last_rejection
+    assert controller.design is good
+
+
+def test_paper_method_runs_and_is_reported():
+    parameters = load_parameters(ROBOT, {'design_method': 'paper', 'seed': 0})
+    summary = run(parameters, 1200)
+    assert summary['gain_updates'] > 0
+
+
+@pytest.mark.parametrize('overrides, message', [
+    ({'desired_poles_real': [0.85, 0.8, 0.75, 1.2]}, 'inside the unit circle'),
+    ({'desired_poles_real': [0.85, 0.8, 0.75]}, 'must hold n = m l = 4'),
+    ({'desired_poles_imag': [0.1, 0.0, 0.0, 0.0]}, 'conjugate'),
+    ({'order': 3}, 'does not fit the plant'),
+    ({'identifier_method': 'kalman'}, "'rml' or 'rels'"),
+    ({'u_min': [-1.0]}, 'u_min must hold 2 numbers'),
+    ({'plant': 'submarine'}, 'unknown plant'),
+    ({'desired_solvents': [0.5, 0.0, 0.0]}, 'desired_solvents must hold 8 numbers'),
+])
+def test_bad_configuration_fails_before_the_run(overrides, message):
+    parameters = load_parameters(ROBOT, overrides)
+    with pytest.raises(ConfigError, match=message):
+        build_controller(parameters, build_plant(parameters))
+
+
+def test_desired_roots_validation():
+    with pytest.raises(UnstableRootsError):
+        DesiredRoots.from_eigenvalues([0.5, 1.0, 0.2, 0.1], 2)
+    with pytest.raises(NotBlockControllableError, match='rank 2 of 4'):
+        robust_solvents(np.eye(4), np.eye(4, 2), [0.5, 0.4, 0.3, 0.2])
+
+
+def test_cli_writes_report_and_summary(tmp_path):
+    out = tmp_path / 'run'
+    subprocess.run([sys.executable, '-m', 'blockroots_ros.sim', '--plant', 'two_link_robot',
+                    '--steps', '900', '--seed', '0', '--out', str(out)], check=True,
+                   capture_output=True, timeout=300)
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['plant'] == 'two_link_robot' and summary['steps'] == 900
+    assert (out / 'report.png').stat().st_size > 10000
+
+
+def test_cli_reports_a_bad_configuration(tmp_path):
+    result = subprocess.run([sys.executable, '-m', 'blockroots_ros.sim', '--plant', 'nope'],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and 'unknown plant' in result.stderr
