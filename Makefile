@@ -55,6 +55,7 @@ test: build
 
 demo: build
 	$(INSTALL)/lib/blockroots_ros/paper_tables
+	$(INSTALL)/lib/blockroots_ros/demo --steps $(STEPS) --out runs/latest
 
 bench: build
 	$(VENV_PY) benchmarks/bench_placement.py

@@ -24,6 +24,12 @@ setup(
     entry_points={
         'console_scripts': [
             'paper_tables = blockroots_ros.paper_tables:main',
+            'plant_simulator = blockroots_ros.nodes.plant_simulator:main',
+            'ml_identifier = blockroots_ros.nodes.ml_identifier:main',
+            'block_observer = blockroots_ros.nodes.block_observer:main',
+            'block_root_controller = blockroots_ros.nodes.block_root_controller:main',
+            'self_tuning_system = blockroots_ros.nodes.self_tuning_system:main',
+            'demo = blockroots_ros.demo:main',
         ],
     },
 )

@@ -82,8 +82,7 @@ def test_rejected_designs_keep_the_last_good_gains():
     good = controller.redesign()
     assert good is not None
     degenerate = ArmaxModel(np.zeros((2, 2, 2)), np.zeros((2, 2, 2)), np.zeros((2, 2, 2)))
-    controller._fixed_model = degenerate
-    assert controller.redesign() is None
+    assert controller.controller.redesign(degenerate) is None
     assert controller.rejected_designs['not_block_controllable'] == 1
     assert 'not block controllable' in controller.counters.last_rejection
     assert controller.design is good

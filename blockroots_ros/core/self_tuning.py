@@ -56,7 +56,8 @@ from .solvents import check_conjugate_closed, check_stable, group_eigenvalues
 from .solvents import solvent_eigenvalues, solvents_from_eigenvalues
 from .validation import as_real_array
 
-__all__ = ['DesiredRoots', 'Design', 'SelfTuningController', 'REJECTION_REASONS']
+__all__ = ['DesiredRoots', 'Design', 'EstimatorStatus', 'AdaptiveBlockObserver',
+           'BlockRootController', 'SelfTuningController', 'REJECTION_REASONS']
 
 #: The reasons a design is rejected, as counted in ``rejected_designs``.
 REJECTION_REASONS = ('not_block_controllable', 'ill_conditioned', 'design_failed')
@@ -155,12 +156,345 @@ class _Counters:
     rejected: Dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECTION_REASONS, 0))
     last_rejection: str = ''
     saturated_steps: int = 0
-    missing_samples: int = 0
     solvent_choices: int = 0
+
+
+@dataclass(frozen=True)
+class EstimatorStatus:
+    """What the controller needs to know of the identifier for the start-up rule.
+
+    Attributes
+    ----------
+    ready : bool
+        The estimator has made its warm start (or needs none).
+    xi_estimate : float
+        ``trace(P) / |theta|^2``, its own estimate of its relative error.
+    """
+
+    ready: bool
+    xi_estimate: float
+
+    @classmethod
+    def of(cls, estimator: RecursiveArmax) -> 'EstimatorStatus':
+        """The status of a :class:`RecursiveArmax`."""
+        theta = estimator.theta
+        norm = float(theta @ theta)
+        xi = float(np.trace(estimator.P) / norm) if norm > 0 else float('inf')
+        return cls(bool(estimator.warm_started or estimator.warmup == 0), xi)
+
+
+class AdaptiveBlockObserver:
+    """Adaptive block observer (eq. 39-40) in block observable coordinates.
+
+    ``e_bar(k) = y(k) - C_o x_bar(k)`` and
+    ``x_bar(k+1) = A_o x_bar(k) + B_o u(k) + L_o e_bar(k)`` with the current
+    estimates and ``L_o = D_hat - A_hat``, so no Riccati equation is solved.
+
+    Parameters
+    ----------
+    outputs : int
+        ``p``.
+    order : int
+        ``l``; the state has ``n = l p`` entries.
+    """
+
+    def __init__(self, outputs: int, order: int):
+        self.p, self.order = int(outputs), int(order)
+        self.n = self.p * self.order
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero state, no pending correction."""
+        self.x = np.zeros(self.n)
+        self.innovation = np.zeros(self.p)
+        self.missing_samples = 0
+        self._form: Optional[InnovationsForm] = None
+
+    def correct(self, y: ArrayLike, model: ArmaxModel) -> NDArray[np.float64]:
+        """Take ``y(k)`` and the model for step ``k``; return ``x_bar(k)``.
+
+        A ``y`` holding NaN counts as a lost sample: the innovation is set to zero.
+        """
+        output = np.asarray(y, dtype=np.float64).reshape(-1)
+        if output.shape != (self.p,):
+            raise ShapeError(f'y must have shape ({self.p},), got {output.shape}')
+        if (model.outputs, model.order) != (self.p, self.order):
+            raise ShapeError(f'the model must have p = {self.p}, l = {self.order}')
+        self._form = model.innovations_form()  # L_o = D - A (eq. 39)
+        if np.all(np.isfinite(output)):
+            self.innovation = output - self.x[-self.p:]  # eq. 40: e_bar = y - C_o x_bar
+        else:
+            self.missing_samples += 1
+            self.innovation = np.zeros(self.p)
+        return self.x.copy()
+
+    @property
+    def form(self) -> Optional[InnovationsForm]:
+        """The innovations form used by the last :meth:`correct`."""
+        return self._form
+
+    def predict(self, u: ArrayLike) -> NDArray[np.float64]:
+        """Take the applied ``u(k)``; return ``x_bar(k+1)`` (eq. 40)."""
+        if self._form is None:
+            raise RuntimeError('predict() needs a correct() first')
+        form = self._form
+        self.x = form.A_o @ self.x + form.B_o @ np.asarray(u, dtype=np.float64) + \
+            form.L_o @ self.innovation
+        return self.x.copy()
+
+
+class BlockRootController:
+    """Block-root state feedback with feedforward and the start-up rule (eq. 43-48).
+
+    :meth:`control` re-designs ``K_FB, K_FF`` on the model of step ``k`` and returns
+    ``u(k) = -K_FB x_bar(k) + K_FF r(k)`` plus dither, clipped to the limits; before
+    the loop closes it returns the open-loop excitation. Parameters as for
+    :class:`SelfTuningController`.
+    """
+
+    def __init__(self, outputs: int, inputs: int, order: int, desired: DesiredRoots,
+                 dither: ArrayLike = 0.05, excitation: ArrayLike = 1.0,
+                 u_min: Optional[ArrayLike] = None, u_max: Optional[ArrayLike] = None,
+                 design_method: Literal['controllable', 'paper'] = 'controllable',
+                 design_interval: int = 1, close_loop_xi: float = 0.01,
+                 min_open_loop_steps: int = 0, max_gain_norm: float = 1e4, seed: int = 0,
+                 solvent_objective: str = 'robust', rechoose_change: float = 0.1,
+                 rechoose_interval: int = 50):
+        if outputs != inputs:
+            raise ShapeError(f'the feedforward gain (eq. 48) needs as many outputs as inputs; '
+                             f'got p = {outputs}, m = {inputs}')
+        self.p, self.m, self.order = int(outputs), int(inputs), int(order)
+        self.n = self.order * self.p
+        self.desired = desired
+        self.u_min = self._limits('u_min', u_min, -np.inf)
+        self.u_max = self._limits('u_max', u_max, np.inf)
+        if np.any(self.u_min >= self.u_max):
+            raise ValueError('every u_min must be below its u_max')
+        self.dither = dither
+        self.excitation = excitation
+        self.design_method = design_method
+        if design_interval < 1:
+            raise ValueError(f'design_interval must be at least 1, got {design_interval}')
+        self.design_interval = int(design_interval)
+        self.close_loop_xi = float(close_loop_xi)
+        self.min_open_loop_steps = int(min_open_loop_steps)
+        self.max_gain_norm = float(max_gain_norm)
+        self.seed = int(seed)
+        if solvent_objective not in ('robust', 'balanced', 'gain'):
+            raise ValueError(f"solvent_objective must be 'robust', 'balanced' or 'gain', "
+                             f'got {solvent_objective!r}')
+        self.solvent_objective = solvent_objective
+        self.rechoose_change = float(rechoose_change)
+        self.rechoose_interval = int(rechoose_interval)
+        self.reset()
+
+    # ---------------------------------------------------------------- settings
+    def _limits(self, name, value, default) -> NDArray:
+        if value is None:
+            return np.full(self.m, default)
+        limits = np.asarray(value, dtype=float).reshape(-1)
+        if limits.size == 1:
+            limits = np.full(self.m, limits[0])
+        if limits.shape != (self.m,) or np.any(np.isnan(limits)):
+            raise ShapeError(f'{name} must hold {self.m} numbers, got {value!r}')
+        return limits
+
+    def _amplitude(self, name, value) -> NDArray:
+        amplitude = np.asarray(value, dtype=float).reshape(-1)
+        if amplitude.size == 1:
+            amplitude = np.full(self.m, amplitude[0])
+        if amplitude.shape != (self.m,) or np.any(~np.isfinite(amplitude)) or np.any(
+                amplitude < 0):
+            raise ValueError(f'{name} must be {self.m} non-negative numbers, got {value!r}')
+        return amplitude
+
+    @property
+    def design_method(self) -> str:
+        """``'controllable'`` or ``'paper'``."""
+        return self._design_method
+
+    @design_method.setter
+    def design_method(self, value: str) -> None:
+        if value not in ('controllable', 'paper'):
+            raise ValueError(f"design_method must be 'controllable' or 'paper', got {value!r}")
+        self._design_method = value
+        self._redesign_now = True
+
+    @property
+    def desired(self) -> DesiredRoots:
+        """The desired block roots; setting them re-designs at the next step."""
+        return self._desired
+
+    @desired.setter
+    def desired(self, value: DesiredRoots) -> None:
+        if value.order != self.m or value.eigenvalues.size != self.n:
+            raise ShapeError(f'desired roots must be {self.n} poles in solvents of size {self.m}'
+                             f', got {value.eigenvalues.size} in size {value.order}')
+        self._desired = value
+        self._solvents = value.solvents if value.solvents is not None else value.unit_solvents()
+        self._chosen_norm = np.inf
+        self._chosen_at = -10 ** 9
+        self._chosen_theta = np.zeros(0)
+        self._needs_choice = value.solvents is None
+        self._redesign_now = True
+
+    @property
+    def solvents(self) -> NDArray:
+        """The solvents in use (given, or chosen)."""
+        return self._solvents
+
+    @property
+    def dither(self) -> NDArray:
+        """Closed-loop PRBS amplitude per input."""
+        return self._dither
+
+    @dither.setter
+    def dither(self, value: ArrayLike) -> None:
+        self._dither = self._amplitude('dither', value)
+
+    @property
+    def excitation(self) -> NDArray:
+        """Open-loop PRBS amplitude per input."""
+        return self._excitation
+
+    @excitation.setter
+    def excitation(self, value: ArrayLike) -> None:
+        self._excitation = self._amplitude('excitation', value)
+
+    @property
+    def rejected_designs(self) -> Dict[str, int]:
+        """Rejected designs counted by reason (:data:`REJECTION_REASONS`)."""
+        return dict(self.counters.rejected)
+
+    def reset(self) -> None:
+        """Open loop, no gains, step 0."""
+        self.k = 0
+        self.closed_loop = False
+        self.closed_at: Optional[int] = None
+        self.design: Optional[Design] = None
+        self.counters = _Counters()
+        self._prbs = prbs(4096, self.m, np.random.default_rng(self.seed))
+        self.desired = self._desired
+
+    # ---------------------------------------------------------------- design
+    def choose_solvents(self, model: ArmaxModel) -> bool:
+        """Choose solvents for the desired eigenvalues on ``model``; ``False`` on failure."""
+        form = model.innovations_form()
+        try:
+            choice = choose_solvents(form.A_o, form.B_o, self._desired.eigenvalues,
+                                     objective=self.solvent_objective, seed=self.seed)
+        except (NotBlockControllableError, DesignError, ValueError) as error:
+            self._reject('design_failed', f'choosing solvents: {error}')
+            return False
+        self._solvents = choice.solvents
+        self._chosen_norm = choice.gain_norm
+        self._chosen_at = self.k
+        self._chosen_theta = model.theta
+        self.counters.solvent_choices += 1
+        return True
+
+    def redesign(self, model: ArmaxModel, form: Optional[InnovationsForm] = None
+                 ) -> Optional[Design]:
+        """Design ``K_FB, K_FF`` on ``model``; keep the last good ones on failure.
+
+        Returns the new design, or ``None`` if it was rejected (the reason is in
+        :attr:`counters`).
+        """
+        form = model.innovations_form() if form is None else form
+        try:
+            K = feedback_gain(form.A_o, form.B_o, self._solvents, method=self._design_method)
+        except NotBlockControllableError as error:
+            return self._reject('not_block_controllable', str(error))
+        except (SingularVandermondeError, ConjugatePairError) as error:
+            return self._reject('ill_conditioned', str(error))
+        except (DesignError, ShapeError, np.linalg.LinAlgError) as error:
+            return self._reject('design_failed', str(error))
+        norm = float(np.linalg.norm(K))
+        if not np.isfinite(norm):
+            return self._reject('design_failed', 'the feedback gain is not finite')
+        if norm > self.max_gain_norm:
+            return self._reject('ill_conditioned', f'|K_FB| = {norm:.3g} exceeds '
+                                f'max_gain_norm = {self.max_gain_norm:.3g}')
+        placed = np.linalg.eigvals(form.A_o - form.B_o @ K)
+        if self._design_method == 'controllable':
+            error = _spectrum_distance(placed, self._desired.eigenvalues)
+            if error > 1e-6:
+                return self._reject('design_failed', f'placed poles miss the desired ones by '
+                                    f'{error:.3g}')
+        try:
+            F = feedforward_gain(form.A_o, form.B_o, form.C_o, K)  # eq. 48
+        except DesignError as error:
+            return self._reject('design_failed', str(error))
+        self.design = Design(self.k, K, F, placed, model)
+        self.counters.gain_updates += 1
+        return self.design
+
+    def _reject(self, reason: str, message: str) -> None:
+        self.counters.rejected[reason] += 1
+        self.counters.last_rejection = f'step {self.k}: {reason}: {message}'
+        return None
+
+    def _model_moved(self, model: ArmaxModel) -> bool:
+        theta = model.theta
+        change = np.linalg.norm(theta - self._chosen_theta) if self._chosen_theta.size else np.inf
+        grown = self.design is not None and np.linalg.norm(self.design.K) > 3 * self._chosen_norm
+        return bool(grown or change > self.rechoose_change * np.linalg.norm(theta))
+
+    def _may_close(self, status: EstimatorStatus) -> bool:
+        return (self.k >= self.min_open_loop_steps and status.ready
+                and status.xi_estimate <= self.close_loop_xi and self.design is not None)
+
+    # ---------------------------------------------------------------- control
+    def control(self, x: ArrayLike, model: ArmaxModel, r: ArrayLike,
+                status: EstimatorStatus, form: Optional[InnovationsForm] = None
+                ) -> NDArray[np.float64]:
+        """``u(k)`` from ``x_bar(k)``, the model and reference of step ``k`` (eq. 43).
+
+        Parameters
+        ----------
+        x : (n,) array_like
+            ``x_bar(k)`` from the observer.
+        model : ArmaxModel
+            The estimate after ``y(k)``.
+        r : (p,) array_like
+        status : EstimatorStatus
+        form : InnovationsForm, optional
+            ``model.innovations_form()`` if already computed.
+        """
+        state = as_real_array('x', x, (self.n,))
+        reference = as_real_array('r', r, (self.p,))
+        form = model.innovations_form() if form is None else form
+        if self._redesign_now or self.k % self.design_interval == 0:
+            if self.redesign(model, form) is not None:
+                self._redesign_now = False
+        if not self.closed_loop and self._may_close(status):
+            if self._needs_choice and self.choose_solvents(model):
+                self.redesign(model, form)
+            self.closed_loop = True
+            self.closed_at = self.k
+        elif (self.closed_loop and self._needs_choice
+              and self.k - self._chosen_at >= self.rechoose_interval
+              and self._model_moved(model)):
+            if self.choose_solvents(model):  # the model moved far from the one they fit
+                self.redesign(model, form)
+        probe = self._prbs[self.k % self._prbs.shape[0]]
+        if self.closed_loop:
+            u = -self.design.K @ state + self.design.F @ reference + self._dither * probe
+        else:
+            u = self._excitation * probe
+        clipped = np.clip(u, self.u_min, self.u_max)
+        if np.any(clipped != u):
+            self.counters.saturated_steps += 1
+        self.k += 1
+        return clipped
 
 
 class SelfTuningController:
     """Self-tuning block-root controller (Fig. 4), stepping one sample at a time.
+
+    It composes a :class:`RecursiveArmax`, an :class:`AdaptiveBlockObserver` and a
+    :class:`BlockRootController`, exactly as the ROS nodes ``ml_identifier``,
+    ``block_observer`` and ``block_root_controller`` do.
 
     Parameters
     ----------
@@ -169,8 +503,8 @@ class SelfTuningController:
     order : int
         ``l``; the model has ``n = l p`` states.
     desired : DesiredRoots
-        The closed-loop block roots, ``l`` solvents of size ``m``; without
-        solvents, the controller chooses minimum-gain ones (see module doc).
+        The closed-loop block roots; without solvents, the controller chooses
+        them (see the module doc).
     method : {'rml', 'rels', 'fixed'}
         The identifier; ``'fixed'`` uses ``model`` and never adapts (the
         design with a known model).
@@ -222,70 +556,29 @@ class SelfTuningController:
                  model: Optional[ArmaxModel] = None, seed: int = 0, dt: float = 1.0,
                  warmup: Optional[int] = None, solvent_objective: str = 'robust',
                  rechoose_change: float = 0.1, rechoose_interval: int = 50):
-        if outputs != inputs:
-            raise ShapeError(f'the feedforward gain (eq. 48) needs as many outputs as inputs; '
-                             f'got p = {outputs}, m = {inputs}')
-        self.p, self.m, self.order = int(outputs), int(inputs), int(order)
-        self.n = self.order * self.p
-        self.dt = float(dt)
         if method == 'fixed' and model is None:
             raise ValueError("method 'fixed' needs a model")
         if model is not None and (model.outputs, model.inputs, model.order) != (
-                self.p, self.m, self.order):
-            raise ShapeError(f'model must have p = {self.p}, m = {self.m}, l = {self.order}')
+                outputs, inputs, order):
+            raise ShapeError(f'model must have p = {outputs}, m = {inputs}, l = {order}')
         self._fixed_model = model
-        self.estimator = RecursiveArmax(self.p, self.m, self.order, method='rml',
+        self.estimator = RecursiveArmax(outputs, inputs, order, method='rml',
                                         forgetting=forgetting, forgetting_rate=forgetting_rate,
-                                        initial=model, warmup=warmup, dt=self.dt)
+                                        initial=model, warmup=warmup, dt=dt)
+        if min_open_loop_steps is None:
+            min_open_loop_steps = 0 if method == 'fixed' else self.estimator.warmup
+        self.controller = BlockRootController(
+            outputs, inputs, order, desired, dither=dither, excitation=excitation, u_min=u_min,
+            u_max=u_max, design_method=design_method, design_interval=design_interval,
+            close_loop_xi=close_loop_xi, min_open_loop_steps=min_open_loop_steps,
+            max_gain_norm=max_gain_norm, seed=seed, solvent_objective=solvent_objective,
+            rechoose_change=rechoose_change, rechoose_interval=rechoose_interval)
+        self.observer = AdaptiveBlockObserver(outputs, order)
+        self.p, self.m, self.order = self.controller.p, self.controller.m, self.controller.order
+        self.n = self.controller.n
+        self.dt = float(dt)
         self.method = method
-        self.desired = desired
-        self.u_min = self._limits('u_min', u_min, -np.inf)
-        self.u_max = self._limits('u_max', u_max, np.inf)
-        if np.any(self.u_min >= self.u_max):
-            raise ValueError('every u_min must be below its u_max')
-        self.dither = dither
-        self.excitation = excitation
-        if design_method not in ('controllable', 'paper'):
-            raise ValueError(f"design_method must be 'controllable' or 'paper', "
-                             f'got {design_method!r}')
-        self.design_method = design_method
-        if design_interval < 1:
-            raise ValueError(f'design_interval must be at least 1, got {design_interval}')
-        self.design_interval = int(design_interval)
-        self.close_loop_xi = float(close_loop_xi)
-        self.min_open_loop_steps = (self.estimator.warmup if min_open_loop_steps is None
-                                    else int(min_open_loop_steps))
-        if method == 'fixed' and min_open_loop_steps is None:
-            self.min_open_loop_steps = 0
-        self.max_gain_norm = float(max_gain_norm)
-        self.seed = int(seed)
-        if solvent_objective not in ('robust', 'balanced', 'gain'):
-            raise ValueError(f"solvent_objective must be 'robust', 'balanced' or 'gain', "
-                             f'got {solvent_objective!r}')
-        self.solvent_objective = solvent_objective
-        self.rechoose_change = float(rechoose_change)
-        self.rechoose_interval = int(rechoose_interval)
         self.reset()
-
-    # ---------------------------------------------------------------- settings
-    def _limits(self, name, value, default) -> NDArray:
-        if value is None:
-            return np.full(self.m, default)
-        limits = np.asarray(value, dtype=float).reshape(-1)
-        if limits.size == 1:
-            limits = np.full(self.m, limits[0])
-        if limits.shape != (self.m,) or np.any(np.isnan(limits)):
-            raise ShapeError(f'{name} must hold {self.m} numbers, got {value!r}')
-        return limits
-
-    def _amplitude(self, name, value) -> NDArray:
-        amplitude = np.asarray(value, dtype=float).reshape(-1)
-        if amplitude.size == 1:
-            amplitude = np.full(self.m, amplitude[0])
-        if amplitude.shape != (self.m,) or np.any(~np.isfinite(amplitude)) or np.any(
-                amplitude < 0):
-            raise ValueError(f'{name} must be {self.m} non-negative numbers, got {value!r}')
-        return amplitude
 
     @property
     def method(self) -> str:
@@ -302,164 +595,46 @@ class SelfTuningController:
             self.estimator.method = value
         self._method = value
 
-    @property
-    def desired(self) -> DesiredRoots:
-        """The desired block roots; setting them re-designs at the next step."""
-        return self._desired
-
-    @desired.setter
-    def desired(self, value: DesiredRoots) -> None:
-        if value.order != self.m or value.eigenvalues.size != self.n:
-            raise ShapeError(f'desired roots must be {self.n} poles in solvents of size {self.m}'
-                             f', got {value.eigenvalues.size} in size {value.order}')
-        self._desired = value
-        if value.solvents is not None:
-            self._solvents = value.solvents
-            self._chosen = True
-        else:
-            self._solvents = value.unit_solvents()
-            self._chosen = False
-        self._chosen_norm = np.inf
-        self._chosen_at = -10 ** 9
-        self._chosen_theta = np.zeros(0)
-        self._redesign_now = True
-
-    @property
-    def solvents(self) -> NDArray:
-        """The solvents in use (given, or chosen for minimum gain)."""
-        return self._solvents
-
-    def choose_solvents(self) -> bool:
-        """Pick minimum-gain solvents for the desired eigenvalues on the current model.
-
-        Returns whether it succeeded; on failure the solvents in use stay.
-        """
-        form = self.model.innovations_form()
-        try:
-            choice = choose_solvents(form.A_o, form.B_o, self._desired.eigenvalues,
-                                     objective=self.solvent_objective, seed=self.seed)
-        except (NotBlockControllableError, DesignError, ValueError) as error:
-            self._reject('design_failed', f'choosing solvents: {error}')
-            return False
-        self._solvents = choice.solvents
-        self._chosen = True
-        self._chosen_norm = choice.gain_norm
-        self._chosen_at = self.k
-        self._chosen_theta = self.model.theta
-        self.counters.solvent_choices += 1
-        return True
-
-    @property
-    def dither(self) -> NDArray:
-        """Closed-loop PRBS amplitude per input."""
-        return self._dither
-
-    @dither.setter
-    def dither(self, value: ArrayLike) -> None:
-        self._dither = self._amplitude('dither', value)
-
-    @property
-    def excitation(self) -> NDArray:
-        """Open-loop PRBS amplitude per input."""
-        return self._excitation
-
-    @excitation.setter
-    def excitation(self, value: ArrayLike) -> None:
-        self._excitation = self._amplitude('excitation', value)
-
-    # ---------------------------------------------------------------- state
     def reset(self) -> None:
         """Back to step 0: open loop, estimator restarted, no gains."""
         self.estimator.reset()
-        self.k = 0
-        self.x = np.zeros(self.n)
+        self.observer.reset()
+        self.controller.reset()
         self.u = np.zeros(self.m)
-        self.closed_loop = False
-        self.closed_at: Optional[int] = None
-        self.design: Optional[Design] = None
-        self.counters = _Counters()
-        self.innovation = np.zeros(self.p)
-        self._prbs = prbs(4096, self.m, np.random.default_rng(self.seed))
-        self._redesign_now = True
 
     @property
     def model(self) -> ArmaxModel:
         """The model in use: the estimate, or the fixed model."""
+        return self._fixed_model if self._method == 'fixed' else self.estimator.model
+
+    @property
+    def status(self) -> EstimatorStatus:
+        """The identifier's status for the start-up rule."""
         if self._method == 'fixed':
-            return self._fixed_model
-        return self.estimator.model
+            return EstimatorStatus(True, 0.0)
+        return EstimatorStatus.of(self.estimator)
 
     @property
     def xi_estimate(self) -> float:
         """``trace(P) / |theta|^2``: the estimator's own estimate of its ``xi``."""
-        if self._method == 'fixed':
-            return 0.0
-        theta = self.estimator.theta
-        norm = float(theta @ theta)
-        return float(np.trace(self.estimator.P) / norm) if norm > 0 else float('inf')
+        return self.status.xi_estimate
 
-    @property
-    def rejected_designs(self) -> Dict[str, int]:
-        """Rejected designs counted by reason (:data:`REJECTION_REASONS`)."""
-        return dict(self.counters.rejected)
+    # the controller's state, for callers of the engine
+    desired = property(lambda self: self.controller.desired,
+                       lambda self, value: setattr(self.controller, 'desired', value),
+                       doc='The desired block roots.')
+    design = property(lambda self: self.controller.design, doc='The gains in use.')
+    closed_loop = property(lambda self: self.controller.closed_loop, doc='Loop closed?')
+    closed_at = property(lambda self: self.controller.closed_at, doc='Step it closed at.')
+    counters = property(lambda self: self.controller.counters, doc='Design bookkeeping.')
+    rejected_designs = property(lambda self: self.controller.rejected_designs,
+                                doc='Rejected designs by reason.')
+    k = property(lambda self: self.controller.k, doc='Samples processed.')
 
-    # ---------------------------------------------------------------- design
-    def redesign(self, form: Optional[InnovationsForm] = None) -> Optional[Design]:
-        """Design ``K_FB, K_FF`` on the current model; keep the last good ones on failure.
+    def redesign(self) -> Optional[Design]:
+        """Design on the current model now (see :meth:`BlockRootController.redesign`)."""
+        return self.controller.redesign(self.model)
 
-        Returns the new design, or ``None`` if it was rejected (the reason is in
-        :attr:`counters`).
-        """
-        model = self.model
-        form = model.innovations_form() if form is None else form
-        try:
-            K = feedback_gain(form.A_o, form.B_o, self._solvents,
-                              method=self.design_method, C=None)
-        except NotBlockControllableError as error:
-            return self._reject('not_block_controllable', str(error))
-        except (SingularVandermondeError, ConjugatePairError) as error:
-            return self._reject('ill_conditioned', str(error))
-        except (DesignError, ShapeError, np.linalg.LinAlgError) as error:
-            return self._reject('design_failed', str(error))
-        norm = float(np.linalg.norm(K))
-        if not np.isfinite(norm):
-            return self._reject('design_failed', 'the feedback gain is not finite')
-        if norm > self.max_gain_norm:
-            return self._reject('ill_conditioned', f'|K_FB| = {norm:.3g} exceeds '
-                                f'max_gain_norm = {self.max_gain_norm:.3g}')
-        placed = np.linalg.eigvals(form.A_o - form.B_o @ K)
-        if self.design_method == 'controllable':
-            error = _spectrum_distance(placed, self._desired.eigenvalues)
-            if error > 1e-6:
-                return self._reject('design_failed', f'placed poles miss the desired ones by '
-                                    f'{error:.3g}')
-        try:
-            F = feedforward_gain(form.A_o, form.B_o, form.C_o, K)  # eq. 48
-        except DesignError as error:
-            return self._reject('design_failed', str(error))
-        self.design = Design(self.k, K, F, placed, model)
-        self.counters.gain_updates += 1
-        return self.design
-
-    def _reject(self, reason: str, message: str) -> None:
-        self.counters.rejected[reason] += 1
-        self.counters.last_rejection = f'step {self.k}: {reason}: {message}'
-        return None
-
-    def _model_moved(self) -> bool:
-        theta = self.model.theta
-        change = np.linalg.norm(theta - self._chosen_theta)
-        grown = self.design is not None and np.linalg.norm(self.design.K) > 3 * self._chosen_norm
-        return bool(grown or change > self.rechoose_change * np.linalg.norm(theta))
-
-    def _may_close(self) -> bool:
-        return (self.k >= self.min_open_loop_steps
-                and (self._method == 'fixed' or self.estimator.warm_started
-                     or self.estimator.warmup == 0)
-                and self.xi_estimate <= self.close_loop_xi
-                and self.design is not None)
-
-    # ---------------------------------------------------------------- step
     def step(self, y: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
         """One sample of the joint algorithm; return ``u(k)``.
 
@@ -471,45 +646,16 @@ class SelfTuningController:
             The reference ``r(k)``.
         """
         output = np.asarray(y, dtype=np.float64).reshape(-1)
-        reference = as_real_array('r', r, (self.p,))
         if output.shape != (self.p,):
             raise ShapeError(f'y must have shape ({self.p},), got {output.shape}')
-        measured = bool(np.all(np.isfinite(output)))
-        if not measured:
-            self.counters.missing_samples += 1
         if self._method != 'fixed':
             self.estimator.update(output, self.u)  # 1. identify with y(k), u(k-1)
-        form = self.model.innovations_form()  # L_o = D - A (eq. 39)
-        # 2. observe, eq. 40: e_bar(k) = y(k) - C_o x_bar(k)
-        self.innovation = output - self.x[-self.p:] if measured else np.zeros(self.p)
-        # 3. design
-        if self._redesign_now or self.k % self.design_interval == 0:
-            if self.redesign(form) is not None:
-                self._redesign_now = False
-        if not self.closed_loop and self._may_close():
-            if self._desired.solvents is None:
-                if self.choose_solvents():
-                    self.redesign(form)
-            self.closed_loop = True
-            self.closed_at = self.k
-        elif (self.closed_loop and self._desired.solvents is None
-              and self.k - self._chosen_at >= self.rechoose_interval and self._model_moved()):
-            if self.choose_solvents():  # the model moved far from the one they were chosen on
-                self.redesign(form)
-        # 4. control, eq. 43: u = -K_FB x_bar + K_FF r, plus dither
-        probe = self._prbs[self.k % self._prbs.shape[0]]
-        if self.closed_loop:
-            u = -self.design.K @ self.x + self.design.F @ reference + self._dither * probe
-        else:
-            u = self._excitation * probe
-        clipped = np.clip(u, self.u_min, self.u_max)
-        if np.any(clipped != u):
-            self.counters.saturated_steps += 1
-        # 5. predict, eq. 40: x_bar(k+1) = A_o x_bar + B_o u + L_o e_bar
-        self.x = form.A_o @ self.x + form.B_o @ clipped + form.L_o @ self.innovation
-        self.u = clipped
-        self.k += 1
-        return clipped.copy()
+        model = self.model
+        x = self.observer.correct(output, model)  # 2. observe (eq. 40)
+        u = self.controller.control(x, model, r, self.status, self.observer.form)  # 3.-4.
+        self.observer.predict(u)  # 5. x_bar(k+1)
+        self.u = u
+        return u.copy()
 
 
 def _spectrum_distance(got: NDArray, wanted: NDArray) -> float:

@@ -1,0 +1,311 @@
+"""``make demo``: the four nodes as separate processes on the two-link robot, in lockstep.
+
+It finds each executable as ``ros2 run`` does (the ament index, then
+``lib/blockroots_ros/<exe>``), starts them with the plant's parameter file, a
+namespace and ``use_sim_time``, and watches the loop from a monitor node:
+progress while it runs, then ``OUT/summary.json`` (the offline summary's keys
+plus ``loop_rate_hz``, ``latency_ms_p50`` and ``latency_ms_p99``) and
+``OUT/report.png``.
+"""
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from typing import Dict, List, Optional
+
+import numpy as np
+
+__all__ = ['executable', 'LoopMonitor', 'start_nodes', 'stop_processes', 'main']
+
+NODE_EXECUTABLES = ('plant_simulator', 'ml_identifier', 'block_observer', 'block_root_controller')
+
+
+def executable(name: str) -> str:
+    """``<prefix>/lib/blockroots_ros/<name>`` from the ament index, as ``ros2 run`` finds it."""
+    from ament_index_python.packages import get_package_prefix
+    path = os.path.join(get_package_prefix('blockroots_ros'), 'lib', 'blockroots_ros', name)
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError(f'no executable {path}; build the package with colcon first')
+    return path
+
+
+def start_nodes(params_file: str, namespace: str, steps: int,
+                extra: Optional[Dict[str, List[str]]] = None,
+                names=NODE_EXECUTABLES, log_dir: Optional[str] = None) -> List[subprocess.Popen]:
+    """Start the node executables as separate processes; return them."""
+    processes = []
+    for name in names:
+        arguments = [executable(name), '--ros-args', '--params-file', params_file,
+                     '-r', f'__ns:={namespace}']
+        if name == 'plant_simulator':
+            # y goes to the identifier, the observer and the monitor
+            arguments += ['-p', f'steps:={steps}', '-p', 'wait_for_subscribers:=3']
+        else:
+            arguments += ['-p', 'use_sim_time:=true']
+        arguments += (extra or {}).get(name, [])
+        output = subprocess.DEVNULL
+        if log_dir is not None:
+            output = open(os.path.join(log_dir, f'{name}.log'), 'w', encoding='utf-8')
+        processes.append(subprocess.Popen(arguments, stdout=output, stderr=subprocess.STDOUT))
+    return processes
+
+
+def stop_processes(processes: List[subprocess.Popen], timeout: float = 5.0) -> List[int]:
+    """SIGINT every process, wait, kill what is left; return the exit codes."""
+    for process in processes:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+    codes = []
+    for process in processes:
+        try:
+            codes.append(process.wait(timeout=timeout))
+        except subprocess.TimeoutExpired:
+            process.kill()
+            codes.append(process.wait())
+    return codes
+
+
+class LoopMonitor:
+    """A node that records ``y, r, u, parameters, gains`` and ``true_parameters``."""
+
+    def __init__(self, node, steps: int, sample_time: float, outputs: int, inputs: int,
+                 order: int, progress: bool = True):
+        from sensor_msgs.msg import JointState
+
+        from .nodes.common import LATCHED_QOS, LOOP_QOS
+        self.node = node
+        self.steps, self.dt = steps, sample_time
+        self.p, self.m, self.order = outputs, inputs, order
+        self.n = outputs * order
+        self.y = np.full((steps, outputs), np.nan)
+        self.r = np.full((steps, outputs), np.nan)
+        self.u = np.full((steps, inputs), np.nan)
+        self.theta: Dict[int, np.ndarray] = {}
+        self.gains: Dict[int, Dict[str, float]] = {}
+        self.truth: List = []  # (from_step, theta)
+        self.y_time = np.full(steps, np.nan)
+        self.u_time = np.full(steps, np.nan)
+        self.progress = progress
+        self._reported = 0
+        self.counts = dict.fromkeys(('y', 'r', 'u', 'parameters', 'gains'), 0)
+        for topic, callback in (('y', self._on_y), ('r', self._on_r), ('u', self._on_u),
+                                ('parameters', self._on_parameters), ('gains', self._on_gains)):
+            node.create_subscription(JointState, topic, callback, LOOP_QOS)
+        node.create_subscription(JointState, 'true_parameters', self._on_truth, LATCHED_QOS)
+
+    def _step(self, message) -> Optional[int]:
+        from .nodes.common import stamp_step
+        step = stamp_step(message.header.stamp, self.dt)
+        return step if step is not None and 0 <= step < self.steps else None
+
+    def _on_y(self, message) -> None:
+        step = self._step(message)
+        if step is not None:
+            self.counts['y'] += 1
+            self.y[step] = message.position
+            self.y_time[step] = time.perf_counter()
+
+    def _on_r(self, message) -> None:
+        step = self._step(message)
+        if step is not None:
+            self.counts['r'] += 1
+            self.r[step] = message.position
+
+    def _on_u(self, message) -> None:
+        step = self._step(message)
+        if step is not None:
+            self.counts['u'] += 1
+            self.u[step] = message.effort
+            self.u_time[step] = time.perf_counter()
+            done = step + 1
+            if self.progress and done * 10 // self.steps > self._reported:
+                self._reported = done * 10 // self.steps
+                closed = self.gains.get(step, {}).get('status/closed_loop', 0.0)
+                print(f'  step {done:>6}/{self.steps}  ({100 * done // self.steps:3d} %)  loop '
+                      f'{"closed" if closed else "open  "}  xi {self._xi(step):.2e}', flush=True)
+
+    def _on_parameters(self, message) -> None:
+        step = self._step(message)
+        if step is not None:
+            self.counts['parameters'] += 1
+            self.theta[step] = np.array(message.position)
+
+    def _on_gains(self, message) -> None:
+        from .nodes.common import named_values
+        step = self._step(message)
+        if step is not None:
+            self.counts['gains'] += 1
+            self.gains[step] = named_values(message)
+
+    def _on_truth(self, message) -> None:
+        from .nodes.common import stamp_step
+        self.truth.append((stamp_step(message.header.stamp, self.dt), np.array(message.position)))
+        self.truth.sort(key=lambda item: item[0])
+
+    def true_theta(self, step: int) -> Optional[np.ndarray]:
+        """The plant's true theta in force at ``step``."""
+        current = None
+        for start, theta in self.truth:
+            if start <= step:
+                current = theta
+        return current
+
+    def _xi(self, step: int) -> float:
+        from .core.armax import relative_parameter_error, theta_size
+        truth = self.true_theta(step)
+        if truth is None or step not in self.theta:
+            return float('nan')
+        size = theta_size(self.p, self.m, self.order)
+        return relative_parameter_error(truth, self.theta[step][:size])
+
+    @property
+    def complete(self) -> bool:
+        """Every step's ``u`` and gains have arrived."""
+        return self.counts['u'] >= self.steps and self.counts['gains'] >= self.steps
+
+    def record(self):
+        """A :class:`SimulationRecord` of the run, for :func:`summarize`."""
+        from .core.armax import ArmaxModel, theta_size
+        from .core.self_tuning import REJECTION_REASONS
+        from .core.simulation import SimulationRecord
+        from .nodes.common import matrix_names
+        size = theta_size(self.p, self.m, self.order)
+        xi = np.array([self._xi(k) for k in range(self.steps)])
+        k_names = matrix_names('K_FB', self.m, self.n)
+        closed = np.array([bool(self.gains.get(k, {}).get('status/closed_loop', 0.0))
+                           for k in range(self.steps)])
+        pole_steps, poles = [], []
+        for k in list(range(0, self.steps, 10)) + [self.steps - 1]:
+            gains = self.gains.get(k, {})
+            truth = self.true_theta(k)
+            pole_steps.append(k)
+            if not gains.get('status/closed_loop') or truth is None:
+                poles.append(np.full(self.n, np.nan + 0j))
+                continue
+            K = np.array([gains[name] for name in k_names]).reshape(self.m, self.n)
+            form = ArmaxModel.from_theta(truth, self.p, self.m, self.order).innovations_form()
+            poles.append(np.linalg.eigvals(form.A_o - form.B_o @ K))
+        last = self.gains.get(self.steps - 1, {})
+        closed_steps = np.flatnonzero(closed)
+        record = SimulationRecord(
+            plant='two_link_robot', dt=self.dt, desired_poles=np.array([]), y=self.y, u=self.u,
+            r=self.r, xi=xi, closed=closed, pole_steps=np.array(pole_steps),
+            achieved_poles=np.array(poles), gain_updates=int(last.get('status/gain_updates', 0)),
+            rejected_designs={reason: int(last.get(f'rejected/{reason}', 0))
+                              for reason in REJECTION_REASONS},
+            closed_at=int(closed_steps[0]) if closed_steps.size else None)
+        if last.get('status/closed_loop') and self.true_theta(self.steps - 1) is not None:
+            plant = ArmaxModel.from_theta(self.true_theta(self.steps - 1), self.p, self.m,
+                                          self.order).innovations_form()
+            model = ArmaxModel.from_theta(self.theta[self.steps - 1][:size], self.p, self.m,
+                                          self.order).innovations_form()
+            K = np.array([last[name] for name in k_names]).reshape(self.m, self.n)
+            loop = np.block([[plant.A_o, -plant.B_o @ K],
+                             [model.L_o @ plant.C_o,
+                              model.A_o - model.B_o @ K - model.L_o @ model.C_o]])
+            record.final = {'loop_spectral_radius': float(np.abs(np.linalg.eigvals(loop)).max()),
+                            'gain_norm': float(np.linalg.norm(K))}
+        return record
+
+    def timing(self) -> Dict[str, float]:
+        """Loop rate and per-step latency (``y(k)`` to ``u(k)`` at the monitor)."""
+        latency = (self.u_time - self.y_time) * 1e3
+        latency = latency[np.isfinite(latency)]
+        span = np.nanmax(self.u_time) - np.nanmin(self.y_time)
+        return {'loop_rate_hz': float(self.steps / span) if span > 0 else float('nan'),
+                'latency_ms_p50': float(np.percentile(latency, 50)) if latency.size else None,
+                'latency_ms_p99': float(np.percentile(latency, 99)) if latency.size else None}
+
+
+def run_demo(steps: int, out: str, params_file: Optional[str] = None,
+             namespace: str = '/blockroots', seed: Optional[int] = None,
+             timeout: float = 3600.0, progress: bool = True,
+             stall_timeout: float = 15.0) -> Dict:
+    """Run the 4-process demo; write and return the summary."""
+    import rclpy
+
+    from .config import config_path, desired_roots, load_parameters
+    from .core.simulation import summarize
+    from .plots import report_figure
+
+    params_file = params_file or config_path('two_link_robot')
+    parameters = load_parameters(params_file)
+    extra = {}
+    if seed is not None:
+        parameters['seed'] = seed
+        extra = {name: ['-p', f'seed:={seed}'] for name in NODE_EXECUTABLES}
+    os.makedirs(out, exist_ok=True)
+    rclpy.init()
+    node = rclpy.create_node('demo_monitor', namespace=namespace)
+    monitor = LoopMonitor(node, steps, 0.05, 2, 2, int(parameters['order']), progress)
+    processes = start_nodes(params_file, namespace, steps, extra, log_dir=out)
+    print(f'started {", ".join(NODE_EXECUTABLES)} as separate processes in {namespace} '
+          f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}); {steps} lockstep steps',
+          flush=True)
+    deadline = time.monotonic() + timeout
+    last_count, last_progress = -1, time.monotonic()
+    try:
+        while not monitor.complete and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            if any(process.poll() is not None for process in processes):
+                raise RuntimeError('a node exited early; see the logs in ' + out)
+            if monitor.counts['u'] != last_count:
+                last_count, last_progress = monitor.counts['u'], time.monotonic()
+            elif time.monotonic() - last_progress > stall_timeout:
+                raise RuntimeError(f'the loop stalled at {last_count} of {steps} steps; '
+                                   f'message counts {monitor.counts}; logs in {out}')
+        for _ in range(5):
+            rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        codes = stop_processes(processes)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if not monitor.complete:
+        raise RuntimeError(f'the loop did not finish {steps} steps in {timeout:g} s')
+    record = monitor.record()
+    record.desired_poles = desired_roots(parameters, 2, int(parameters['order'])).eigenvalues
+    summary = summarize(record, {'seed': int(parameters['seed']), 'processes': 4,
+                                 'exit_codes': codes, 'message_counts': monitor.counts,
+                                 **monitor.timing()})
+    with open(os.path.join(out, 'summary.json'), 'w', encoding='utf-8') as stream:
+        json.dump(summary, stream, indent=2)
+    np.savez_compressed(os.path.join(out, 'signals.npz'), y=record.y, u=record.u, r=record.r,
+                        xi=record.xi)
+    report_figure(np.arange(steps) * record.dt, record.y, record.r, record.u, record.xi,
+                  record.pole_steps * record.dt, record.achieved_poles, record.desired_poles,
+                  os.path.join(out, 'report.png'),
+                  title='two_link_robot: 4 ROS 2 processes in lockstep',
+                  closed_at=None if record.closed_at is None else record.closed_at * record.dt)
+    return summary
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Command-line entry point of ``make demo``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--steps', type=int, default=3000)
+    parser.add_argument('--out', default='runs/latest')
+    parser.add_argument('--params-file', default=None)
+    parser.add_argument('--seed', type=int, default=None)
+    options = parser.parse_args(args)
+    if os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':
+        print('note: ROS_AUTOMATIC_DISCOVERY_RANGE is not LOCALHOST; discovery may leave this '
+              'machine', file=sys.stderr)
+    try:
+        summary = run_demo(options.steps, options.out, options.params_file, seed=options.seed)
+    except (RuntimeError, FileNotFoundError) as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 1
+    keys = ('xi_1000', 'xi_final', 'tracking_rms', 'steady_state_error', 'stable',
+            'gain_updates', 'closed_at', 'loop_rate_hz', 'latency_ms_p50', 'latency_ms_p99')
+    for key in keys:
+        print(f'{key:>20}: {summary.get(key)}')
+    print(f'wrote {options.out}/summary.json and {options.out}/report.png')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,120 @@
+"""``block_observer``: the adaptive block observer (eq. 39-40).
+
+Takes ``y(k)`` and ``parameters(k)``, publishes ``state`` = ``x_bar(k)`` (names
+``x1 .. xn``) and ``observer_gain`` = ``L_o = D_hat - A_hat`` (names
+``L_o[i,j]``), then takes ``u(k)`` to predict ``x_bar(k+1)``.
+"""
+
+from typing import Dict
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from ..core.armax import ArmaxModel, theta_size
+from ..core.self_tuning import AdaptiveBlockObserver
+from .common import LOOP_QOS, matrix_names, named_values, stamp_step, valid_message
+from .common import vector_message
+from .ml_identifier import declare_shape, parameter_names
+
+__all__ = ['BlockObserverNode', 'model_from_message', 'main']
+
+
+def model_from_message(message: JointState, outputs: int, inputs: int, order: int):
+    """``(ArmaxModel, ready, xi_estimate)`` from a ``parameters`` message, or ``None``."""
+    names = parameter_names(outputs, inputs, order)
+    if list(message.name) != names or not valid_message(message.position, len(names)):
+        values = named_values(message)
+        if not all(name in values for name in names):
+            return None
+        ordered = [values[name] for name in names]
+    else:
+        ordered = list(message.position)
+    size = theta_size(outputs, inputs, order)
+    theta = np.array(ordered[:size])
+    if not np.all(np.isfinite(theta)):
+        return None
+    model = ArmaxModel.from_theta(theta, outputs, inputs, order)
+    status = ordered[size + outputs * outputs:]
+    return model, bool(status[0]), float(status[1])
+
+
+class BlockObserverNode(Node):
+    """Wraps :class:`AdaptiveBlockObserver`, sample by sample in order."""
+
+    def __init__(self, **kwargs):
+        super().__init__('block_observer', **kwargs)
+        self.p, self.m, self.order, self.dt = declare_shape(self)
+        self.observer = AdaptiveBlockObserver(self.p, self.order)
+        self.n = self.observer.n
+        self.state_names = [f'x{i + 1}' for i in range(self.n)]
+        self.gain_names = matrix_names('L_o', self.n, self.p)
+        self.outputs: Dict[int, np.ndarray] = {}
+        self.models: Dict[int, ArmaxModel] = {}
+        self.inputs: Dict[int, np.ndarray] = {}
+        self.next_correct = 0
+        self.predicted_to = 0  # x_bar is the prediction for this step
+        self.dropped = 0
+        self.state_publisher = self.create_publisher(JointState, 'state', LOOP_QOS)
+        self.gain_publisher = self.create_publisher(JointState, 'observer_gain', LOOP_QOS)
+        self.create_subscription(JointState, 'y', self.on_output, LOOP_QOS)
+        self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
+        self.create_subscription(JointState, 'parameters', self.on_parameters, LOOP_QOS)
+
+    def _drop(self, what: str) -> None:
+        self.dropped += 1
+        self.get_logger().warning(f'dropped a malformed {what} ({self.dropped} so far)',
+                                  throttle_duration_sec=5.0)
+
+    def on_output(self, message: JointState) -> None:
+        """``y(k)``."""
+        step = stamp_step(message.header.stamp, self.dt)
+        if step is None or not valid_message(message.position, self.p):
+            return self._drop('y')
+        self.outputs[step] = np.array(message.position, dtype=float)
+        self._process()
+
+    def on_parameters(self, message: JointState) -> None:
+        """``parameters(k)``."""
+        step = stamp_step(message.header.stamp, self.dt)
+        parsed = None if step is None else model_from_message(message, self.p, self.m,
+                                                              self.order)
+        if parsed is None:
+            return self._drop('parameters')
+        self.models[step] = parsed[0]
+        self._process()
+
+    def on_input(self, message: JointState) -> None:
+        """``u(k)``."""
+        step = stamp_step(message.header.stamp, self.dt)
+        if step is None or not valid_message(message.effort, self.m):
+            return self._drop('u')
+        self.inputs[step] = np.array(message.effort, dtype=float)
+        self._process()
+
+    def _process(self) -> None:
+        while True:
+            step = self.next_correct
+            if self.predicted_to < step:
+                if (step - 1) not in self.inputs:
+                    return
+                self.observer.predict(self.inputs.pop(step - 1))  # x_bar(step), eq. 40
+                self.predicted_to = step
+            if step not in self.outputs or step not in self.models:
+                return
+            model = self.models.pop(step)
+            x = self.observer.correct(self.outputs.pop(step), model)  # e_bar(step)
+            self.state_publisher.publish(vector_message(step, self.dt, self.state_names, x))
+            self.gain_publisher.publish(vector_message(
+                step, self.dt, self.gain_names, self.observer.form.L_o.ravel()))
+            self.next_correct = step + 1
+
+
+def main(args=None) -> int:
+    """Run the observer node."""
+    from .common import run
+    return run([BlockObserverNode], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,191 @@
+"""``block_root_controller``: block-root feedback and feedforward (eq. 43-48).
+
+Takes ``state(k)``, ``parameters(k)`` and ``r(k)``; publishes ``u(k)`` (efforts)
+and ``gains`` (``K_FB[i,j]``, ``K_FF[i,j]``, ``status/closed_loop``,
+``status/gain_updates`` and the rejected-design counts ``rejected/<reason>``).
+"""
+
+from typing import Dict, Tuple
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from ..config import DEFAULTS, ConfigError, desired_roots
+from ..core.armax import ArmaxModel
+from ..core.recursive_armax import RecursiveArmax
+from ..core.self_tuning import REJECTION_REASONS, BlockRootController, EstimatorStatus
+from .block_observer import model_from_message
+from .common import (
+    LOOP_QOS,
+    ParameterGuard,
+    declare,
+    finite_numbers,
+    matrix_names,
+    stamp_step,
+    valid_message,
+    vector_message,
+)
+from .ml_identifier import declare_shape
+
+__all__ = ['BlockRootControllerNode', 'main']
+
+DESIGN_PARAMETERS = ('desired_poles_real', 'desired_poles_imag', 'desired_solvents',
+                     'solvent_choice')
+
+
+class BlockRootControllerNode(Node):
+    """Wraps :class:`BlockRootController`, sample by sample in order."""
+
+    def __init__(self, **kwargs):
+        super().__init__('block_root_controller', **kwargs)
+        self.p, self.m, self.order, self.dt = declare_shape(self)
+        declare(self, 'desired_poles_real', DEFAULTS['desired_poles_real'],
+                'real parts of the n = l m desired closed-loop poles, inside the unit circle')
+        declare(self, 'desired_poles_imag', DEFAULTS['desired_poles_imag'],
+                'imaginary parts; complex poles need their conjugates')
+        declare(self, 'desired_solvents', DEFAULTS['desired_solvents'],
+                'l m m numbers (row-major solvents) instead of poles; [0.0] for none')
+        declare(self, 'solvent_choice', DEFAULTS['solvent_choice'],
+                "latent vectors for given poles: 'robust', 'gain', 'balanced' or 'unit'")
+        declare(self, 'dither', DEFAULTS['dither'], 'closed-loop PRBS amplitude', False, 0.0,
+                1e6)
+        declare(self, 'excitation', DEFAULTS['excitation'], 'open-loop PRBS amplitude', False,
+                0.0, 1e6)
+        declare(self, 'u_min', DEFAULTS['u_min'], 'lower input limits', read_only=True)
+        declare(self, 'u_max', DEFAULTS['u_max'], 'upper input limits', read_only=True)
+        declare(self, 'design_method', DEFAULTS['design_method'],
+                "'controllable' or 'paper' (eq. 45 literally; does not place the roots)")
+        declare(self, 'close_loop_xi', DEFAULTS['close_loop_xi'],
+                'close the loop once the estimator reports xi_hat below this', False, 0.0, 10.0)
+        declare(self, 'seed', DEFAULTS['seed'], 'PRBS seed', True, 0, 2 ** 31)
+        declare(self, 'warmup', -1, 'the identifier warm-up (start-up rule minimum); -1 auto',
+                True, -1, 10 ** 7)
+        values = {name: self.get_parameter(name).value for name in DESIGN_PARAMETERS}
+        try:
+            desired = desired_roots(values, self.m, self.order)
+        except ConfigError as error:
+            raise ValueError(str(error)) from error
+        warmup = self.get_parameter('warmup').value
+        minimum = RecursiveArmax(self.p, self.m, self.order,
+                                 warmup=None if warmup < 0 else warmup).warmup
+        choice = self.get_parameter('solvent_choice').value
+        self.controller = BlockRootController(
+            self.p, self.m, self.order, desired, dither=self.get_parameter('dither').value,
+            excitation=self.get_parameter('excitation').value,
+            u_min=finite_numbers('u_min', self.get_parameter('u_min').value, self.m),
+            u_max=finite_numbers('u_max', self.get_parameter('u_max').value, self.m),
+            design_method=self.get_parameter('design_method').value,
+            close_loop_xi=self.get_parameter('close_loop_xi').value,
+            min_open_loop_steps=minimum, seed=self.get_parameter('seed').value,
+            solvent_objective='robust' if choice == 'unit' else choice)
+        self.gain_names = matrix_names('K_FB', self.m, self.order * self.p) + \
+            matrix_names('K_FF', self.m, self.p) + ['status/closed_loop', 'status/gain_updates'] \
+            + [f'rejected/{reason}' for reason in REJECTION_REASONS]
+        self.states: Dict[int, np.ndarray] = {}
+        self.models: Dict[int, Tuple[ArmaxModel, bool, float]] = {}
+        self.references: Dict[int, np.ndarray] = {}
+        self.next_step = 0
+        self.dropped = 0
+        self.u_publisher = self.create_publisher(JointState, 'u', LOOP_QOS)
+        self.gain_publisher = self.create_publisher(JointState, 'gains', LOOP_QOS)
+        self.create_subscription(JointState, 'state', self.on_state, LOOP_QOS)
+        self.create_subscription(JointState, 'parameters', self.on_parameters, LOOP_QOS)
+        self.create_subscription(JointState, 'r', self.on_reference, LOOP_QOS)
+        self.input_names = [f'u{i + 1}' for i in range(self.m)]
+
+        def check_design(values):
+            desired_roots(values, self.m, self.order)  # raises ConfigError, a ValueError
+            if values['solvent_choice'] not in ('robust', 'gain', 'balanced', 'unit'):
+                raise ValueError(f"solvent_choice must be 'robust', 'gain', 'balanced' or "
+                                 f"'unit', got {values['solvent_choice']!r}")
+
+        def check_method(values):
+            if values['design_method'] not in ('controllable', 'paper'):
+                raise ValueError(f"design_method must be 'controllable' or 'paper', got "
+                                 f"{values['design_method']!r}")
+
+        checks = {name: check_design for name in DESIGN_PARAMETERS}
+        checks.update(design_method=check_method, dither=lambda v: None,
+                      excitation=lambda v: None, close_loop_xi=lambda v: None)
+        ParameterGuard(self, checks, self._apply)
+
+    def _apply(self, changed, proposed) -> None:
+        if any(name in changed for name in DESIGN_PARAMETERS):
+            choice = proposed['solvent_choice']
+            self.controller.solvent_objective = 'robust' if choice == 'unit' else choice
+            self.controller.desired = desired_roots(proposed, self.m, self.order)
+            if self.controller.closed_loop and self.controller.desired.solvents is None and \
+                    self.controller.design is not None:
+                self.controller.choose_solvents(self.controller.design.model)
+        if 'design_method' in changed:
+            self.controller.design_method = changed['design_method']
+        if 'dither' in changed:
+            self.controller.dither = changed['dither']
+        if 'excitation' in changed:
+            self.controller.excitation = changed['excitation']
+        if 'close_loop_xi' in changed:
+            self.controller.close_loop_xi = changed['close_loop_xi']
+
+    def _drop(self, what: str) -> None:
+        self.dropped += 1
+        self.get_logger().warning(f'dropped a malformed {what} ({self.dropped} so far)',
+                                  throttle_duration_sec=5.0)
+
+    def on_state(self, message: JointState) -> None:
+        """``x_bar(k)``."""
+        step = stamp_step(message.header.stamp, self.dt)
+        if step is None or not valid_message(message.position, self.order * self.p):
+            return self._drop('state')
+        self.states[step] = np.array(message.position, dtype=float)
+        self._process()
+
+    def on_parameters(self, message: JointState) -> None:
+        """``parameters(k)``."""
+        step = stamp_step(message.header.stamp, self.dt)
+        parsed = None if step is None else model_from_message(message, self.p, self.m,
+                                                              self.order)
+        if parsed is None:
+            return self._drop('parameters')
+        self.models[step] = parsed
+        self._process()
+
+    def on_reference(self, message: JointState) -> None:
+        """``r(k)``."""
+        step = stamp_step(message.header.stamp, self.dt)
+        if step is None or not valid_message(message.position, self.p):
+            return self._drop('r')
+        self.references[step] = np.array(message.position, dtype=float)
+        self._process()
+
+    def _process(self) -> None:
+        while True:
+            step = self.next_step
+            if not (step in self.states and step in self.models and step in self.references):
+                return
+            model, ready, xi_estimate = self.models.pop(step)
+            u = self.controller.control(self.states.pop(step), model,
+                                        self.references.pop(step),
+                                        EstimatorStatus(ready, xi_estimate))  # eq. 43
+            self.u_publisher.publish(vector_message(step, self.dt, self.input_names, u,
+                                                    field='effort'))
+            design = self.controller.design
+            counters = self.controller.counters
+            K = design.K.ravel() if design is not None else np.full(self.m * self.order * self.p,
+                                                                    np.nan)
+            F = design.F.ravel() if design is not None else np.full(self.m * self.p, np.nan)
+            values = np.concatenate([K, F, [float(self.controller.closed_loop),
+                                            counters.gain_updates],
+                                     [counters.rejected[r] for r in REJECTION_REASONS]])
+            self.gain_publisher.publish(vector_message(step, self.dt, self.gain_names, values))
+            self.next_step = step + 1
+
+
+def main(args=None) -> int:
+    """Run the controller node."""
+    from .common import run
+    return run([BlockRootControllerNode], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

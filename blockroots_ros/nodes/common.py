@@ -1,0 +1,195 @@
+"""Shared pieces of the nodes: QoS, time stamps, named vectors, parameters, main().
+
+Messages: every vector travels as a ``sensor_msgs/JointState`` -- stamped, with
+one name per value -- so that ``u``, ``y``, ``r``, the state, the parameters and
+the gains of one sample carry the same stamp. The stamp of sample ``k`` is
+exactly ``k * T`` (integer nanoseconds), so the step is recovered exactly.
+"""
+
+import math
+import signal
+import sys
+from typing import Callable, Dict, Iterable, List, Optional, Sequence
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+__all__ = [
+    'LOOP_QOS', 'LATCHED_QOS', 'step_stamp', 'stamp_step', 'vector_message', 'named_values',
+    'theta_names', 'matrix_names', 'declare', 'ParameterGuard', 'run', 'run_nodes',
+]
+
+#: The loop topics: reliable, deep enough that lockstep never drops a sample, and
+#: transient-local so that a subscriber matched late still gets the samples it missed.
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Slow-changing facts (the true plant parameters): late joiners get the last one.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def nanoseconds(sample_time: float) -> int:
+    """The sample time in integer nanoseconds."""
+    return int(round(sample_time * 1e9))
+
+
+def step_stamp(step: int, sample_time: float) -> Time:
+    """The stamp of sample ``step``: exactly ``step * T``."""
+    total = step * nanoseconds(sample_time)
+    return Time(sec=total // 1_000_000_000, nanosec=total % 1_000_000_000)
+
+
+def stamp_step(stamp: Time, sample_time: float) -> Optional[int]:
+    """The sample index of a stamp, or ``None`` if the stamp is not a multiple of ``T``."""
+    total = stamp.sec * 1_000_000_000 + stamp.nanosec
+    period = nanoseconds(sample_time)
+    step, remainder = divmod(total, period)
+    return int(step) if remainder == 0 else None
+
+
+def vector_message(step: int, sample_time: float, names: Sequence[str],
+                   values: Iterable[float], field: str = 'position') -> JointState:
+    """A JointState holding ``values`` under ``names`` in ``field``."""
+    message = JointState()
+    message.header.stamp = step_stamp(step, sample_time)
+    message.name = list(names)
+    setattr(message, field, [float(value) for value in values])
+    return message
+
+
+def named_values(message: JointState, field: str = 'position') -> Dict[str, float]:
+    """``{name: value}`` of a JointState field; empty if the lengths disagree."""
+    values = list(getattr(message, field))
+    if len(values) != len(message.name):
+        return {}
+    return dict(zip(message.name, values))
+
+
+def matrix_names(symbol: str, rows: int, columns: int) -> List[str]:
+    """``symbol[i,j]`` with 1-based indices, row-major."""
+    return [f'{symbol}[{i + 1},{j + 1}]' for i in range(rows) for j in range(columns)]
+
+
+def theta_names(outputs: int, inputs: int, order: int) -> List[str]:
+    """Names of theta in eq. 42's order: ``A1[1,1] .. Al[p,p], B1[1,1] .., D1[1,1] ..``."""
+    names: List[str] = []
+    for symbol, width in (('A', outputs), ('B', inputs), ('D', outputs)):
+        for lag in range(1, order + 1):
+            names += matrix_names(f'{symbol}{lag}', outputs, width)
+    return names
+
+
+def declare(node: Node, name: str, default, description: str, read_only: bool = False,
+            low: Optional[float] = None, high: Optional[float] = None, step: float = 0.0):
+    """Declare a parameter with a descriptor (description, range, read-only)."""
+    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None and high is not None:
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high),
+                                                     step=int(step))]
+        elif isinstance(default, float):
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(low), to_value=float(high), step=float(step))]
+    return node.declare_parameter(name, default, descriptor)
+
+
+class ParameterGuard:
+    """Validates a proposed parameter set as a whole; nothing changes if it is refused.
+
+    ``checks`` maps a parameter name to a function that takes the complete
+    proposed values (current ones updated by the request) and raises
+    ``ValueError`` naming the problem; ``apply`` then applies an accepted set.
+    """
+
+    def __init__(self, node: Node, checks: Dict[str, Callable[[Dict], None]],
+                 apply: Callable[[Dict], None]):
+        self.node = node
+        self.checks = checks
+        self.apply = apply
+        node.add_on_set_parameters_callback(self._callback)
+
+    def _callback(self, parameters) -> SetParametersResult:
+        proposed = {name: self.node.get_parameter(name).value
+                    for name in self.checks if self.node.has_parameter(name)}
+        changed = {}
+        for parameter in parameters:
+            proposed[parameter.name] = parameter.value
+            changed[parameter.name] = parameter.value
+        try:
+            for name in changed:
+                if name in self.checks:
+                    self.checks[name](proposed)
+            self.apply(changed, proposed)
+        except (ValueError, TypeError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+
+def finite_numbers(name: str, value, count: Optional[int] = None) -> np.ndarray:
+    """``value`` as a finite float vector (of ``count`` entries), else ``ValueError``."""
+    try:
+        array = np.array(list(value), dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f'{name} must be a list of numbers') from error
+    if count is not None and array.size != count:
+        raise ValueError(f'{name} must hold {count} numbers, got {array.size}')
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f'{name} holds NaN or Inf')
+    return array
+
+
+def valid_message(values: Sequence[float], count: int) -> bool:
+    """Whether a received vector has the right length and only finite values."""
+    return len(values) == count and all(math.isfinite(value) for value in values)
+
+
+def run_nodes(nodes: Sequence[Node]) -> None:
+    """Spin nodes on one executor until shutdown; shut down in the safe order."""
+    executor = rclpy.executors.SingleThreadedExecutor()
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.try_shutdown()
+
+
+def run(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = None) -> int:
+    """``main()`` of the ros2/examples skeleton for one or several nodes in one process."""
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    signal.signal(signal.SIGINT, lambda *_: rclpy.try_shutdown())
+    nodes = []
+    try:
+        nodes = [factory() for factory in factories]
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    except ValueError as error:
+        print(f'error: {error}', file=sys.stderr)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        return 2
+    run_nodes(nodes)
+    return 0

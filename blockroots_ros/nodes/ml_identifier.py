@@ -1,0 +1,140 @@
+"""``ml_identifier``: recursive ML (or RELS) ARMAX estimation from ``y`` and ``u``.
+
+Publishes ``parameters`` for every sample: theta in eq. 42's order (names
+``A1[1,1]`` ..), the innovation covariance (``noise_cov[i,j]``) and the
+estimator's status (``status/ready``, ``status/xi_estimate``,
+``status/skipped_samples``).
+"""
+
+from typing import Dict
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from ..config import DEFAULTS
+from ..core.recursive_armax import RecursiveArmax
+from ..core.self_tuning import EstimatorStatus
+from .common import (
+    LOOP_QOS,
+    ParameterGuard,
+    declare,
+    matrix_names,
+    stamp_step,
+    theta_names,
+    valid_message,
+    vector_message,
+)
+
+__all__ = ['MlIdentifierNode', 'parameter_names', 'main']
+
+STATUS_NAMES = ['status/ready', 'status/xi_estimate', 'status/skipped_samples']
+
+
+def parameter_names(outputs: int, inputs: int, order: int):
+    """Names of the ``parameters`` message entries."""
+    return theta_names(outputs, inputs, order) + matrix_names('noise_cov', outputs, outputs) + \
+        STATUS_NAMES
+
+
+def declare_shape(node: Node) -> tuple:
+    """Declare and read ``outputs``, ``inputs``, ``order`` and ``sample_time``."""
+    declare(node, 'outputs', 2, 'p, the number of outputs', True, 1, 64)
+    declare(node, 'inputs', 2, 'm, the number of inputs', True, 1, 64)
+    declare(node, 'order', DEFAULTS['order'], 'l, the order of the ARMAX model', True, 1, 64)
+    declare(node, 'sample_time', DEFAULTS['sample_time'], 'sample time T, s', True, 1e-4, 10.0)
+    return tuple(node.get_parameter(name).value for name in (
+        'outputs', 'inputs', 'order', 'sample_time'))
+
+
+class MlIdentifierNode(Node):
+    """Wraps :class:`RecursiveArmax`: ``update(y(k), u(k-1))`` for each sample in order."""
+
+    def __init__(self, **kwargs):
+        super().__init__('ml_identifier', **kwargs)
+        self.p, self.m, self.order, self.dt = declare_shape(self)
+        declare(self, 'identifier_method', DEFAULTS['identifier_method'], "'rml' or 'rels'")
+        declare(self, 'forgetting', DEFAULTS['forgetting'], 'forgetting factor lambda', False,
+                0.5, 1.0)
+        declare(self, 'warmup', -1, 'batch warm-start length; -1 automatic, 0 none', True, -1,
+                10 ** 7)
+        warmup = self.get_parameter('warmup').value
+        self.estimator = RecursiveArmax(
+            self.p, self.m, self.order, method=self.get_parameter('identifier_method').value,
+            forgetting=self.get_parameter('forgetting').value,
+            warmup=None if warmup < 0 else warmup, dt=self.dt)
+        self.names = parameter_names(self.p, self.m, self.order)
+        self.next_step = 0
+        self.pending: Dict[int, np.ndarray] = {}
+        self.inputs: Dict[int, np.ndarray] = {}
+        self.dropped = 0
+        self.publisher = self.create_publisher(JointState, 'parameters', LOOP_QOS)
+        self.create_subscription(JointState, 'y', self.on_output, LOOP_QOS)
+        self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
+
+        def check_method(values):
+            if values['identifier_method'] not in ('rml', 'rels'):
+                raise ValueError(f"identifier_method must be 'rml' or 'rels', got "
+                                 f"{values['identifier_method']!r}")
+
+        def apply(changed, _):
+            if 'identifier_method' in changed:
+                self.estimator.method = changed['identifier_method']
+            if 'forgetting' in changed:
+                self.estimator.forgetting = changed['forgetting']
+
+        ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None},
+                       apply)
+
+    def _drop(self, what: str) -> None:
+        self.dropped += 1
+        self.get_logger().warning(f'dropped a malformed {what} ({self.dropped} so far)',
+                                  throttle_duration_sec=5.0)
+
+    def on_output(self, message: JointState) -> None:
+        """``y(k)``: queue it until ``u(k-1)`` is known."""
+        step = stamp_step(message.header.stamp, self.dt)
+        if step is None or not valid_message(message.position, self.p):
+            return self._drop('y')
+        if step >= self.next_step:
+            self.pending[step] = np.array(message.position, dtype=float)
+            self._process()
+
+    def on_input(self, message: JointState) -> None:
+        """``u(k)``: keep it for the update with ``y(k+1)``."""
+        step = stamp_step(message.header.stamp, self.dt)
+        if step is None or not valid_message(message.effort, self.m):
+            return self._drop('u')
+        self.inputs[step] = np.array(message.effort, dtype=float)
+        self._process()
+
+    def _process(self) -> None:
+        while self.pending:
+            step = min(self.pending)
+            if step > self.next_step and len(self.pending) < 2:
+                return  # a gap: wait for one more sample before skipping ahead
+            have_input = step == 0 or (step - 1) in self.inputs
+            if not have_input and len(self.pending) < 2:
+                return
+            previous = self.inputs.get(step - 1)
+            if previous is None:
+                previous = self.inputs[max(self.inputs)] if self.inputs else np.zeros(self.m)
+            y = self.pending.pop(step)
+            model = self.estimator.update(y, previous)  # y(k), u(k-1)
+            status = EstimatorStatus.of(self.estimator)
+            values = np.concatenate([model.theta, model.noise_cov.ravel(), [
+                float(status.ready), status.xi_estimate, self.estimator.skipped_samples]])
+            self.publisher.publish(vector_message(step, self.dt, self.names, values))
+            self.next_step = step + 1
+            for old in [key for key in self.inputs if key < step - 1]:
+                del self.inputs[old]
+
+
+def main(args=None) -> int:
+    """Run the identifier node."""
+    from .common import run
+    return run([MlIdentifierNode], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,225 @@
+"""``plant_simulator``: runs a core plant, publishes ``y`` and ``r``, takes ``u``.
+
+Lockstep (``mode: lockstep``): publishes ``/clock`` = ``k T``, ``y(k)`` and ``r(k)``,
+then waits for ``u(k)`` (matched by stamp) before stepping; after
+``lockstep_timeout`` seconds it holds the last input, steps anyway and counts a
+timeout. Real time (``mode: realtime``): steps on a wall-clock timer of period
+``T``, applying the latest ``u``.
+"""
+
+import time
+from typing import Optional
+
+import numpy as np
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from ..config import DEFAULTS, ConfigError, build_plant, build_reference
+from ..core.plants import PLANT_NAMES
+from .common import (
+    LATCHED_QOS,
+    LOOP_QOS,
+    ParameterGuard,
+    declare,
+    finite_numbers,
+    stamp_step,
+    step_stamp,
+    theta_names,
+    valid_message,
+    vector_message,
+)
+from rclpy.node import Node
+
+__all__ = ['PlantSimulatorNode', 'main']
+
+
+class PlantSimulatorNode(Node):
+    """The plant: a core :class:`StateSpacePlant` behind ``y``, ``r`` and ``u``."""
+
+    def __init__(self, **kwargs):
+        super().__init__('plant_simulator', **kwargs)
+        declare(self, 'plant', DEFAULTS['plant'],
+                f'{", ".join(PLANT_NAMES)} or a plant YAML file', read_only=True)
+        declare(self, 'seed', DEFAULTS['seed'], 'noise and uncertainty seed', True, 0, 2 ** 31)
+        declare(self, 'snr_db', DEFAULTS['snr_db'],
+                'noise SNR per output against unit white inputs, dB', False, -20.0, 120.0)
+        declare(self, 'uncertainty', DEFAULTS['uncertainty'],
+                'robot model uncertainty |dH|/|H|', True, 0.0, 0.49)
+        declare(self, 'sample_time', DEFAULTS['sample_time'], 'sample time T of the jet, s',
+                True, 1e-4, 10.0)
+        declare(self, 'schedule', DEFAULTS['schedule'],
+                "plant switches such as 'unstable@1500'", read_only=True)
+        declare(self, 'mode', 'lockstep', "'lockstep' (simulated time) or 'realtime'", True)
+        declare(self, 'steps', 0, 'stop after this many samples; 0 runs forever', True, 0,
+                10 ** 9)
+        declare(self, 'lockstep_timeout', 1.0, 'seconds to wait for u(k) in lockstep', False,
+                0.001, 60.0)
+        declare(self, 'wait_for_subscribers', 2,
+                'lockstep starts once y has this many subscribers', True, 0, 100)
+        declare(self, 'reference_amplitude', DEFAULTS['reference_amplitude'],
+                'square-wave reference amplitude per output')
+        declare(self, 'reference_period', DEFAULTS['reference_period'],
+                'square-wave period, samples', False, 2, 10 ** 7)
+        declare(self, 'reference_start', DEFAULTS['reference_start'],
+                'references are zero before this sample', True, 0, 10 ** 9)
+        declare(self, 'publish_reference', True, 'publish r (false: another node does)', True)
+        values = {name: self.get_parameter(name).value for name in (
+            'plant', 'seed', 'snr_db', 'uncertainty', 'sample_time', 'schedule',
+            'reference_amplitude', 'reference_period', 'reference_start')}
+        try:
+            self.plant = build_plant(values)
+        except ConfigError as error:
+            raise ValueError(str(error)) from error
+        self.mode = self.get_parameter('mode').value
+        if self.mode not in ('lockstep', 'realtime'):
+            raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
+        self.dt = self.plant.dt
+        self.total_steps = self.get_parameter('steps').value
+        self.timeout = self.get_parameter('lockstep_timeout').value
+        self.snr_db = self.get_parameter('snr_db').value
+        self._reference_parameters = dict(values)
+        self._reference = None
+        self.timeouts = 0
+        self.stale_inputs = 0
+        self.dropped_inputs = 0
+        self.missed_deadlines = 0
+        self.k = 0
+        self.u = np.zeros(self.plant.m)
+        self.done = False
+        self._waiting_since: Optional[float] = None
+        self._started = False
+        self.y_publisher = self.create_publisher(JointState, 'y', LOOP_QOS)
+        self.r_publisher = self.create_publisher(JointState, 'r', LOOP_QOS) if \
+            self.get_parameter('publish_reference').value else None
+        self.truth_publisher = self.create_publisher(JointState, 'true_parameters', LATCHED_QOS)
+        self.clock_publisher = self.create_publisher(Clock, '/clock', 10) \
+            if self.mode == 'lockstep' else None
+        self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
+        self._regime = None
+        ParameterGuard(self, {
+            'snr_db': lambda v: None,
+            'reference_amplitude': lambda v: finite_numbers('reference_amplitude',
+                                                            v['reference_amplitude'],
+                                                            self.plant.p),
+            'reference_period': lambda v: None,
+        }, self._apply_parameters)
+        if self.mode == 'lockstep':
+            self.create_timer(0.01, self._lockstep_tick)
+        else:
+            self._next_deadline = time.monotonic() + self.dt
+            self.create_timer(self.dt, self._realtime_tick)
+        self.get_logger().info(
+            f'{self.plant.name}: n={self.plant.n} m={self.plant.m} p={self.plant.p} '
+            f'T={self.dt:g}s, {self.mode}, {self.total_steps or "unlimited"} steps')
+
+    # ---------------------------------------------------------------- parameters
+    def _apply_parameters(self, changed, proposed) -> None:
+        if 'snr_db' in changed:
+            factor = 10.0 ** (-(changed['snr_db'] - self.snr_db) / 20.0)
+            self.plant.set_noise_scale(factor)
+            self.snr_db = changed['snr_db']
+        if 'reference_amplitude' in changed or 'reference_period' in changed:
+            self._reference_parameters.update(
+                reference_amplitude=list(proposed['reference_amplitude']),
+                reference_period=proposed['reference_period'])
+            self._reference = None
+
+    def reference(self, step: int) -> np.ndarray:
+        """``r(step)`` of the square-wave references."""
+        if self._reference is None or step >= self._reference.shape[0]:
+            self._reference = build_reference(self._reference_parameters,
+                                              max(step + 1, 2 * step, 1000), self.plant.p)
+        return self._reference[step]
+
+    # ---------------------------------------------------------------- publishing
+    def _publish_sample(self) -> None:
+        if self.total_steps and self.k >= self.total_steps:
+            if not self.done:
+                self.done = True
+                self.get_logger().info(
+                    f'done: {self.k} samples, {self.timeouts} timeouts, '
+                    f'{self.missed_deadlines} missed deadlines')
+            return
+        regime = self.plant.regime
+        if regime is not self._regime:
+            self._regime = regime
+            model = self.plant.innovations_model()
+            self.truth_publisher.publish(vector_message(
+                self.k, self.dt, theta_names(self.plant.p, self.plant.m, self.plant.order),
+                model.theta))
+        if self.clock_publisher is not None:
+            self.clock_publisher.publish(Clock(clock=step_stamp(self.k, self.dt)))
+        self.y_publisher.publish(vector_message(self.k, self.dt, self.plant.output_names,
+                                                self.plant.output()))
+        if self.r_publisher is not None:
+            self.r_publisher.publish(vector_message(self.k, self.dt, self.plant.output_names,
+                                                    self.reference(self.k)))
+        self._waiting_since = time.monotonic()
+
+    def _advance(self, u: np.ndarray) -> None:
+        self.u = u
+        self.plant.step(u)
+        self.k += 1
+        if self.total_steps and self.k % max(1, self.total_steps // 10) == 0:
+            self.get_logger().info(f'step {self.k}/{self.total_steps}')
+        self._publish_sample()
+
+    # ---------------------------------------------------------------- lockstep
+    def _lockstep_tick(self) -> None:
+        if self.done:
+            return
+        if not self._started:
+            if self.y_publisher.get_subscription_count() >= \
+                    self.get_parameter('wait_for_subscribers').value:
+                self._started = True
+                self._publish_sample()
+            return
+        if self._waiting_since is not None and \
+                time.monotonic() - self._waiting_since > self.timeout:
+            self.timeouts += 1
+            self.get_logger().warning(f'no u({self.k}) within {self.timeout:g} s; holding the '
+                                      f'last input ({self.timeouts} timeouts)',
+                                      throttle_duration_sec=5.0)
+            self._advance(self.u)
+
+    def on_input(self, message: JointState) -> None:
+        """``u(k)``: step the plant (lockstep) or hold it for the next tick (real time)."""
+        step = stamp_step(message.header.stamp, self.dt)
+        if not valid_message(message.effort, self.plant.m):
+            self.dropped_inputs += 1
+            self.get_logger().warning(f'dropped a malformed u ({self.dropped_inputs} so far): '
+                                      f'need {self.plant.m} finite efforts',
+                                      throttle_duration_sec=5.0)
+            return
+        u = np.array(message.effort, dtype=float)
+        if self.mode == 'realtime':
+            self.u = u
+            return
+        if self.done or step != self.k:
+            self.stale_inputs += 1
+            return
+        self._advance(u)
+
+    # ---------------------------------------------------------------- real time
+    def _realtime_tick(self) -> None:
+        if self.done:
+            return
+        now = time.monotonic()
+        if now - self._next_deadline > 0.5 * self.dt:
+            self.missed_deadlines += 1
+        self._next_deadline = max(self._next_deadline + self.dt, now)
+        if not self._started:
+            self._started = True
+            self._publish_sample()
+            return
+        self._advance(self.u)
+
+
+def main(args=None) -> int:
+    """Run the plant simulator node."""
+    from .common import run
+    return run([PlantSimulatorNode], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
