@@ -35,15 +35,19 @@ def executable(name: str) -> str:
 
 def start_nodes(params_file: str, namespace: str, steps: int,
                 extra: Optional[Dict[str, List[str]]] = None,
-                names=NODE_EXECUTABLES, log_dir: Optional[str] = None) -> List[subprocess.Popen]:
-    """Start the node executables as separate processes; return them."""
+                names=NODE_EXECUTABLES, log_dir: Optional[str] = None,
+                y_subscribers: int = 3) -> List[subprocess.Popen]:
+    """Start the node executables as separate processes; return them.
+
+    The plant starts stepping once ``y`` has ``y_subscribers`` subscribers (by
+    default the identifier, the observer and the demo's monitor).
+    """
     processes = []
     for name in names:
         arguments = [executable(name), '--ros-args', '--params-file', params_file,
                      '-r', f'__ns:={namespace}']
         if name == 'plant_simulator':
-            # y goes to the identifier, the observer and the monitor
-            arguments += ['-p', f'steps:={steps}', '-p', 'wait_for_subscribers:=3']
+            arguments += ['-p', f'steps:={steps}', '-p', f'wait_for_subscribers:={y_subscribers}']
         else:
             arguments += ['-p', 'use_sim_time:=true']
         arguments += (extra or {}).get(name, [])
@@ -55,12 +59,15 @@ def start_nodes(params_file: str, namespace: str, steps: int,
 
 
 def stop_processes(processes: List[subprocess.Popen], timeout: float = 5.0) -> List[int]:
-    """SIGINT every process, wait, kill what is left; return the exit codes."""
+    """SIGINT the processes one by one, in order; kill one that outlives ``timeout``.
+
+    One at a time, upstream first: a reliable writer whose readers vanish all at
+    once can wait for their acknowledgements when it is destroyed.
+    """
+    codes = []
     for process in processes:
         if process.poll() is None:
             process.send_signal(signal.SIGINT)
-    codes = []
-    for process in processes:
         try:
             codes.append(process.wait(timeout=timeout))
         except subprocess.TimeoutExpired:

@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 
 from ..core.armax import ArmaxModel, theta_size
 from ..core.self_tuning import AdaptiveBlockObserver
-from .common import LOOP_QOS, matrix_names, named_values, stamp_step, valid_message
+from .common import LOOP_QOS, DropCounter, matrix_names, named_values, stamp_step, valid_message
 from .common import vector_message
 from .ml_identifier import declare_shape, parameter_names
 
@@ -54,17 +54,12 @@ class BlockObserverNode(Node):
         self.inputs: Dict[int, np.ndarray] = {}
         self.next_correct = 0
         self.predicted_to = 0  # x_bar is the prediction for this step
-        self.dropped = 0
+        self._drop = DropCounter(self)
         self.state_publisher = self.create_publisher(JointState, 'state', LOOP_QOS)
         self.gain_publisher = self.create_publisher(JointState, 'observer_gain', LOOP_QOS)
         self.create_subscription(JointState, 'y', self.on_output, LOOP_QOS)
         self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
         self.create_subscription(JointState, 'parameters', self.on_parameters, LOOP_QOS)
-
-    def _drop(self, what: str) -> None:
-        self.dropped += 1
-        self.get_logger().warning(f'dropped a malformed {what} ({self.dropped} so far)',
-                                  throttle_duration_sec=5.0)
 
     def on_output(self, message: JointState) -> None:
         """``y(k)``."""

@@ -17,6 +17,7 @@ from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import REJECTION_REASONS, BlockRootController, EstimatorStatus
 from .block_observer import model_from_message
 from .common import (
+    DropCounter,
     LOOP_QOS,
     ParameterGuard,
     declare,
@@ -86,7 +87,7 @@ class BlockRootControllerNode(Node):
         self.models: Dict[int, Tuple[ArmaxModel, bool, float]] = {}
         self.references: Dict[int, np.ndarray] = {}
         self.next_step = 0
-        self.dropped = 0
+        self._drop = DropCounter(self)
         self.u_publisher = self.create_publisher(JointState, 'u', LOOP_QOS)
         self.gain_publisher = self.create_publisher(JointState, 'gains', LOOP_QOS)
         self.create_subscription(JointState, 'state', self.on_state, LOOP_QOS)
@@ -126,11 +127,6 @@ class BlockRootControllerNode(Node):
             self.controller.excitation = changed['excitation']
         if 'close_loop_xi' in changed:
             self.controller.close_loop_xi = changed['close_loop_xi']
-
-    def _drop(self, what: str) -> None:
-        self.dropped += 1
-        self.get_logger().warning(f'dropped a malformed {what} ({self.dropped} so far)',
-                                  throttle_duration_sec=5.0)
 
     def on_state(self, message: JointState) -> None:
         """``x_bar(k)``."""

@@ -9,10 +9,13 @@ exactly ``k * T`` (integer nanoseconds), so the step is recovered exactly.
 import math
 import signal
 import sys
+import threading
 from typing import Callable, Dict, Iterable, List, Optional, Sequence
 
 import numpy as np
 import rclpy
+import rclpy.executors
+import rclpy.signals
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -27,7 +30,8 @@ from sensor_msgs.msg import JointState
 
 __all__ = [
     'LOOP_QOS', 'LATCHED_QOS', 'step_stamp', 'stamp_step', 'vector_message', 'named_values',
-    'theta_names', 'matrix_names', 'declare', 'ParameterGuard', 'run', 'run_nodes',
+    'theta_names', 'matrix_names', 'declare', 'ParameterGuard', 'DropCounter', 'run',
+    'run_nodes',
 ]
 
 #: The loop topics: reliable, deep enough that lockstep never drops a sample, and
@@ -153,36 +157,69 @@ def finite_numbers(name: str, value, count: Optional[int] = None) -> np.ndarray:
     return array
 
 
+class DropCounter:
+    """Counts dropped messages per kind and warns at most every ``interval`` s per kind."""
+
+    def __init__(self, node: Node, interval: float = 5.0):
+        self.node = node
+        self.interval = interval
+        self.counts: Dict[str, int] = {}
+        self._last: Dict[str, float] = {}
+
+    def __call__(self, kind: str, why: str = '') -> None:
+        """Count one dropped ``kind`` message and maybe warn."""
+        import time
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+        now = time.monotonic()
+        if now - self._last.get(kind, -np.inf) >= self.interval:
+            self._last[kind] = now
+            detail = f': {why}' if why else ''
+            self.node.get_logger().warning(
+                f'dropped a malformed {kind} ({self.counts[kind]} so far){detail}')
+
+    @property
+    def total(self) -> int:
+        """All dropped messages."""
+        return sum(self.counts.values())
+
+
 def valid_message(values: Sequence[float], count: int) -> bool:
     """Whether a received vector has the right length and only finite values."""
     return len(values) == count and all(math.isfinite(value) for value in values)
 
 
 def run_nodes(nodes: Sequence[Node]) -> None:
-    """Spin nodes on one executor until shutdown; shut down in the safe order."""
+    """Spin nodes on one executor until SIGINT/SIGTERM; shut down in the safe order.
+
+    The order is executor shutdown, node destruction, then ``rclpy.shutdown()``:
+    letting a signal shut the context down first can crash rclpy at exit. So the
+    signal only sets a flag, which the spin loop checks every 100 ms.
+    """
+    stop = threading.Event()
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, lambda *_: stop.set())
     executor = rclpy.executors.SingleThreadedExecutor()
     for node in nodes:
         executor.add_node(node)
     try:
-        executor.spin()
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.try_shutdown()
+        rclpy.try_shutdown()
 
 
 def run(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = None) -> int:
     """``main()`` of the ros2/examples skeleton for one or several nodes in one process."""
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
-    signal.signal(signal.SIGINT, lambda *_: rclpy.try_shutdown())
     nodes = []
     try:
-        nodes = [factory() for factory in factories]
+        for factory in factories:
+            nodes.append(factory())
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     except ValueError as error:

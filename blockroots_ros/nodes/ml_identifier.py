@@ -16,6 +16,7 @@ from ..config import DEFAULTS
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import EstimatorStatus
 from .common import (
+    DropCounter,
     LOOP_QOS,
     ParameterGuard,
     declare,
@@ -67,7 +68,7 @@ class MlIdentifierNode(Node):
         self.next_step = 0
         self.pending: Dict[int, np.ndarray] = {}
         self.inputs: Dict[int, np.ndarray] = {}
-        self.dropped = 0
+        self._drop = DropCounter(self)
         self.publisher = self.create_publisher(JointState, 'parameters', LOOP_QOS)
         self.create_subscription(JointState, 'y', self.on_output, LOOP_QOS)
         self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
@@ -85,11 +86,6 @@ class MlIdentifierNode(Node):
 
         ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None},
                        apply)
-
-    def _drop(self, what: str) -> None:
-        self.dropped += 1
-        self.get_logger().warning(f'dropped a malformed {what} ({self.dropped} so far)',
-                                  throttle_duration_sec=5.0)
 
     def on_output(self, message: JointState) -> None:
         """``y(k)``: queue it until ``u(k-1)`` is known."""

@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 from ..config import DEFAULTS, ConfigError, build_plant, build_reference
 from ..core.plants import PLANT_NAMES
 from .common import (
+    DropCounter,
     LATCHED_QOS,
     LOOP_QOS,
     ParameterGuard,
@@ -81,7 +82,7 @@ class PlantSimulatorNode(Node):
         self._reference = None
         self.timeouts = 0
         self.stale_inputs = 0
-        self.dropped_inputs = 0
+        self._drop = DropCounter(self)
         self.missed_deadlines = 0
         self.k = 0
         self.u = np.zeros(self.plant.m)
@@ -186,10 +187,7 @@ class PlantSimulatorNode(Node):
         """``u(k)``: step the plant (lockstep) or hold it for the next tick (real time)."""
         step = stamp_step(message.header.stamp, self.dt)
         if not valid_message(message.effort, self.plant.m):
-            self.dropped_inputs += 1
-            self.get_logger().warning(f'dropped a malformed u ({self.dropped_inputs} so far): '
-                                      f'need {self.plant.m} finite efforts',
-                                      throttle_duration_sec=5.0)
+            self._drop('u', f'need {self.plant.m} finite efforts')
             return
         u = np.array(message.effort, dtype=float)
         if self.mode == 'realtime':

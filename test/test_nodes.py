@@ -1,0 +1,248 @@
+"""The nodes as ROS users run them: ament index, separate processes, graph, parameters.
+
+The ros2 CLI cannot be installed here; these tests use the protocols it uses: the
+ament index lookup of ``lib/blockroots_ros/<exe>`` (``ros2 run``), the graph API
+(``ros2 topic``) and the parameter services through ``AsyncParameterClient``
+(``ros2 param``). ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a per-run
+ROS_DOMAIN_ID are set by conftest.py.
+"""
+
+import ast
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+import uuid
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
+from blockroots_ros.config import config_path, load_parameters  # noqa: E402
+from blockroots_ros.core.simulation import simulate  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+EXECUTABLES = ('plant_simulator', 'ml_identifier', 'block_observer', 'block_root_controller',
+               'self_tuning_system')
+
+
+def unique_namespace():
+    return '/t' + uuid.uuid4().hex[:8]
+
+
+@pytest.fixture
+def ros_node():
+    rclpy.init()
+    node = rclpy.create_node('test_inspector_' + uuid.uuid4().hex[:6])
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def spin_until(node, predicate, timeout):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if predicate():
+            return True
+    return False
+
+
+def test_every_executable_is_where_ros2_run_looks():
+    from blockroots_ros.demo import executable
+    for name in EXECUTABLES + ('demo', 'paper_tables'):
+        assert os.access(executable(name), os.X_OK), name
+
+
+def test_launch_file_is_installed_and_parses():
+    from ament_index_python.packages import get_package_share_directory
+    path = pathlib.Path(get_package_share_directory('blockroots_ros')) / 'launch' / \
+        'self_tuning_launch.py'
+    tree = ast.parse(path.read_text())
+    functions = {node.name for node in ast.walk(tree) if isinstance(node, ast.FunctionDef)}
+    assert 'generate_launch_description' in functions
+    text = path.read_text()
+    for name in EXECUTABLES[:4]:
+        assert f"executable='{name}'" in text
+    for plant in ('two_link_robot', 'jet', 'armax_example'):
+        assert (path.parent.parent / 'config' / f'{plant}.yaml').is_file()
+
+
+def test_colcon_build_into_a_temporary_workspace(tmp_path, ros_node):
+    colcon = pathlib.Path(sys.executable).parent / 'colcon'
+    subprocess.run([str(colcon), '--log-base', str(tmp_path / 'log'), 'build',
+                    '--base-paths', str(ROOT), '--build-base', str(tmp_path / 'build'),
+                    '--install-base', str(tmp_path / 'install'), '--merge-install'],
+                   check=True, capture_output=True, timeout=300)
+    exe = tmp_path / 'install' / 'lib' / 'blockroots_ros' / 'ml_identifier'
+    assert os.access(exe, os.X_OK)
+    namespace = unique_namespace()
+    env = dict(os.environ)
+    env['AMENT_PREFIX_PATH'] = f'{tmp_path / "install"}:{env["AMENT_PREFIX_PATH"]}'
+    env['PYTHONPATH'] = str(tmp_path / 'install' / 'lib' / 'python3.11' / 'site-packages')
+    process = subprocess.Popen(
+        [str(exe), '--ros-args', '--params-file', config_path('two_link_robot'),
+         '-r', f'__ns:={namespace}', '-r', 'parameters:=theta_estimate'],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        found = spin_until(ros_node, lambda: any(
+            name == f'{namespace}/theta_estimate'
+            for name, _ in ros_node.get_topic_names_and_types()), 20)
+        assert found, 'the remapped, namespaced topic did not appear'
+    finally:
+        process.send_signal(signal.SIGINT)
+        process.wait(timeout=10)
+
+
+def test_four_processes_reproduce_the_offline_engine(tmp_path):
+    from blockroots_ros.demo import run_demo
+    steps = 900
+    summary = run_demo(steps, str(tmp_path), namespace=unique_namespace(), progress=False)
+    parameters = load_parameters(config_path('two_link_robot'))
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    record = simulate(plant, controller, build_reference(parameters, steps, plant.p), steps)
+    signals = np.load(tmp_path / 'signals.npz')
+    np.testing.assert_array_equal(signals['y'], record.y)
+    np.testing.assert_array_equal(signals['u'], record.u)
+    assert summary['closed_at'] == record.closed_at is not None
+    assert summary['gain_updates'] == record.gain_updates
+    assert summary['exit_codes'] == [0, 0, 0, 0]
+    for key in ('loop_rate_hz', 'latency_ms_p50', 'latency_ms_p99'):
+        assert summary[key] > 0
+    assert (tmp_path / 'report.png').stat().st_size > 10000
+
+
+@pytest.fixture
+def running_loop(tmp_path):
+    from blockroots_ros.demo import start_nodes
+    namespace = unique_namespace()
+    processes = start_nodes(config_path('two_link_robot'), namespace, 100000,
+                            log_dir=str(tmp_path), y_subscribers=2)
+    yield namespace, processes
+    from blockroots_ros.demo import stop_processes
+    stop_processes(processes)
+
+
+def call(node, future, timeout=10.0):
+    assert spin_until(node, future.done, timeout), 'no answer from the parameter service'
+    return future.result()
+
+
+def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rclpy.parameter_client import AsyncParameterClient
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.core.armax import ArmaxModel
+    from blockroots_ros.nodes.common import LOOP_QOS, matrix_names, named_values, stamp_step
+
+    namespace, _ = running_loop
+    expected = {f'{namespace}/{topic}' for topic in ('y', 'u', 'r', 'state', 'parameters',
+                                                     'gains', 'observer_gain')}
+    assert spin_until(ros_node, lambda: expected <= {
+        name for name, _ in ros_node.get_topic_names_and_types()}, 30)
+    types = dict(ros_node.get_topic_names_and_types())
+    assert types[f'{namespace}/gains'] == ['sensor_msgs/msg/JointState']
+    wanted = {(name, namespace) for name in ('plant_simulator', 'ml_identifier',
+                                             'block_observer', 'block_root_controller')}
+    assert spin_until(ros_node, lambda: wanted <= set(
+        ros_node.get_node_names_and_namespaces()), 30)
+
+    gains, models = {}, {}
+    ros_node.create_subscription(JointState, f'{namespace}/gains', lambda m: gains.__setitem__(
+        stamp_step(m.header.stamp, 0.05), named_values(m)), LOOP_QOS)
+    ros_node.create_subscription(
+        JointState, f'{namespace}/parameters', lambda m: models.__setitem__(
+            stamp_step(m.header.stamp, 0.05), np.array(m.position[:24])), LOOP_QOS)
+    assert spin_until(ros_node, lambda: any(g.get('status/closed_loop') for g in
+                                            gains.values()), 90), 'the loop never closed'
+
+    client = AsyncParameterClient(ros_node, f'{namespace}/block_root_controller')
+    assert client.wait_for_services(10.0)
+    values = call(ros_node, client.get_parameters(['desired_poles_real'])).values
+    assert list(values[0].double_array_value) == [0.85, 0.8, 0.75, 0.7]
+    descriptors = call(ros_node, client.describe_parameters(['u_min', 'dither'])).descriptors
+    assert descriptors[0].read_only and not descriptors[1].read_only
+    assert 'PRBS' in descriptors[1].description
+
+    def double_array(name, numbers):
+        return Parameter(name=name, value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=numbers))
+
+    refused = call(ros_node, client.set_parameters(
+        [double_array('desired_poles_real', [0.85, 0.8, 0.75, 1.2])])).results[0]
+    assert not refused.successful and 'unit circle' in refused.reason
+    refused = call(ros_node, client.set_parameters(
+        [double_array('desired_poles_real', [0.85, 0.8])])).results[0]
+    assert not refused.successful and '4' in refused.reason
+    refused = call(ros_node, client.set_parameters([double_array('u_min', [-1.0, -1.0])]))
+    assert not refused.results[0].successful
+    values = call(ros_node, client.get_parameters(['desired_poles_real'])).values
+    assert list(values[0].double_array_value) == [0.85, 0.8, 0.75, 0.7]
+
+    new_poles = [0.6, 0.55, 0.5, 0.45]
+    changed_at = max(gains)
+    accepted = call(ros_node, client.set_parameters(
+        [double_array('desired_poles_real', new_poles)])).results[0]
+    assert accepted.successful
+    later = changed_at + 50
+    assert spin_until(ros_node, lambda: later in gains and later in models, 30)
+    K = np.array([gains[later][n] for n in matrix_names('K_FB', 2, 4)]).reshape(2, 4)
+    form = ArmaxModel.from_theta(models[later], 2, 2, 2).innovations_form()
+    placed = np.sort(np.linalg.eigvals(form.A_o - form.B_o @ K).real)
+    np.testing.assert_allclose(placed, sorted(new_poles), atol=1e-6)
+    before = np.array([gains[changed_at][n] for n in matrix_names('K_FB', 2, 4)])
+    assert np.abs(K.ravel() - before).max() > 1e-3  # new gains were published
+
+
+@pytest.mark.parametrize('name', EXECUTABLES)
+def test_shutdown_on_sigint_is_clean_and_quick(name, ros_node):
+    from blockroots_ros.demo import executable
+    namespace = unique_namespace()
+    process = subprocess.Popen([executable(name), '--ros-args', '--params-file',
+                                config_path('two_link_robot'), '-r', f'__ns:={namespace}'],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    node_name = 'plant_simulator' if name == 'self_tuning_system' else name
+    assert spin_until(ros_node, lambda: (node_name, namespace) in set(
+        ros_node.get_node_names_and_namespaces()), 30)
+    start = time.monotonic()
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=10)
+    elapsed = time.monotonic() - start
+    assert elapsed < 2.0, f'{name} took {elapsed:.2f} s to stop'
+    assert process.returncode == 0
+    assert 'Traceback' not in output
+
+
+def test_malformed_messages_are_dropped_and_counted(ros_node):
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import executable
+    from blockroots_ros.nodes.common import LOOP_QOS, vector_message
+    namespace = unique_namespace()
+    process = subprocess.Popen([executable('block_root_controller'), '--ros-args',
+                                '--params-file', config_path('two_link_robot'),
+                                '-r', f'__ns:={namespace}'],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    publisher = ros_node.create_publisher(JointState, f'{namespace}/state', LOOP_QOS)
+    reference = ros_node.create_publisher(JointState, f'{namespace}/r', LOOP_QOS)
+    try:
+        assert spin_until(ros_node, lambda: publisher.get_subscription_count() > 0, 30)
+        publisher.publish(vector_message(0, 0.05, ['x1', 'x2'], [1.0, 2.0]))  # wrong length
+        reference.publish(vector_message(0, 0.05, ['y1', 'y2'], [float('nan'), 0.0]))
+        bad = vector_message(0, 0.05, ['x1', 'x2', 'x3', 'x4'], [0.0] * 4)
+        bad.header.stamp.nanosec = 7  # not a multiple of T
+        publisher.publish(bad)
+        spin_until(ros_node, lambda: False, 1.5)
+        assert process.poll() is None, 'the node crashed on a malformed message'
+    finally:
+        process.send_signal(signal.SIGINT)
+        output, _ = process.communicate(timeout=10)
+    assert 'dropped a malformed state (1 so far)' in output
+    assert 'dropped a malformed r' in output
+    assert 'Traceback' not in output
