@@ -60,6 +60,7 @@ demo: build
 bench: build
 	$(VENV_PY) benchmarks/bench_placement.py
 	$(VENV_PY) benchmarks/bench_armax.py
+	$(VENV_PY) benchmarks/bench_loop.py
 
 clean:
 	rm -rf $(WS) build install log runs

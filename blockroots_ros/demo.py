@@ -131,7 +131,8 @@ class LoopMonitor:
             done = step + 1
             if self.progress and done * 10 // self.steps > self._reported:
                 self._reported = done * 10 // self.steps
-                closed = self.gains.get(step, {}).get('status/closed_loop', 0.0)
+                latest = self.gains[max(self.gains)] if self.gains else {}
+                closed = latest.get('status/closed_loop', 0.0)
                 print(f'  step {done:>6}/{self.steps}  ({100 * done // self.steps:3d} %)  loop '
                       f'{"closed" if closed else "open  "}  xi {self._xi(step):.2e}', flush=True)
 
