@@ -21,7 +21,7 @@ from .core import (
 )
 from .core.paper_examples import example1_jet, example3_robot
 
-__all__ = ['example1_rows', 'example3_rows', 'main']
+__all__ = ['example1_rows', 'example2_table', 'example3_rows', 'main']
 
 
 def _row(name: str, paper: np.ndarray, ours: np.ndarray, relative: bool = False) -> tuple:
@@ -80,6 +80,36 @@ def example3_rows() -> List[tuple]:
     ]
 
 
+def example2_table(seed: int = 0) -> List[str]:
+    """Example 2: true, printed and our ML estimates, N = 1000 PRBS samples at 20 dB."""
+    from .core import armax_loss, example2_data, fit_armax, relative_parameter_error
+    from .core.paper_examples import example2_armax
+
+    data = example2_data(np.random.default_rng(seed))
+    result = fit_armax(data.y, data.u, 2)
+    printed = example2_armax()
+    lines = [f'{"":>10} {"true":>8} {"paper":>8} {"ours":>8}']
+    for name in 'ABD':
+        true = getattr(data.model, name)
+        paper = getattr(printed, name + '_hat')
+        ours = getattr(result.model, name)
+        for lag in range(2):
+            for row in range(2):
+                for column in range(2):
+                    lines.append(f'{name}{lag + 1}[{row + 1},{column + 1}] '
+                                 f'{true[lag, row, column]:8.4f} {paper[lag, row, column]:8.4f} '
+                                 f'{ours[lag, row, column]:8.4f}')
+    paper_model = type(data.model)(printed.A_hat, printed.B_hat, printed.D_hat)
+    lines.append(f'xi: paper {relative_parameter_error(data.model.theta, paper_model.theta):.3%}'
+                 f' (against the stated system), ours '
+                 f'{relative_parameter_error(data.model.theta, result.model.theta):.3%} '
+                 f'(seed {seed}); loss at ours {result.loss:.4g} <= loss at the true '
+                 f'parameters {armax_loss(data.model, data.y, data.u):.4g}')
+    lines.append('The printed D1[2,2] = +0.9205 has the sign opposite to the stated -0.9 '
+                 '(NOTES.md).')
+    return lines
+
+
 def _format(array: np.ndarray) -> List[str]:
     array = np.atleast_2d(array)
     if np.iscomplexobj(array):
@@ -110,6 +140,8 @@ def main(args: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.parse_args(args)
     print_table('Example 1: jet block observer (eq. 20-21)', example1_rows())
+    print('\n=== Example 2: MIMO ARMAX maximum likelihood (Algorithm 2), N = 1000, 20 dB')
+    print('\n'.join(example2_table()))
     print_table('Example 3: two-link robot feedback and feedforward (eq. 45, 48)',
                 example3_rows())
     print('\nNote: eq. 45 read literally on the observer form does not place the block roots;'
