@@ -18,6 +18,9 @@ ifndef ROS_DOMAIN_ID
 ROS_DOMAIN_ID := $(shell echo $$(( RANDOM % 90 + 10 )))
 endif
 export ROS_DOMAIN_ID
+# More than about five processes on one host need a wider Fast DDS initial-peers range
+# with localhost discovery; this profile also keeps UDP on the loopback interface.
+export FASTDDS_DEFAULT_PROFILES_FILE ?= $(abspath config/fastdds_localhost.xml)
 # ament_index must see the wheels' share folders (the venv) and our install.
 export AMENT_PREFIX_PATH := $(INSTALL):$(abspath $(VENV))
 export PYTHONPATH := $(INSTALL)/lib/python3.11/site-packages

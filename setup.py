@@ -11,7 +11,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],
     install_requires=['setuptools'],
@@ -29,6 +29,8 @@ setup(
             'block_observer = blockroots_ros.nodes.block_observer:main',
             'block_root_controller = blockroots_ros.nodes.block_root_controller:main',
             'self_tuning_system = blockroots_ros.nodes.self_tuning_system:main',
+            'mcap_logger = blockroots_ros.nodes.mcap_logger:main',
+            'mcap_replay = blockroots_ros.nodes.mcap_replay:main',
             'demo = blockroots_ros.demo:main',
         ],
     },

@@ -2,10 +2,10 @@
 
 It finds each executable as ``ros2 run`` does (the ament index, then
 ``lib/blockroots_ros/<exe>``), starts them with the plant's parameter file, a
-namespace and ``use_sim_time``, and watches the loop from a monitor node:
-progress while it runs, then ``OUT/summary.json`` (the offline summary's keys
-plus ``loop_rate_hz``, ``latency_ms_p50`` and ``latency_ms_p99``) and
-``OUT/report.png``.
+namespace and ``use_sim_time``, records the run with ``mcap_logger`` to
+``OUT/run.mcap``, and watches the loop from a monitor node: progress while it
+runs, then ``OUT/summary.json`` (the offline summary's keys plus
+``loop_rate_hz``, ``latency_ms_p50`` and ``latency_ms_p99``) and ``OUT/report.png``.
 """
 
 import argparse
@@ -81,9 +81,6 @@ class LoopMonitor:
 
     def __init__(self, node, steps: int, sample_time: float, outputs: int, inputs: int,
                  order: int, progress: bool = True):
-        from sensor_msgs.msg import JointState
-
-        from .nodes.common import LATCHED_QOS, LOOP_QOS
         self.node = node
         self.steps, self.dt = steps, sample_time
         self.p, self.m, self.order = outputs, inputs, order
@@ -99,10 +96,16 @@ class LoopMonitor:
         self.progress = progress
         self._reported = 0
         self.counts = dict.fromkeys(('y', 'r', 'u', 'parameters', 'gains'), 0)
-        for topic, callback in (('y', self._on_y), ('r', self._on_r), ('u', self._on_u),
-                                ('parameters', self._on_parameters), ('gains', self._on_gains)):
-            node.create_subscription(JointState, topic, callback, LOOP_QOS)
-        node.create_subscription(JointState, 'true_parameters', self._on_truth, LATCHED_QOS)
+        self.callbacks = {'y': self._on_y, 'r': self._on_r, 'u': self._on_u,
+                          'parameters': self._on_parameters, 'gains': self._on_gains,
+                          'true_parameters': self._on_truth}
+        if node is not None:
+            from sensor_msgs.msg import JointState
+
+            from .nodes.common import LATCHED_QOS, LOOP_QOS
+            for topic, callback in self.callbacks.items():
+                node.create_subscription(JointState, topic, callback,
+                                         LATCHED_QOS if topic == 'true_parameters' else LOOP_QOS)
 
     def _step(self, message) -> Optional[int]:
         from .nodes.common import stamp_step
@@ -235,6 +238,7 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
              stall_timeout: float = 15.0) -> Dict:
     """Run the 4-process demo; write and return the summary."""
     import rclpy
+    import rclpy.executors
 
     from .config import config_path, desired_roots, load_parameters
     from .core.simulation import summarize
@@ -250,15 +254,27 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     rclpy.init()
     node = rclpy.create_node('demo_monitor', namespace=namespace)
     monitor = LoopMonitor(node, steps, 0.05, 2, 2, int(parameters['order']), progress)
-    processes = start_nodes(params_file, namespace, steps, extra, log_dir=out)
+    mcap_path = os.path.join(out, 'run.mcap')
+    if os.path.exists(mcap_path):
+        os.remove(mcap_path)
+    from rclpy.parameter import Parameter
+
+    from .nodes.mcap_logger import McapLoggerNode
+    # the logger runs in this process, beside the monitor: one DDS participant fewer
+    recorder = McapLoggerNode(namespace=namespace, parameter_overrides=[
+        Parameter('path', value=os.path.abspath(mcap_path))])
+    processes = start_nodes(params_file, namespace, steps, extra, log_dir=out, y_subscribers=4)
     print(f'started {", ".join(NODE_EXECUTABLES)} as separate processes in {namespace} '
           f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}); {steps} lockstep steps',
           flush=True)
     deadline = time.monotonic() + timeout
     last_count, last_progress = -1, time.monotonic()
     try:
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.add_node(recorder)
         while not monitor.complete and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
             if any(process.poll() is not None for process in processes):
                 raise RuntimeError('a node exited early; see the logs in ' + out)
             if monitor.counts['u'] != last_count:
@@ -266,10 +282,14 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
             elif time.monotonic() - last_progress > stall_timeout:
                 raise RuntimeError(f'the loop stalled at {last_count} of {steps} steps; '
                                    f'message counts {monitor.counts}; logs in {out}')
-        for _ in range(5):
-            rclpy.spin_once(node, timeout_sec=0.05)
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.05)
     finally:
         codes = stop_processes(processes)
+        for _ in range(20):  # the logger last: anything still in flight
+            executor.spin_once(timeout_sec=0.01)
+        executor.shutdown()
+        recorder.destroy_node()
         node.destroy_node()
         rclpy.try_shutdown()
     if not monitor.complete:
@@ -278,7 +298,7 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     record.desired_poles = desired_roots(parameters, 2, int(parameters['order'])).eigenvalues
     summary = summarize(record, {'seed': int(parameters['seed']), 'processes': 4,
                                  'exit_codes': codes, 'message_counts': monitor.counts,
-                                 **monitor.timing()})
+                                 'mcap': mcap_path, **monitor.timing()})
     with open(os.path.join(out, 'summary.json'), 'w', encoding='utf-8') as stream:
         json.dump(summary, stream, indent=2)
     np.savez_compressed(os.path.join(out, 'signals.npz'), y=record.y, u=record.u, r=record.r,

@@ -10,6 +10,10 @@ import pytest
 # must not cross-talk: force localhost discovery and keep a per-run domain id.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(10, 99)))
+# Several ROS processes at once need the wider Fast DDS initial-peers range of this profile.
+os.environ.setdefault('FASTDDS_DEFAULT_PROFILES_FILE', os.path.join(
+    os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
+    'fastdds_localhost.xml'))
 
 
 @pytest.fixture

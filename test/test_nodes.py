@@ -95,7 +95,11 @@ def test_colcon_build_into_a_temporary_workspace(tmp_path, ros_node):
         assert found, 'the remapped, namespaced topic did not appear'
     finally:
         process.send_signal(signal.SIGINT)
-        process.wait(timeout=10)
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            raise
 
 
 def test_four_processes_reproduce_the_offline_engine(tmp_path):

@@ -6,6 +6,7 @@ estimator's status (``status/ready``, ``status/xi_estimate``,
 ``status/skipped_samples``).
 """
 
+import time
 from typing import Dict
 
 import numpy as np
@@ -59,6 +60,8 @@ class MlIdentifierNode(Node):
                 0.5, 1.0)
         declare(self, 'warmup', -1, 'batch warm-start length; -1 automatic, 0 none', True, -1,
                 10 ** 7)
+        declare(self, 'input_timeout', 1.0, 'seconds to wait for u(k-1) before using the '
+                'latest input with y(k)', False, 0.0, 60.0)
         warmup = self.get_parameter('warmup').value
         self.estimator = RecursiveArmax(
             self.p, self.m, self.order, method=self.get_parameter('identifier_method').value,
@@ -67,11 +70,14 @@ class MlIdentifierNode(Node):
         self.names = parameter_names(self.p, self.m, self.order)
         self.next_step = 0
         self.pending: Dict[int, np.ndarray] = {}
+        self.arrived: Dict[int, float] = {}
+        self.late_inputs = 0
         self.inputs: Dict[int, np.ndarray] = {}
         self._drop = DropCounter(self)
         self.publisher = self.create_publisher(JointState, 'parameters', LOOP_QOS)
         self.create_subscription(JointState, 'y', self.on_output, LOOP_QOS)
         self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
+        self.create_timer(0.05, self._process)  # applies input_timeout while waiting
 
         def check_method(values):
             if values['identifier_method'] not in ('rml', 'rels'):
@@ -94,6 +100,7 @@ class MlIdentifierNode(Node):
             return self._drop('y')
         if step >= self.next_step:
             self.pending[step] = np.array(message.position, dtype=float)
+            self.arrived[step] = time.monotonic()
             self._process()
 
     def on_input(self, message: JointState) -> None:
@@ -105,17 +112,25 @@ class MlIdentifierNode(Node):
         self._process()
 
     def _process(self) -> None:
+        timeout = self.get_parameter('input_timeout').value
         while self.pending:
             step = min(self.pending)
-            if step > self.next_step and len(self.pending) < 2:
-                return  # a gap: wait for one more sample before skipping ahead
+            waited = time.monotonic() - self.arrived[step]
+            if step > self.next_step and waited < timeout:
+                return  # a gap: y(next_step) may still come
             have_input = step == 0 or (step - 1) in self.inputs
-            if not have_input and len(self.pending) < 2:
-                return
+            if not have_input and waited < timeout:
+                return  # lockstep: y(k) is used with u(k-1), so wait for it
             previous = self.inputs.get(step - 1)
             if previous is None:
                 previous = self.inputs[max(self.inputs)] if self.inputs else np.zeros(self.m)
+                if step > 0:
+                    self.late_inputs += 1
+                    self.get_logger().warning(
+                        f'u({step - 1}) did not come within {timeout:g} s; used the latest '
+                        f'input ({self.late_inputs} so far)', throttle_duration_sec=5.0)
             y = self.pending.pop(step)
+            del self.arrived[step]
             model = self.estimator.update(y, previous)  # y(k), u(k-1)
             status = EstimatorStatus.of(self.estimator)
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [

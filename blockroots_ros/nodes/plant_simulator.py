@@ -93,7 +93,8 @@ class PlantSimulatorNode(Node):
         self.r_publisher = self.create_publisher(JointState, 'r', LOOP_QOS) if \
             self.get_parameter('publish_reference').value else None
         self.truth_publisher = self.create_publisher(JointState, 'true_parameters', LATCHED_QOS)
-        self.clock_publisher = self.create_publisher(Clock, '/clock', 10) \
+        # transient-local like the loop topics, so that a recorder matched late keeps /clock
+        self.clock_publisher = self.create_publisher(Clock, '/clock', LOOP_QOS) \
             if self.mode == 'lockstep' else None
         self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
         self._regime = None

@@ -1,0 +1,83 @@
+"""``mcap_logger``: record the loop's topics to an MCAP file (ros2 profile), no rosbag2.
+
+Subscribes to ``topics`` (relative names resolve in the node's namespace; by
+default all the loop's topics) with raw, serialised delivery, so messages are
+written as received (CDR) without decoding. The open chunk is flushed every
+``flush_interval`` seconds; on SIGINT or SIGTERM the file is finished with its
+summary. After a SIGKILL, ``python -m blockroots_ros.mcap_io recover`` keeps
+everything up to the last flush.
+"""
+
+import time
+
+from rclpy.node import Node
+
+from ..mcap_io import McapLog, message_class, qos_yaml
+from .common import LATCHED_QOS, LOOP_QOS, declare
+
+__all__ = ['McapLoggerNode', 'LOOP_TOPICS', 'main']
+
+LOOP_TOPICS = ['y', 'u', 'r', 'state', 'parameters', 'gains', 'observer_gain', 'true_parameters',
+               '/clock']
+
+
+class McapLoggerNode(Node):
+    """Writes every message of the chosen topics to one MCAP file."""
+
+    def __init__(self, **kwargs):
+        super().__init__('mcap_logger', **kwargs)
+        declare(self, 'path', 'runs/latest/run.mcap', 'output MCAP file', read_only=True)
+        declare(self, 'topics', LOOP_TOPICS, 'topics to record; relative names resolve in the '
+                "node's namespace", read_only=True)
+        declare(self, 'flush_interval', 0.5, 'seconds between chunk flushes (at most what a '
+                'SIGKILL loses)', True, 0.01, 1.0)
+        declare(self, 'discovery_period', 0.5, "seconds between looks for the topics' types",
+                True, 0.05, 10.0)
+        self.log = McapLog(self.get_parameter('path').value,
+                           self.get_parameter('flush_interval').value)
+        self.wanted = [self.resolve_topic_name(topic) for topic in
+                       self.get_parameter('topics').value if topic]
+        self._recorded = {}
+        self.create_timer(self.get_parameter('discovery_period').value, self._discover)
+        self.create_timer(self.get_parameter('flush_interval').value, self.log.maybe_flush)
+        self._discover()
+        self.get_logger().info(f'recording {len(self.wanted)} topics to {self.log.path}')
+
+    def _discover(self) -> None:
+        types = dict(self.get_topic_names_and_types())
+        for topic in self.wanted:
+            if topic in self._recorded or topic not in types:
+                continue
+            type_name = types[topic][0]
+            try:
+                cls = message_class(type_name)
+            except ValueError as error:
+                self.get_logger().warning(f'cannot record {topic}: {error}')
+                self._recorded[topic] = None
+                continue
+            qos = LATCHED_QOS if topic.endswith('true_parameters') else LOOP_QOS
+            self.log.add_channel(topic, type_name, qos_yaml(qos))
+            self._recorded[topic] = self.create_subscription(
+                cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos,
+                raw=True)
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        now = time.time_ns()
+        self.log.write(topic, data, now, now)
+
+    def destroy_node(self) -> None:
+        """Finish the MCAP file (summary included), then destroy the node."""
+        self.log.close()
+        self.get_logger().info(f'finished {self.log.path}: {sum(self.log.counts.values())} '
+                               'messages')
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    """Run the logger node."""
+    from .common import run
+    return run([McapLoggerNode], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

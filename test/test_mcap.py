@@ -1,0 +1,225 @@
+"""MCAP logging, replay, recovery and reading of foreign or broken files (no rosbag2)."""
+
+import os
+import signal
+import subprocess
+import time
+import uuid
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from blockroots_ros.mcap_io import (  # noqa: E402
+    McapFileError,
+    McapLog,
+    read_messages,
+    recover,
+    summary,
+)
+
+LOOP = ('y', 'u', 'r', 'state', 'parameters', 'gains', 'observer_gain')
+
+
+@pytest.fixture(scope='module')
+def demo_run(tmp_path_factory):
+    from blockroots_ros.demo import run_demo
+    out = tmp_path_factory.mktemp('demo')
+    namespace = '/m' + uuid.uuid4().hex[:6]
+    result = run_demo(400, str(out), namespace=namespace, progress=False)
+    return out, namespace, result
+
+
+def test_every_published_message_is_in_the_file(demo_run):
+    out, namespace, result = demo_run
+    facts = summary(str(out / 'run.mcap'))
+    for topic in LOOP:
+        assert facts[f'{namespace}/{topic}']['count'] == 400, topic
+        assert facts[f'{namespace}/{topic}']['type'] == 'sensor_msgs/msg/JointState'
+        assert 'reliability: 1' in facts[f'{namespace}/{topic}']['qos']
+    assert facts['/clock']['count'] == 400
+    assert facts[f'{namespace}/true_parameters']['count'] == 1
+    assert result['message_counts']['u'] == 400
+
+
+def test_decoded_values_equal_the_published_ones(demo_run):
+    out, namespace, _ = demo_run
+    signals = np.load(out / 'signals.npz')
+    y = np.array([m.message.position for m in read_messages(str(out / 'run.mcap'),
+                                                            [f'{namespace}/y'])])
+    u = np.array([m.message.effort for m in read_messages(str(out / 'run.mcap'),
+                                                          [f'{namespace}/u'])])
+    np.testing.assert_array_equal(y, signals['y'])
+    np.testing.assert_array_equal(u, signals['u'])
+
+
+def test_file_follows_the_ros2_profile(demo_run):
+    from mcap.reader import make_reader
+    out, namespace, _ = demo_run
+    with open(out / 'run.mcap', 'rb') as stream:
+        reader = make_reader(stream)
+        header = reader.get_header()
+        info = reader.get_summary()
+    assert header.profile == 'ros2'
+    schema = next(s for s in info.schemas.values() if s.name == 'sensor_msgs/msg/JointState')
+    assert schema.encoding == 'ros2msg'
+    text = schema.data.decode()
+    assert 'MSG: std_msgs/Header' in text and 'MSG: builtin_interfaces/Time' in text
+    assert all(c.message_encoding == 'cdr' for c in info.channels.values())
+    assert info.statistics.chunk_count >= 1 and info.chunk_indexes
+    assert all(index.compression == 'zstd' for index in info.chunk_indexes)
+
+
+def test_report_reads_the_log_like_the_demo(demo_run, tmp_path):
+    import json
+
+    from blockroots_ros.report import main
+    out, _, result = demo_run
+    assert main([str(out / 'run.mcap'), '--out', str(tmp_path), '--refit']) == 0
+    report = json.loads((tmp_path / 'summary.json').read_text())
+    for key in ('xi_final', 'tracking_rms', 'gain_updates', 'closed_at', 'rejected_designs'):
+        assert report[key] == result[key], key
+    assert report['refit']['converged']
+    assert (tmp_path / 'report.png').stat().st_size > 10000
+
+
+def test_replay_into_a_fresh_identifier_gives_the_same_estimates(demo_run):
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.config import config_path
+    from blockroots_ros.demo import executable, stop_processes
+    from blockroots_ros.nodes.common import LOOP_QOS, stamp_step
+    out, namespace, _ = demo_run
+    fresh = '/r' + uuid.uuid4().hex[:6]
+    recorded = {stamp_step(m.message.header.stamp, 0.05): np.array(m.message.position)
+                for m in read_messages(str(out / 'run.mcap'), [f'{namespace}/parameters'])}
+    rclpy.init()
+    node = rclpy.create_node('replay_checker')
+    estimates = {}
+    node.create_subscription(JointState, f'{fresh}/parameters', lambda m: estimates.__setitem__(
+        stamp_step(m.header.stamp, 0.05), np.array(m.position)), LOOP_QOS)
+    identifier = subprocess.Popen([executable('ml_identifier'), '--ros-args', '--params-file',
+                                   config_path('two_link_robot'), '-r', f'__ns:={fresh}',
+                                   '-r', f'y:={namespace}/y', '-r', f'u:={namespace}/u'])
+    replay = subprocess.Popen([executable('mcap_replay'), '--ros-args', '-p',
+                               f'path:={out / "run.mcap"}', '-p', 'rate:=0.0', '-p',
+                               f'topics:=["{namespace}/y", "{namespace}/u"]', '-p',
+                               'publish_clock:=false', '-r', f'__ns:={fresh}'])
+    try:
+        deadline = time.monotonic() + 60
+        while len(estimates) < 400 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        stop_processes([replay, identifier])
+        node.destroy_node()
+        rclpy.try_shutdown()
+    assert len(estimates) == 400
+    for step in range(400):
+        np.testing.assert_array_equal(estimates[step], recorded[step])
+
+
+def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import executable
+    from blockroots_ros.nodes.common import LOOP_QOS, stamp_step, vector_message
+    namespace = '/k' + uuid.uuid4().hex[:6]
+    path = tmp_path / 'killed.mcap'
+    interval = 0.2
+    logger = subprocess.Popen([executable('mcap_logger'), '--ros-args', '-r',
+                               f'__ns:={namespace}', '-p', f'path:={path}', '-p',
+                               f'flush_interval:={interval}', '-p', 'topics:=["y"]'])
+    rclpy.init()
+    node = rclpy.create_node('kill_publisher')
+    publisher = node.create_publisher(JointState, f'{namespace}/y', LOOP_QOS)
+    sent = []
+    try:
+        deadline = time.monotonic() + 30
+        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        for k in range(600):
+            publisher.publish(vector_message(k, 0.05, ['a'], [float(k)]))
+            sent.append(time.monotonic())
+            time.sleep(0.005)
+        killed_at = time.monotonic()
+        os.kill(logger.pid, signal.SIGKILL)
+        logger.wait(timeout=10)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    with pytest.raises(McapFileError, match='recover'):
+        summary(str(path))
+    counts = recover(str(path), str(tmp_path / 'recovered.mcap'))
+    kept = [stamp_step(m.message.header.stamp, 0.05) for m in
+            read_messages(str(tmp_path / 'recovered.mcap'))]
+    before_last_flush = sum(1 for moment in sent if moment < killed_at - interval - 0.1)
+    print(f'sent {len(sent)}, recovered {len(kept)}, due by the last flush {before_last_flush}')
+    assert kept == list(range(len(kept)))  # in order, nothing missing inside
+    assert len(kept) >= before_last_flush
+    assert counts[f'{namespace}/y'] == len(kept)
+
+
+def test_a_file_from_another_writer_is_read_or_refused_clearly(tmp_path):
+    from mcap_ros2.writer import Writer as Ros2Writer
+    from sensor_msgs.msg import JointState  # noqa: F401
+
+    from blockroots_ros.mcap_io import message_definition
+    path = tmp_path / 'foreign.mcap'
+    with open(path, 'wb') as stream:
+        writer = Ros2Writer(stream)
+        joint = writer.register_msgdef('sensor_msgs/msg/JointState',
+                                       message_definition('sensor_msgs/msg/JointState'))
+        weird = writer.register_msgdef('custom_pkg/msg/Weird', 'int32 a\n')
+        for k in range(5):
+            writer.write_message('y', joint, {'header': {'stamp': {'sec': k, 'nanosec': 0},
+                                                         'frame_id': ''},
+                                              'name': ['a'], 'position': [float(k)],
+                                              'velocity': [], 'effort': []}, log_time=k)
+            writer.write_message('weird', weird, {'a': k}, log_time=k)
+        writer.finish()
+    facts = summary(str(path))
+    assert facts['y']['count'] == 5 and facts['weird']['type'] == 'custom_pkg/msg/Weird'
+    values = [m.message.position[0] for m in read_messages(str(path), ['y'])]
+    assert values == [0.0, 1.0, 2.0, 3.0, 4.0]
+    with pytest.raises(McapFileError, match='custom_pkg/msg/Weird is not installed'):
+        list(read_messages(str(path), ['weird']))
+
+
+def test_truncated_and_corrupt_files_give_clear_errors(tmp_path):
+    good = tmp_path / 'good.mcap'
+    log = McapLog(str(good), flush_interval=0.01, chunk_size=2000)
+    log.add_channel('y', 'sensor_msgs/msg/JointState')
+    from rclpy.serialization import serialize_message
+
+    from blockroots_ros.nodes.common import vector_message
+    for k in range(300):
+        log.write('y', serialize_message(vector_message(k, 0.05, ['a'], [float(k)])), k, k)
+        if k % 50 == 0:
+            log.flush()
+    log.close()
+    assert summary(str(good))['y']['count'] == 300
+    truncated = tmp_path / 'truncated.mcap'
+    data = good.read_bytes()
+    truncated.write_bytes(data[:len(data) // 2])
+    with pytest.raises(McapFileError, match='recover'):
+        summary(str(truncated))
+    with pytest.raises(McapFileError, match='truncated or corrupt'):
+        list(read_messages(str(truncated)))
+    counts = recover(str(truncated), str(tmp_path / 'rescued.mcap'))
+    assert 0 < counts['y'] < 300
+    garbage = tmp_path / 'garbage.mcap'
+    garbage.write_bytes(os.urandom(5000))
+    with pytest.raises(McapFileError):
+        summary(str(garbage))
+    with pytest.raises(McapFileError, match='nothing readable'):
+        recover(str(garbage), str(tmp_path / 'nothing.mcap'))
+    with pytest.raises(McapFileError, match='cannot open'):
+        summary(str(tmp_path / 'missing.mcap'))
+
+
+def test_command_line(tmp_path):
+    import sys
+    result = subprocess.run([sys.executable, '-m', 'blockroots_ros.mcap_io', 'info',
+                             str(tmp_path / 'missing.mcap')], capture_output=True, text=True)
+    assert result.returncode == 1 and 'cannot open' in result.stderr
