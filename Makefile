@@ -64,6 +64,7 @@ bench: build
 	$(VENV_PY) benchmarks/bench_placement.py
 	$(VENV_PY) benchmarks/bench_armax.py
 	$(VENV_PY) benchmarks/bench_loop.py
+	$(VENV_PY) benchmarks/bench_mcap.py
 
 clean:
 	rm -rf $(WS) build install log runs

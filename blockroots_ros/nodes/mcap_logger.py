@@ -1,7 +1,8 @@
 """``mcap_logger``: record the loop's topics to an MCAP file (ros2 profile), no rosbag2.
 
 Subscribes to ``topics`` (relative names resolve in the node's namespace; by
-default all the loop's topics) with raw, serialised delivery, so messages are
+default ``['*']``: every topic in the graph but ``/rosout`` and
+``/parameter_events``, also ones that appear later) with raw, serialised delivery, so messages are
 written as received (CDR) without decoding. The open chunk is flushed every
 ``flush_interval`` seconds; on SIGINT or SIGTERM the file is finished with its
 summary. After a SIGKILL, ``python -m blockroots_ros.mcap_io recover`` keeps
@@ -27,24 +28,29 @@ class McapLoggerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('mcap_logger', **kwargs)
         declare(self, 'path', 'runs/latest/run.mcap', 'output MCAP file', read_only=True)
-        declare(self, 'topics', LOOP_TOPICS, 'topics to record; relative names resolve in the '
-                "node's namespace", read_only=True)
+        declare(self, 'topics', ['*'], "topics to record ('*' for all); relative names "
+                "resolve in the node's namespace", read_only=True)
         declare(self, 'flush_interval', 0.5, 'seconds between chunk flushes (at most what a '
                 'SIGKILL loses)', True, 0.01, 1.0)
         declare(self, 'discovery_period', 0.5, "seconds between looks for the topics' types",
                 True, 0.05, 10.0)
         self.log = McapLog(self.get_parameter('path').value,
                            self.get_parameter('flush_interval').value)
-        self.wanted = [self.resolve_topic_name(topic) for topic in
-                       self.get_parameter('topics').value if topic]
+        requested = [topic for topic in self.get_parameter('topics').value if topic]
+        self.record_all = '*' in requested
+        self.wanted = [self.resolve_topic_name(topic) for topic in requested if topic != '*']
         self._recorded = {}
         self.create_timer(self.get_parameter('discovery_period').value, self._discover)
         self.create_timer(self.get_parameter('flush_interval').value, self.log.maybe_flush)
         self._discover()
-        self.get_logger().info(f'recording {len(self.wanted)} topics to {self.log.path}')
+        self.get_logger().info(f'recording {"all topics" if self.record_all else self.wanted} '
+                               f'to {self.log.path}')
 
     def _discover(self) -> None:
         types = dict(self.get_topic_names_and_types())
+        if self.record_all:
+            self.wanted += [topic for topic in types if topic not in self.wanted
+                            and topic not in ('/rosout', '/parameter_events')]
         for topic in self.wanted:
             if topic in self._recorded or topic not in types:
                 continue

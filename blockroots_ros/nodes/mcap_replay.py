@@ -89,9 +89,28 @@ def _time(nanoseconds: int):
 
 
 def main(args=None) -> int:
-    """Run the replay node."""
+    """Run the replay node; ``FILE --rate R --loop --start-offset S --topics T ..`` also work."""
+    import argparse
+    import sys
+
+    from rclpy.parameter import Parameter
+    from rclpy.utilities import remove_ros_args
+
     from .common import run
-    return run([McapReplayNode], args)
+    argv = sys.argv if args is None else args
+    parser = argparse.ArgumentParser(prog='mcap_replay', description=__doc__.splitlines()[0])
+    parser.add_argument('path', nargs='?')
+    parser.add_argument('--rate', type=float)
+    parser.add_argument('--loop', action='store_true', default=None)
+    parser.add_argument('--start-offset', type=float)
+    parser.add_argument('--topics', nargs='+')
+    options = parser.parse_args(remove_ros_args(argv)[1:])
+    overrides = []
+    for name, value in (('path', options.path), ('rate', options.rate), ('loop', options.loop),
+                        ('start_offset', options.start_offset), ('topics', options.topics)):
+        if value is not None:
+            overrides.append(Parameter(name, value=value))
+    return run([lambda: McapReplayNode(parameter_overrides=overrides)], argv)
 
 
 if __name__ == '__main__':
