@@ -44,6 +44,7 @@ DEFAULTS: Dict[str, Any] = {
     'u_max': [20.0, 20.0],
     'design_method': 'controllable',
     'close_loop_xi': 0.01,
+    'anfis': False,
     'reference_amplitude': [0.5, 0.25],
     'reference_period': 600,
     'reference_start': 0,
@@ -138,6 +139,8 @@ def build_plant(parameters: Mapping) -> StateSpacePlant:
                        schedule=schedule)
     elif name == 'armax_example':
         options.update(snr_db=float(parameters['snr_db']), schedule=schedule)
+    elif name == 'two_link_arm':
+        options.update(snr_db=float(parameters['snr_db']), schedule=schedule)
     elif name.endswith(('.yaml', '.yml')):
         options.update(snr_db=float(parameters['snr_db']))
     else:
@@ -174,7 +177,8 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             design_method=str(parameters['design_method']),
             close_loop_xi=float(parameters['close_loop_xi']), seed=int(parameters['seed']),
             dt=plant.dt, solvent_objective=str(parameters['solvent_choice'])
-            if parameters['solvent_choice'] != 'unit' else 'robust')
+            if parameters['solvent_choice'] != 'unit' else 'robust',
+            anfis=bool(parameters.get('anfis', False)))
     except ValueError as error:
         raise ConfigError(str(error)) from error
 

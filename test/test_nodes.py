@@ -189,6 +189,13 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
     values = call(ros_node, client.get_parameters(['desired_poles_real'])).values
     assert list(values[0].double_array_value) == [0.85, 0.8, 0.75, 0.7]
 
+    identifier = AsyncParameterClient(ros_node, f'{namespace}/ml_identifier')
+    assert identifier.wait_for_services(10.0)
+    switched = call(ros_node, identifier.set_parameters([Parameter(
+        name='anfis', value=ParameterValue(type=ParameterType.PARAMETER_BOOL,
+                                           bool_value=True))])).results[0]
+    assert switched.successful  # ANFIS is a runtime parameter
+
     new_poles = [0.6, 0.55, 0.5, 0.45]
     changed_at = max(gains)
     accepted = call(ros_node, client.set_parameters(

@@ -51,7 +51,7 @@ __all__ = [
     'zero_order_hold',
 ]
 
-PLANT_NAMES = ('two_link_robot', 'jet', 'armax_example')
+PLANT_NAMES = ('two_link_robot', 'jet', 'armax_example', 'two_link_arm')
 
 
 @dataclass
@@ -466,7 +466,9 @@ def armax_example(seed: int = 0, snr_db: float = 20.0,
 
 def make_plant(name: str, **options) -> StateSpacePlant:
     """Build a plant by name (:data:`PLANT_NAMES`) or from a YAML file path."""
-    builders = {'two_link_robot': two_link_robot, 'jet': jet, 'armax_example': armax_example}
+    from .arm import two_link_arm
+    builders = {'two_link_robot': two_link_robot, 'jet': jet, 'armax_example': armax_example,
+                'two_link_arm': two_link_arm}
     if name in builders:
         return builders[name](**options)
     if name.endswith(('.yaml', '.yml')):

@@ -49,6 +49,7 @@ from .exceptions import (
 )
 from .matrix_polynomial import monic_coefficients
 from .placement import feedback_gain, feedforward_gain
+from .anfis_identifier import AnfisArmax
 from .recursive_armax import RecursiveArmax
 from .signals import prbs
 from .solvent_design import choose_solvents
@@ -543,6 +544,9 @@ class SelfTuningController:
         when ``|K_FB|`` has grown past three times its value at the choice.
     rechoose_interval : int
         At most one such new choice every this many steps.
+    anfis : bool
+        Correct the measurement by an online ANFIS before the identifier and the
+        observer see it (:class:`AnfisArmax`).
     """
 
     def __init__(self, outputs: int, inputs: int, order: int, desired: DesiredRoots,
@@ -555,7 +559,8 @@ class SelfTuningController:
                  min_open_loop_steps: Optional[int] = None, max_gain_norm: float = 1e4,
                  model: Optional[ArmaxModel] = None, seed: int = 0, dt: float = 1.0,
                  warmup: Optional[int] = None, solvent_objective: str = 'robust',
-                 rechoose_change: float = 0.1, rechoose_interval: int = 50):
+                 rechoose_change: float = 0.1, rechoose_interval: int = 50,
+                 anfis: bool = False):
         if method == 'fixed' and model is None:
             raise ValueError("method 'fixed' needs a model")
         if model is not None and (model.outputs, model.inputs, model.order) != (
@@ -565,6 +570,7 @@ class SelfTuningController:
         self.estimator = RecursiveArmax(outputs, inputs, order, method='rml',
                                         forgetting=forgetting, forgetting_rate=forgetting_rate,
                                         initial=model, warmup=warmup, dt=dt)
+        self.identifier = AnfisArmax(self.estimator, enabled=anfis)
         if min_open_loop_steps is None:
             min_open_loop_steps = 0 if method == 'fixed' else self.estimator.warmup
         self.controller = BlockRootController(
@@ -598,6 +604,7 @@ class SelfTuningController:
     def reset(self) -> None:
         """Back to step 0: open loop, estimator restarted, no gains."""
         self.estimator.reset()
+        self.identifier.reset()
         self.observer.reset()
         self.controller.reset()
         self.u = np.zeros(self.m)
@@ -648,10 +655,12 @@ class SelfTuningController:
         output = np.asarray(y, dtype=np.float64).reshape(-1)
         if output.shape != (self.p,):
             raise ShapeError(f'y must have shape ({self.p},), got {output.shape}')
+        corrected = output
         if self._method != 'fixed':
-            self.estimator.update(output, self.u)  # 1. identify with y(k), u(k-1)
+            self.identifier.update(output, self.u)  # 1. identify with y(k), u(k-1)
+            corrected = output - self.identifier.correction  # the ANFIS part, if enabled
         model = self.model
-        x = self.observer.correct(output, model)  # 2. observe (eq. 40)
+        x = self.observer.correct(corrected, model)  # 2. observe (eq. 40)
         u = self.controller.control(x, model, r, self.status, self.observer.form)  # 3.-4.
         self.observer.predict(u)  # 5. x_bar(k+1)
         self.u = u

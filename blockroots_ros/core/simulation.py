@@ -76,6 +76,7 @@ class SimulationRecord:
     closed_at: Optional[int] = None
     switch_steps: List[int] = field(default_factory=list)
     final: Dict[str, Any] = field(default_factory=dict)
+    prediction_error: Optional[NDArray] = None
 
 
 def closed_loop_matrix(plant: StateSpacePlant, controller: SelfTuningController) -> NDArray:
@@ -103,6 +104,7 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
     steps = reference.shape[0] if steps is None else steps
     y = np.zeros((steps, plant.p))
     u = np.zeros((steps, plant.m))
+    prediction_error = np.full((steps, plant.p), np.nan)
     xi = np.full(steps, np.nan)
     closed = np.zeros(steps, dtype=bool)
     pole_steps: List[int] = []
@@ -110,6 +112,8 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
     for k in range(steps):
         y[k] = plant.output()
         u[k] = controller.step(y[k], reference[k])
+        if controller.method != 'fixed':
+            prediction_error[k] = controller.estimator.last_prediction_error
         plant.step(u[k])
         closed[k] = controller.closed_loop
         xi[k] = relative_parameter_error(plant.innovations_model(k).theta, controller.model.theta)
@@ -125,7 +129,7 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
         achieved_poles=np.array(poles), gain_updates=controller.counters.gain_updates,
         rejected_designs=controller.rejected_designs,
         last_rejection=controller.counters.last_rejection, closed_at=controller.closed_at,
-        switch_steps=plant.switch_steps())
+        switch_steps=plant.switch_steps(), prediction_error=prediction_error)
     if controller.design is not None:
         full = closed_loop_matrix(plant, controller)
         record.final = {
@@ -207,6 +211,10 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'switch_steps': list(record.switch_steps),
         'saturated_steps': record.final.get('saturated_steps', 0),
     }
+    if record.prediction_error is not None and np.any(np.isfinite(record.prediction_error)):
+        tail = record.prediction_error[third:]
+        summary['prediction_error_rms'] = [float(value) for value in
+                                           np.sqrt(np.nanmean(tail ** 2, axis=0))]
     if extra:
         summary.update(extra)
     return summary

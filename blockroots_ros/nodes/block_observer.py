@@ -21,7 +21,7 @@ __all__ = ['BlockObserverNode', 'model_from_message', 'main']
 
 
 def model_from_message(message: JointState, outputs: int, inputs: int, order: int):
-    """``(ArmaxModel, ready, xi_estimate)`` from a ``parameters`` message, or ``None``."""
+    """``(ArmaxModel, ready, xi_estimate, correction)`` from ``parameters``, or ``None``."""
     names = parameter_names(outputs, inputs, order)
     if list(message.name) != names or not valid_message(message.position, len(names)):
         values = named_values(message)
@@ -36,7 +36,7 @@ def model_from_message(message: JointState, outputs: int, inputs: int, order: in
         return None
     model = ArmaxModel.from_theta(theta, outputs, inputs, order)
     status = ordered[size + outputs * outputs:]
-    return model, bool(status[0]), float(status[1])
+    return model, bool(status[0]), float(status[1]), np.array(status[3:3 + outputs])
 
 
 class BlockObserverNode(Node):
@@ -50,7 +50,7 @@ class BlockObserverNode(Node):
         self.state_names = [f'x{i + 1}' for i in range(self.n)]
         self.gain_names = matrix_names('L_o', self.n, self.p)
         self.outputs: Dict[int, np.ndarray] = {}
-        self.models: Dict[int, ArmaxModel] = {}
+        self.models: Dict[int, tuple] = {}
         self.inputs: Dict[int, np.ndarray] = {}
         self.next_correct = 0
         self.predicted_to = 0  # x_bar is the prediction for this step
@@ -76,7 +76,7 @@ class BlockObserverNode(Node):
                                                               self.order)
         if parsed is None:
             return self._drop('parameters')
-        self.models[step] = parsed[0]
+        self.models[step] = parsed
         self._process()
 
     def on_input(self, message: JointState) -> None:
@@ -97,8 +97,9 @@ class BlockObserverNode(Node):
                 self.predicted_to = step
             if step not in self.outputs or step not in self.models:
                 return
-            model = self.models.pop(step)
-            x = self.observer.correct(self.outputs.pop(step), model)  # e_bar(step)
+            model, _, _, correction = self.models.pop(step)
+            # y minus the identifier's ANFIS correction (zero when it is off)
+            x = self.observer.correct(self.outputs.pop(step) - correction, model)
             self.state_publisher.publish(vector_message(step, self.dt, self.state_names, x))
             self.gain_publisher.publish(vector_message(
                 step, self.dt, self.gain_names, self.observer.form.L_o.ravel()))

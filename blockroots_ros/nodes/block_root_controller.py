@@ -84,7 +84,7 @@ class BlockRootControllerNode(Node):
             matrix_names('K_FF', self.m, self.p) + ['status/closed_loop', 'status/gain_updates'] \
             + [f'rejected/{reason}' for reason in REJECTION_REASONS]
         self.states: Dict[int, np.ndarray] = {}
-        self.models: Dict[int, Tuple[ArmaxModel, bool, float]] = {}
+        self.models: Dict[int, Tuple[ArmaxModel, bool, float, np.ndarray]] = {}
         self.references: Dict[int, np.ndarray] = {}
         self.next_step = 0
         self._drop = DropCounter(self)
@@ -159,7 +159,7 @@ class BlockRootControllerNode(Node):
             step = self.next_step
             if not (step in self.states and step in self.models and step in self.references):
                 return
-            model, ready, xi_estimate = self.models.pop(step)
+            model, ready, xi_estimate, _ = self.models.pop(step)
             u = self.controller.control(self.states.pop(step), model,
                                         self.references.pop(step),
                                         EstimatorStatus(ready, xi_estimate))  # eq. 43

@@ -14,6 +14,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ..config import DEFAULTS
+from ..core.anfis_identifier import AnfisArmax
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import EstimatorStatus
 from .common import (
@@ -33,10 +34,15 @@ __all__ = ['MlIdentifierNode', 'parameter_names', 'main']
 STATUS_NAMES = ['status/ready', 'status/xi_estimate', 'status/skipped_samples']
 
 
+def correction_names(outputs: int):
+    """Names of the ANFIS correction entries (zero when ANFIS is off)."""
+    return [f'correction[{i + 1}]' for i in range(outputs)]
+
+
 def parameter_names(outputs: int, inputs: int, order: int):
     """Names of the ``parameters`` message entries."""
     return theta_names(outputs, inputs, order) + matrix_names('noise_cov', outputs, outputs) + \
-        STATUS_NAMES
+        STATUS_NAMES + correction_names(outputs)
 
 
 def declare_shape(node: Node) -> tuple:
@@ -60,6 +66,8 @@ class MlIdentifierNode(Node):
                 0.5, 1.0)
         declare(self, 'warmup', -1, 'batch warm-start length; -1 automatic, 0 none', True, -1,
                 10 ** 7)
+        declare(self, 'anfis', DEFAULTS['anfis'], 'correct y by an online ANFIS before the '
+                'identifier and the observer use it')
         declare(self, 'input_timeout', 1.0, 'seconds to wait for u(k-1) before using the '
                 'latest input with y(k)', False, 0.0, 60.0)
         warmup = self.get_parameter('warmup').value
@@ -67,6 +75,7 @@ class MlIdentifierNode(Node):
             self.p, self.m, self.order, method=self.get_parameter('identifier_method').value,
             forgetting=self.get_parameter('forgetting').value,
             warmup=None if warmup < 0 else warmup, dt=self.dt)
+        self.identifier = AnfisArmax(self.estimator, enabled=self.get_parameter('anfis').value)
         self.names = parameter_names(self.p, self.m, self.order)
         self.next_step = 0
         self.pending: Dict[int, np.ndarray] = {}
@@ -89,9 +98,11 @@ class MlIdentifierNode(Node):
                 self.estimator.method = changed['identifier_method']
             if 'forgetting' in changed:
                 self.estimator.forgetting = changed['forgetting']
+            if 'anfis' in changed:
+                self.identifier.enabled = bool(changed['anfis'])
 
-        ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None},
-                       apply)
+        ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None,
+                              'anfis': lambda v: None}, apply)
 
     def on_output(self, message: JointState) -> None:
         """``y(k)``: queue it until ``u(k-1)`` is known."""
@@ -131,10 +142,11 @@ class MlIdentifierNode(Node):
                         f'input ({self.late_inputs} so far)', throttle_duration_sec=5.0)
             y = self.pending.pop(step)
             del self.arrived[step]
-            model = self.estimator.update(y, previous)  # y(k), u(k-1)
+            model = self.identifier.update(y, previous)  # y(k), u(k-1)
             status = EstimatorStatus.of(self.estimator)
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [
-                float(status.ready), status.xi_estimate, self.estimator.skipped_samples]])
+                float(status.ready), status.xi_estimate, self.estimator.skipped_samples],
+                self.identifier.correction])
             self.publisher.publish(vector_message(step, self.dt, self.names, values))
             self.next_step = step + 1
             for old in [key for key in self.inputs if key < step - 1]:

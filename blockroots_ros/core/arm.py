@@ -1,0 +1,160 @@
+"""A nonlinear two-link planar arm: full rigid-body dynamics, gravity and friction.
+
+``M(q) q'' + C(q, q') q' + g(q) + F_v q' = tau`` for two uniform links hanging in
+a vertical plane (angles from the downward vertical, the second relative to
+the first), the equations of the two-link planar arm in Spong, Hutchinson and
+Vidyasagar, *Robot Modeling and Control* (Wiley, 2006), Sec. 7.4, with viscous
+joint friction added. Parameters (our choice, documented in :data:`ARM`):
+``m1 = m2 = 1 kg``, ``l1 = l2 = 0.5 m``, centres of mass at ``l/2``, rod inertias
+``m l^2 / 12``, ``g = 9.81 m/s^2``, friction ``0.2 N m s/rad``.
+
+The plant holds ``theta1 = 45 deg, theta2 = 30 deg`` with the gravity torque
+``g(q0)``, where ``theta1`` is link 1's angle and ``theta2`` link 2's absolute angle,
+both from the downward vertical (so Spong's relative joint angle is
+``theta2 - theta1 = -15 deg``; with a relative 30 deg, link 2 would hang at 75 deg
+and need 97 % of the most torque gravity allows, leaving no room to excite it).
+Its inputs are the joint-torque deviations, its outputs the deviations of
+``theta1, theta2``, sampled every 0.05 s (zero-order hold; RK4, 10 sub-steps).
+"""
+
+from types import SimpleNamespace
+from typing import Optional, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .armax import ArmaxModel
+from .plants import StateSpacePlant, _innovations_model, _noise_for_snr, zero_order_hold
+
+__all__ = ['ARM', 'arm_dynamics', 'linearize_arm', 'TwoLinkArm', 'two_link_arm']
+
+ARM = SimpleNamespace(m1=1.0, m2=1.0, l1=0.5, l2=0.5, gravity=9.81, friction=0.2,
+                      q0=np.radians([45.0, -15.0]), sample_time=0.05, substeps=10)
+#: theta = OUTPUT q: theta1 = q1, theta2 = q1 + q2 (link 2's absolute angle)
+OUTPUT = np.array([[1.0, 0.0], [1.0, 1.0]])
+
+
+def _mass_coriolis_gravity(q, dq, p=ARM):
+    lc1, lc2 = p.l1 / 2, p.l2 / 2
+    inertia1, inertia2 = p.m1 * p.l1 ** 2 / 12, p.m2 * p.l2 ** 2 / 12
+    c2, s2 = np.cos(q[1]), np.sin(q[1])
+    d11 = p.m1 * lc1 ** 2 + p.m2 * (p.l1 ** 2 + lc2 ** 2 + 2 * p.l1 * lc2 * c2) + inertia1 + \
+        inertia2
+    d12 = p.m2 * (lc2 ** 2 + p.l1 * lc2 * c2) + inertia2
+    d22 = p.m2 * lc2 ** 2 + inertia2
+    mass = np.array([[d11, d12], [d12, d22]])
+    h = -p.m2 * p.l1 * lc2 * s2
+    coriolis = np.array([[h * dq[1], h * (dq[0] + dq[1])], [-h * dq[0], 0.0]])
+    # hanging arm: potential -m g lc cos(q), so g(q) = dV/dq
+    gravity = np.array([
+        (p.m1 * lc1 + p.m2 * p.l1) * p.gravity * np.sin(q[0])
+        + p.m2 * lc2 * p.gravity * np.sin(q[0] + q[1]),
+        p.m2 * lc2 * p.gravity * np.sin(q[0] + q[1])])
+    return mass, coriolis, gravity
+
+
+def arm_dynamics(state: NDArray, torque: NDArray, p=ARM) -> NDArray:
+    """``d/dt [q, q']`` for absolute torques ``tau``."""
+    q, dq = state[:2], state[2:]
+    mass, coriolis, gravity = _mass_coriolis_gravity(q, dq, p)
+    ddq = np.linalg.solve(mass, torque - coriolis @ dq - gravity - p.friction * dq)
+    return np.concatenate([dq, ddq])
+
+
+def hold_torque(p=ARM) -> NDArray:
+    """The torque that holds ``q0`` at rest: ``g(q0)``."""
+    return _mass_coriolis_gravity(p.q0, np.zeros(2), p)[2]
+
+
+def _step(state, torque, p=ARM):
+    h = p.sample_time / p.substeps
+    for _ in range(p.substeps):
+        k1 = arm_dynamics(state, torque, p)
+        k2 = arm_dynamics(state + 0.5 * h * k1, torque, p)
+        k3 = arm_dynamics(state + 0.5 * h * k2, torque, p)
+        k4 = arm_dynamics(state + h * k3, torque, p)
+        state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return state
+
+
+def linearize_arm(p=ARM):
+    """Continuous ``(A, B)`` at ``q0`` (central differences) and the ZOH ``(A_d, B_d)``."""
+    base = np.concatenate([p.q0, np.zeros(2)])
+    torque = hold_torque(p)
+    A = np.zeros((4, 4))
+    B = np.zeros((4, 2))
+    for i in range(4):
+        step = np.zeros(4)
+        step[i] = 1e-6
+        A[:, i] = (arm_dynamics(base + step, torque, p) - arm_dynamics(base - step, torque, p)) \
+            / 2e-6
+    for i in range(2):
+        step = np.zeros(2)
+        step[i] = 1e-6
+        B[:, i] = (arm_dynamics(base, torque + step, p) - arm_dynamics(base, torque - step, p)) \
+            / 2e-6
+    A_d, B_d = zero_order_hold(A, B, p.sample_time)
+    return A, B, A_d, B_d
+
+
+class TwoLinkArm(StateSpacePlant):
+    """The nonlinear arm behind the :class:`StateSpacePlant` interface.
+
+    ``A, B, C`` (and :meth:`innovations_model`) are those of the linearisation at
+    ``q0``, so ``xi`` measures the linear part; :meth:`step` integrates the
+    nonlinear dynamics. Noise: torque disturbances and angle measurement noise
+    sized to ``snr_db`` on the linearisation.
+    """
+
+    def __init__(self, seed: int = 0, snr_db: float = 30.0, process_fraction: float = 0.5,
+                 params=ARM):
+        self.params = params
+        _, _, A_d, B_d = linearize_arm(params)
+        C = np.hstack([OUTPUT, np.zeros((2, 2))])
+        G, H = _noise_for_snr(A_d, B_d, C, snr_db, process_fraction)
+        self._torque_noise = G[:, :2]  # G = [sigma_w B_d, 0]
+        super().__init__(A_d, B_d, C, G, H, dt=params.sample_time, seed=seed,
+                         name='two_link_arm', input_names=['tau1', 'tau2'],
+                         output_names=['theta1', 'theta2'])
+        self._sigma_w = float(np.sqrt(np.sum(G[:, :2] ** 2) / np.sum(B_d ** 2)))
+
+    def set_noise_scale(self, factor: float) -> None:
+        """Scale the torque disturbance and the measurement noise by ``factor``."""
+        super().set_noise_scale(factor)
+        self._sigma_w *= factor
+
+    def reset(self, seed: Optional[int] = None) -> None:
+        """Back to rest at ``q0``."""
+        super().reset(seed)
+        self.physical = np.concatenate([self.params.q0, np.zeros(2)])
+        self.x = np.zeros(4)
+
+    def output(self) -> NDArray[np.float64]:
+        """Deviations of ``theta1, theta2`` from the operating point, plus measurement noise."""
+        return OUTPUT @ (self.physical[:2] - self.params.q0) + self.H @ self._noise
+
+    def step(self, u: ArrayLike) -> None:
+        """Apply the torque deviation ``u(k)`` (plus the torque disturbance) for one sample."""
+        control = np.asarray(u, dtype=np.float64).reshape(-1)
+        if control.shape != (2,) or not np.all(np.isfinite(control)):
+            raise ValueError(f'u must be 2 finite values, got {control!r}')
+        disturbance = self._sigma_w * self._noise[:2]
+        torque = hold_torque(self.params) + control + disturbance
+        self.physical = _step(self.physical, torque, self.params)
+        if not np.all(np.isfinite(self.physical)):
+            raise FloatingPointError('the arm simulation diverged')
+        self.x = np.concatenate([self.physical[:2] - self.params.q0, self.physical[2:]])
+        self._noise = self._rng.standard_normal(self.G.shape[1])
+        self.k += 1
+
+
+def two_link_arm(seed: int = 0, snr_db: float = 30.0, schedule: Sequence = ()) -> TwoLinkArm:
+    """The nonlinear two-link arm plant (see the module doc)."""
+    if schedule:
+        raise ValueError('the two_link_arm plant has no schedule')
+    return TwoLinkArm(seed=seed, snr_db=snr_db)
+
+
+def linear_model(plant: TwoLinkArm) -> ArmaxModel:
+    """The innovations ARMAX of the arm's linearisation (the 'linear part')."""
+    return _innovations_model(plant.A, plant.B, plant.C, *plant.noise_covariances, plant.dt)
