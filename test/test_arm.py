@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from blockroots_ros.config import config_path, load_parameters
-from blockroots_ros.core.arm import ARM, OUTPUT, _step, hold_torque, linearize_arm, two_link_arm
-from blockroots_ros.core.realization import frequency_response, hinf_norm
+from blockroots_ros.core.arm import ARM, OUTPUT, _step, compare_with_example3, hold_torque
+from blockroots_ros.core.arm import linearize_arm
 from blockroots_ros.sim import run
 
 
@@ -14,20 +14,6 @@ def test_hold_torque_keeps_the_arm_at_rest():
     np.testing.assert_allclose(state, np.concatenate([ARM.q0, np.zeros(2)]), atol=1e-9)
 
 
-def test_linearisation_matches_small_signal_response():
-    _, _, A_d, B_d = linearize_arm()
-    rng = np.random.default_rng(1)
-    inputs = rng.choice([-1.0, 1.0], size=(300, 2)) * 1e-3
-    state = np.concatenate([ARM.q0, np.zeros(2)])
-    linear = np.zeros(4)
-    worst = 0.0
-    for u in inputs:
-        state = _step(state, hold_torque() + u)
-        linear = A_d @ linear + B_d @ u
-        worst = max(worst, np.abs(np.concatenate([state[:2] - ARM.q0, state[2:]]) - linear).max())
-    assert worst < 1e-3 * np.abs(linear).max() + 1e-9
-
-
 def test_linearisation_is_stable_and_lightly_damped():
     _, _, A_d, _ = linearize_arm()
     moduli = np.sort(np.abs(np.linalg.eigvals(A_d)))
@@ -35,24 +21,41 @@ def test_linearisation_is_stable_and_lightly_damped():
 
 
 def test_arm_compared_with_example3():
-    """Both are 4-state, 2x2 models at 45/30 deg; their gains differ (other parameters)."""
-    arm = two_link_arm()
-    response = frequency_response(arm.A, arm.B, arm.C)
-    assert response.shape[1:] == (2, 2) and hinf_norm(response) > 0
+    """Same structure as Example 3 (two complex pole pairs inside the circle); our
+    parameters make it slower and less damped, with another DC gain."""
+    facts = compare_with_example3()
+    for key in ('arm_poles', 'example3_poles'):
+        poles = facts[key]
+        assert np.all(np.abs(poles) < 1)
+        assert np.sum(np.abs(poles.imag) > 1e-6) == 4  # two conjugate pairs
+    print({key: np.round(value, 4).tolist() for key, value in facts.items()})
+    assert np.abs(facts['arm_poles']).max() > np.abs(facts['example3_poles']).max()
 
 
-def test_arm_is_nonlinear_under_large_inputs():
-    plant = two_link_arm(seed=0, snr_db=80.0)
-    rng = np.random.default_rng(0)
-    outputs = []
-    for _ in range(1500):
-        outputs.append(plant.output())
-        plant.step(rng.choice([-1.0, 1.0], size=2) * 0.5)
-    outputs = np.array(outputs)
-    assert np.abs(outputs).max() < 1.0  # bounded swings about the operating point
-    model = plant.innovations_model()
-    u = np.zeros((1500, 2))
-    assert model.is_minimum_phase() and OUTPUT.shape == (2, 2) and u.shape[0] == 1500
+def _responses(amplitude, steps=300):
+    _, _, A_d, B_d = linearize_arm()
+    rng = np.random.default_rng(1)
+    state = np.concatenate([ARM.q0, np.zeros(2)])
+    linear = np.zeros(4)
+    nonlinear_out, linear_out = [], []
+    for _ in range(steps):
+        u = rng.choice([-1.0, 1.0], size=2) * amplitude
+        state = _step(state, hold_torque() + u)
+        linear = A_d @ linear + B_d @ u
+        nonlinear_out.append(OUTPUT @ (state[:2] - ARM.q0))
+        linear_out.append(OUTPUT @ linear[:2])
+    return np.array(nonlinear_out), np.array(linear_out)
+
+
+def test_arm_is_nonlinear_where_it_matters():
+    small, small_linear = _responses(1e-3)
+    large, large_linear = _responses(0.5)
+    small_error = np.abs(small - small_linear).max() / np.abs(small_linear).max()
+    large_error = np.abs(large - large_linear).max() / np.abs(large_linear).max()
+    print(f'linearisation error: {small_error:.2e} at 1 mN m, {large_error:.2%} at 0.5 N m')
+    assert small_error < 1e-3
+    assert large_error > 0.05
+    assert np.abs(large).max() < 1.0  # bounded swings about the operating point
 
 
 @pytest.mark.parametrize('anfis', [False, True])

@@ -257,3 +257,23 @@ def test_malformed_messages_are_dropped_and_counted(ros_node):
     assert 'dropped a malformed state (1 so far)' in output
     assert 'dropped a malformed r' in output
     assert 'Traceback' not in output
+
+
+def test_plant_simulator_runs_the_nonlinear_arm(ros_node):
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import executable
+    from blockroots_ros.nodes.common import LOOP_QOS
+    namespace = unique_namespace()
+    process = subprocess.Popen([executable('plant_simulator'), '--ros-args', '--params-file',
+                                config_path('two_link_arm'), '-r', f'__ns:={namespace}', '-p',
+                                'wait_for_subscribers:=1', '-p', 'lockstep_timeout:=0.01'],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    received = []
+    ros_node.create_subscription(JointState, f'{namespace}/y', received.append, LOOP_QOS)
+    try:
+        assert spin_until(ros_node, lambda: len(received) >= 20, 30)
+    finally:
+        process.send_signal(signal.SIGINT)
+        output, _ = process.communicate(timeout=10)
+    assert 'two_link_arm' in output and list(received[0].name) == ['theta1', 'theta2']

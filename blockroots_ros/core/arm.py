@@ -26,7 +26,8 @@ from numpy.typing import ArrayLike, NDArray
 from .armax import ArmaxModel
 from .plants import StateSpacePlant, _innovations_model, _noise_for_snr, zero_order_hold
 
-__all__ = ['ARM', 'arm_dynamics', 'linearize_arm', 'TwoLinkArm', 'two_link_arm']
+__all__ = ['ARM', 'arm_dynamics', 'linearize_arm', 'compare_with_example3', 'TwoLinkArm',
+           'two_link_arm']
 
 ARM = SimpleNamespace(m1=1.0, m2=1.0, l1=0.5, l2=0.5, gravity=9.81, friction=0.2,
                       q0=np.radians([45.0, -15.0]), sample_time=0.05, substeps=10)
@@ -95,6 +96,20 @@ def linearize_arm(p=ARM):
             / 2e-6
     A_d, B_d = zero_order_hold(A, B, p.sample_time)
     return A, B, A_d, B_d
+
+
+def compare_with_example3() -> dict:
+    """Poles and DC gains of the arm's linearisation beside Example 3's ``N(z)/Delta(z)``."""
+    from .paper_examples import example3_robot
+    robot = example3_robot()
+    _, _, A_d, B_d = linearize_arm()
+    C = np.hstack([OUTPUT, np.zeros((2, 2))])
+    return {
+        'arm_poles': np.linalg.eigvals(A_d),
+        'example3_poles': np.roots(robot.delta),
+        'arm_dc_gain': C @ np.linalg.solve(np.eye(4) - A_d, B_d),
+        'example3_dc_gain': robot.N.sum(axis=0) / np.polyval(robot.delta, 1.0),
+    }
 
 
 class TwoLinkArm(StateSpacePlant):
