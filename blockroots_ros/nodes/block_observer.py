@@ -13,11 +13,22 @@ from sensor_msgs.msg import JointState
 
 from ..core.armax import ArmaxModel, theta_size
 from ..core.self_tuning import AdaptiveBlockObserver
-from .common import LOOP_QOS, DropCounter, matrix_names, named_values, stamp_step, valid_message
-from .common import vector_message
+from .common import LOOP_QOS, DropCounter, matrix_names, named_values, stamp_step, take_vector
+from .common import valid_message, vector_message
 from .ml_identifier import declare_shape, parameter_names
 
 __all__ = ['BlockObserverNode', 'model_from_message', 'main']
+
+
+def take_parameters(node, message: JointState, into: Dict[int, tuple]) -> bool:
+    """Store a ``parameters`` message's model under its sample index; count a malformed one."""
+    step = stamp_step(message.header.stamp, node.dt)
+    parsed = None if step is None else model_from_message(message, node.p, node.m, node.order)
+    if parsed is None:
+        node._drop('parameters')
+        return False
+    into[step] = parsed
+    return True
 
 
 def model_from_message(message: JointState, outputs: int, inputs: int, order: int):
@@ -63,29 +74,18 @@ class BlockObserverNode(Node):
 
     def on_output(self, message: JointState) -> None:
         """``y(k)``."""
-        step = stamp_step(message.header.stamp, self.dt)
-        if step is None or not valid_message(message.position, self.p):
-            return self._drop('y')
-        self.outputs[step] = np.array(message.position, dtype=float)
-        self._process()
+        if take_vector(message, 'position', self.p, self.dt, self._drop, 'y', self.outputs):
+            self._process()
 
     def on_parameters(self, message: JointState) -> None:
         """``parameters(k)``."""
-        step = stamp_step(message.header.stamp, self.dt)
-        parsed = None if step is None else model_from_message(message, self.p, self.m,
-                                                              self.order)
-        if parsed is None:
-            return self._drop('parameters')
-        self.models[step] = parsed
-        self._process()
+        if take_parameters(self, message, self.models):
+            self._process()
 
     def on_input(self, message: JointState) -> None:
         """``u(k)``."""
-        step = stamp_step(message.header.stamp, self.dt)
-        if step is None or not valid_message(message.effort, self.m):
-            return self._drop('u')
-        self.inputs[step] = np.array(message.effort, dtype=float)
-        self._process()
+        if take_vector(message, 'effort', self.m, self.dt, self._drop, 'u', self.inputs):
+            self._process()
 
     def _process(self) -> None:
         while True:

@@ -15,7 +15,7 @@ from ..config import DEFAULTS, ConfigError, desired_roots
 from ..core.armax import ArmaxModel
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import REJECTION_REASONS, BlockRootController, EstimatorStatus
-from .block_observer import model_from_message
+from .block_observer import take_parameters
 from .common import (
     DropCounter,
     LOOP_QOS,
@@ -23,8 +23,7 @@ from .common import (
     declare,
     finite_numbers,
     matrix_names,
-    stamp_step,
-    valid_message,
+    take_vector,
     vector_message,
 )
 from .ml_identifier import declare_shape
@@ -130,29 +129,19 @@ class BlockRootControllerNode(Node):
 
     def on_state(self, message: JointState) -> None:
         """``x_bar(k)``."""
-        step = stamp_step(message.header.stamp, self.dt)
-        if step is None or not valid_message(message.position, self.order * self.p):
-            return self._drop('state')
-        self.states[step] = np.array(message.position, dtype=float)
-        self._process()
+        if take_vector(message, 'position', self.order * self.p, self.dt, self._drop, 'state',
+                       self.states):
+            self._process()
 
     def on_parameters(self, message: JointState) -> None:
         """``parameters(k)``."""
-        step = stamp_step(message.header.stamp, self.dt)
-        parsed = None if step is None else model_from_message(message, self.p, self.m,
-                                                              self.order)
-        if parsed is None:
-            return self._drop('parameters')
-        self.models[step] = parsed
-        self._process()
+        if take_parameters(self, message, self.models):
+            self._process()
 
     def on_reference(self, message: JointState) -> None:
         """``r(k)``."""
-        step = stamp_step(message.header.stamp, self.dt)
-        if step is None or not valid_message(message.position, self.p):
-            return self._drop('r')
-        self.references[step] = np.array(message.position, dtype=float)
-        self._process()
+        if take_vector(message, 'position', self.p, self.dt, self._drop, 'r', self.references):
+            self._process()
 
     def _process(self) -> None:
         while True:

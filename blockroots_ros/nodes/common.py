@@ -183,6 +183,23 @@ class DropCounter:
         return sum(self.counts.values())
 
 
+def take_vector(message: JointState, field: str, count: int, sample_time: float,
+                drop: 'DropCounter', kind: str, into: Dict[int, np.ndarray]) -> bool:
+    """Store ``message.<field>`` under its sample index in ``into``.
+
+    A message whose stamp is not a multiple of ``T``, or whose field has the wrong
+    length or a non-finite value, is counted by ``drop`` as a malformed ``kind``.
+    Returns whether it was stored.
+    """
+    step = stamp_step(message.header.stamp, sample_time)
+    values = getattr(message, field)
+    if step is None or not valid_message(values, count):
+        drop(kind)
+        return False
+    into[step] = np.array(values, dtype=float)
+    return True
+
+
 def valid_message(values: Sequence[float], count: int) -> bool:
     """Whether a received vector has the right length and only finite values."""
     return len(values) == count and all(math.isfinite(value) for value in values)

@@ -24,6 +24,7 @@ from .common import (
     declare,
     matrix_names,
     stamp_step,
+    take_vector,
     theta_names,
     valid_message,
     vector_message,
@@ -116,11 +117,8 @@ class MlIdentifierNode(Node):
 
     def on_input(self, message: JointState) -> None:
         """``u(k)``: keep it for the update with ``y(k+1)``."""
-        step = stamp_step(message.header.stamp, self.dt)
-        if step is None or not valid_message(message.effort, self.m):
-            return self._drop('u')
-        self.inputs[step] = np.array(message.effort, dtype=float)
-        self._process()
+        if take_vector(message, 'effort', self.m, self.dt, self._drop, 'u', self.inputs):
+            self._process()
 
     def _process(self) -> None:
         timeout = self.get_parameter('input_timeout').value
