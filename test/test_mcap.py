@@ -71,6 +71,17 @@ def test_file_follows_the_ros2_profile(demo_run):
     assert all(index.compression == 'zstd' for index in info.chunk_indexes)
 
 
+def test_another_reader_decodes_every_message(demo_run):
+    """mcap-ros2-support parses our ros2msg schemas with its own CDR decoder (no rclpy)."""
+    from mcap_ros2.reader import read_ros2_messages
+    out, namespace, _ = demo_run
+    decoded = [message for message in read_ros2_messages(str(out / 'run.mcap'))]
+    total = sum(fact['count'] for fact in summary(str(out / 'run.mcap')).values())
+    assert len(decoded) == total
+    first_y = next(m for m in decoded if m.channel.topic == f'{namespace}/y')
+    assert list(first_y.ros_msg.name) == ['theta1', 'theta2']
+
+
 def test_report_reads_the_log_like_the_demo(demo_run, tmp_path):
     import json
 
