@@ -130,7 +130,7 @@ class MlIdentifierNode(Node):
             have_input = step == 0 or (step - 1) in self.inputs
             if not have_input and waited < timeout:
                 return  # lockstep: y(k) is used with u(k-1), so wait for it
-            previous = self.inputs.get(step - 1)
+            previous = np.zeros(self.m) if step == 0 else self.inputs.get(step - 1)  # u(-1) = 0
             if previous is None:
                 previous = self.inputs[max(self.inputs)] if self.inputs else np.zeros(self.m)
                 if step > 0:
