@@ -6,7 +6,9 @@ Run with ``make bench`` or ``python benchmarks/bench_loop.py``. In one run it me
    processes pass it on, and it comes back here (4 hops, the same QoS and
    message type as the loop), one message at a time;
 2. the 4-process self-tuning loop on the two-link robot in lockstep: the
-   time per step (between successive ``y(k)`` at a monitor) and ``y(k) -> u(k)``;
+   time per step (between successive ``y(k)`` at a monitor) and ``y(k) -> u(k)``,
+   once bare (a probe on ``y`` and ``u`` only) and once as ``make demo`` runs it
+   (with the full monitor and the MCAP logger in the demo process);
 3. real-time mode: the jet sampled at 100 Hz for ``--realtime-seconds`` (60 by
    default), counting missed deadlines and the jitter of the sample period.
 """
@@ -71,6 +73,35 @@ def lockstep_loop(steps: int):
     return summary
 
 
+def bare_loop(steps: int):
+    """The four nodes alone, watched only on ``y`` and ``u`` (no logger, no full monitor)."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.config import config_path
+    from blockroots_ros.demo import start_nodes, stop_processes
+    from blockroots_ros.nodes.common import LOOP_QOS, stamp_step
+    namespace = '/bare' + uuid.uuid4().hex[:6]
+    rclpy.init()
+    node = rclpy.create_node('bare_probe')
+    y_time, u_time = {}, {}
+    node.create_subscription(JointState, f'{namespace}/y', lambda m: y_time.setdefault(
+        stamp_step(m.header.stamp, 0.05), time.perf_counter()), LOOP_QOS)
+    node.create_subscription(JointState, f'{namespace}/u', lambda m: u_time.setdefault(
+        stamp_step(m.header.stamp, 0.05), time.perf_counter()), LOOP_QOS)
+    processes = start_nodes(config_path('two_link_robot'), namespace, steps, y_subscribers=3)
+    deadline = time.monotonic() + 600
+    while len(u_time) < steps and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    stop_processes(processes)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    common = sorted(set(y_time) & set(u_time))
+    latency = np.array([u_time[k] - y_time[k] for k in common]) * 1e3
+    starts = np.array([y_time[k] for k in sorted(y_time)])
+    return np.diff(starts) * 1e3, latency
+
+
 def realtime(seconds: float):
     import rclpy
     from sensor_msgs.msg import JointState
@@ -107,6 +138,7 @@ def main():
     parser.add_argument('--realtime-seconds', type=float, default=60.0)
     options = parser.parse_args()
     chain = echo_chain(options.samples)
+    periods, latency = bare_loop(options.steps)
     loop = lockstep_loop(options.steps)
     step_ms = 1e3 / loop['loop_rate_hz']
     print(f'bare 4-hop echo chain ({options.samples} round trips): median '
@@ -117,6 +149,10 @@ def main():
     print(f'ratio: mean loop step / median echo round trip = {step_ms / np.median(chain):.2f}; '
           f'median y->u / median echo = {loop["latency_ms_p50"] / np.median(chain):.2f} '
           '(target <= 1.5)')
+    print(f'bare loop (the 4 nodes, probed on y and u only; {options.steps} steps): step '
+          f'median {np.median(periods):.2f} ms, p99 {np.percentile(periods, 99):.2f} ms; '
+          f'y -> u median {np.median(latency):.2f} ms; ratio step / echo = '
+          f'{np.median(periods) / np.median(chain):.2f}')
     if options.realtime_seconds > 0:
         periods, _ = realtime(options.realtime_seconds)
         late = int(np.sum(periods > 15.0))

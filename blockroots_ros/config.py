@@ -12,16 +12,13 @@ from typing import Any, Dict, Mapping, Optional
 
 import numpy as np
 
+from .core.exceptions import ConfigError
 from .core.plants import PLANT_NAMES, StateSpacePlant, make_plant
 from .core.self_tuning import DesiredRoots, SelfTuningController
 from .core.simulation import square_wave
 
 __all__ = ['DEFAULTS', 'load_parameters', 'config_path', 'desired_roots', 'build_plant',
            'build_controller', 'build_reference', 'ConfigError']
-
-
-class ConfigError(ValueError):
-    """A loop parameter is missing, of the wrong type, or out of range."""
 
 
 DEFAULTS: Dict[str, Any] = {

@@ -21,14 +21,12 @@ import sys
 import time
 from typing import Dict, Iterator, List, NamedTuple, Optional, Sequence
 
+from .core.exceptions import McapFileError
+
 __all__ = ['McapFileError', 'message_definition', 'McapLog', 'LoggedMessage',
            'read_messages', 'summary', 'recover', 'message_class', 'qos_yaml', 'main']
 
 SEPARATOR = '=' * 80
-
-
-class McapFileError(ValueError):
-    """An MCAP file is missing, truncated, corrupt, or holds what we cannot decode."""
 
 
 def _share_directory(package: str) -> str:

@@ -15,6 +15,8 @@ __all__ = [
     'DesignError',
     'UnstableRootsError',
     'InsufficientDataError',
+    'ConfigError',
+    'McapFileError',
     'ConvergenceWarning',
     'IllConditionedWarning',
 ]
@@ -72,6 +74,14 @@ class UnstableRootsError(ValueError):
 
 class InsufficientDataError(ValueError):
     """There are too few samples, or too little excitation, for the requested fit."""
+
+
+class ConfigError(ValueError):
+    """A loop parameter is missing, of the wrong type, or out of range."""
+
+
+class McapFileError(ValueError):
+    """An MCAP file is missing, truncated, corrupt, or holds what cannot be decoded."""
 
 
 class ConvergenceWarning(UserWarning):
