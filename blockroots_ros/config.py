@@ -18,7 +18,7 @@ from .core.self_tuning import DesiredRoots, SelfTuningController
 from .core.simulation import square_wave
 
 __all__ = ['DEFAULTS', 'load_parameters', 'config_path', 'desired_roots', 'build_plant',
-           'build_controller', 'build_reference', 'ConfigError']
+           'build_controller', 'build_reference', 'finite_numbers', 'ConfigError']
 
 
 DEFAULTS: Dict[str, Any] = {
@@ -87,16 +87,21 @@ def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = N
     return parameters
 
 
-def _numbers(parameters: Mapping, key: str, count: Optional[int] = None) -> np.ndarray:
+def finite_numbers(name: str, value, count: Optional[int] = None) -> np.ndarray:
+    """``value`` as a finite float vector (of ``count`` entries), else :class:`ConfigError`."""
     try:
-        values = np.array(parameters[key], dtype=float).reshape(-1)
+        values = np.array(value, dtype=float).reshape(-1)
     except (TypeError, ValueError) as error:
-        raise ConfigError(f'{key} must be a list of numbers: {error}') from error
+        raise ConfigError(f'{name} must be a list of numbers: {error}') from error
     if count is not None and values.size != count:
-        raise ConfigError(f'{key} must hold {count} numbers, got {values.size}')
+        raise ConfigError(f'{name} must hold {count} numbers, got {values.size}')
     if not np.all(np.isfinite(values)):
-        raise ConfigError(f'{key} holds NaN or Inf')
+        raise ConfigError(f'{name} holds NaN or Inf')
     return values
+
+
+def _numbers(parameters: Mapping, key: str, count: Optional[int] = None) -> np.ndarray:
+    return finite_numbers(key, parameters[key], count)
 
 
 def desired_roots(parameters: Mapping, inputs: int, order: int) -> DesiredRoots:

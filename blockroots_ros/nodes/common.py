@@ -28,6 +28,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from ..config import finite_numbers  # noqa: F401  (re-exported for the nodes)
+
 __all__ = [
     'LOOP_QOS', 'LATCHED_QOS', 'step_stamp', 'stamp_step', 'vector_message', 'named_values',
     'theta_names', 'matrix_names', 'declare', 'ParameterGuard', 'DropCounter', 'run',
@@ -142,19 +144,6 @@ class ParameterGuard:
         except (ValueError, TypeError) as error:
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
-
-
-def finite_numbers(name: str, value, count: Optional[int] = None) -> np.ndarray:
-    """``value`` as a finite float vector (of ``count`` entries), else ``ValueError``."""
-    try:
-        array = np.array(list(value), dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f'{name} must be a list of numbers') from error
-    if count is not None and array.size != count:
-        raise ValueError(f'{name} must hold {count} numbers, got {array.size}')
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f'{name} holds NaN or Inf')
-    return array
 
 
 class DropCounter:
