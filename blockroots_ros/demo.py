@@ -9,7 +9,6 @@ runs, then ``OUT/summary.json`` (the offline summary's keys plus
 """
 
 import argparse
-import json
 import os
 import signal
 import subprocess
@@ -182,7 +181,7 @@ class LoopMonitor:
         """A :class:`SimulationRecord` of the run, for :func:`summarize`."""
         from .core.armax import ArmaxModel, theta_size
         from .core.self_tuning import REJECTION_REASONS
-        from .core.simulation import SimulationRecord
+        from .core.simulation import SimulationRecord, loop_matrix, state_feedback_poles
         from .nodes.common import matrix_names
         size = theta_size(self.p, self.m, self.order)
         xi = np.array([self._xi(k) for k in range(self.steps)])
@@ -198,8 +197,8 @@ class LoopMonitor:
                 poles.append(np.full(self.n, np.nan + 0j))
                 continue
             K = np.array([gains[name] for name in k_names]).reshape(self.m, self.n)
-            form = ArmaxModel.from_theta(truth, self.p, self.m, self.order).innovations_form()
-            poles.append(np.linalg.eigvals(form.A_o - form.B_o @ K))
+            poles.append(state_feedback_poles(
+                ArmaxModel.from_theta(truth, self.p, self.m, self.order), K))
         last = self.gains.get(self.steps - 1, {})
         closed_steps = np.flatnonzero(closed)
         record = SimulationRecord(
@@ -215,9 +214,7 @@ class LoopMonitor:
             model = ArmaxModel.from_theta(self.theta[self.steps - 1][:size], self.p, self.m,
                                           self.order).innovations_form()
             K = np.array([last[name] for name in k_names]).reshape(self.m, self.n)
-            loop = np.block([[plant.A_o, -plant.B_o @ K],
-                             [model.L_o @ plant.C_o,
-                              model.A_o - model.B_o @ K - model.L_o @ model.C_o]])
+            loop = loop_matrix(plant.A_o, plant.B_o, plant.C_o, model, K)
             record.final = {'loop_spectral_radius': float(np.abs(np.linalg.eigvals(loop)).max()),
                             'gain_norm': float(np.linalg.norm(K))}
         return record
@@ -242,7 +239,7 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
 
     from .config import config_path, desired_roots, load_parameters
     from .core.simulation import summarize
-    from .plots import report_figure
+    from .plots import write_run
 
     params_file = params_file or config_path('two_link_robot')
     parameters = load_parameters(params_file)
@@ -299,15 +296,9 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     summary = summarize(record, {'seed': int(parameters['seed']), 'processes': 4,
                                  'exit_codes': codes, 'message_counts': monitor.counts,
                                  'mcap': mcap_path, **monitor.timing()})
-    with open(os.path.join(out, 'summary.json'), 'w', encoding='utf-8') as stream:
-        json.dump(summary, stream, indent=2)
+    write_run(record, summary, out, 'two_link_robot: 4 ROS 2 processes in lockstep')
     np.savez_compressed(os.path.join(out, 'signals.npz'), y=record.y, u=record.u, r=record.r,
                         xi=record.xi)
-    report_figure(np.arange(steps) * record.dt, record.y, record.r, record.u, record.xi,
-                  record.pole_steps * record.dt, record.achieved_poles, record.desired_poles,
-                  os.path.join(out, 'report.png'),
-                  title='two_link_robot: 4 ROS 2 processes in lockstep',
-                  closed_at=None if record.closed_at is None else record.closed_at * record.dt)
     return summary
 
 

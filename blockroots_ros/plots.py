@@ -1,10 +1,12 @@
 """The run report figure (matplotlib, Agg): outputs, inputs, xi(k) and poles."""
 
+import json
+import os
 from typing import Optional
 
 import numpy as np
 
-__all__ = ['report_figure']
+__all__ = ['report_figure', 'write_run']
 
 
 def report_figure(time, y, r, u, xi, pole_time, achieved, desired, path: str,
@@ -72,3 +74,16 @@ def report_figure(time, y, r, u, xi, pole_time, achieved, desired, path: str,
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
+
+
+def write_run(record, summary: dict, out: str, title: str) -> None:
+    """Write ``out/summary.json`` and ``out/report.png`` for a :class:`SimulationRecord`."""
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, 'summary.json'), 'w', encoding='utf-8') as stream:
+        json.dump(summary, stream, indent=2)
+    dt = record.dt
+    report_figure(np.arange(record.y.shape[0]) * dt, record.y, record.r, record.u, record.xi,
+                  record.pole_steps * dt, record.achieved_poles, record.desired_poles,
+                  os.path.join(out, 'report.png'), title=title,
+                  closed_at=None if record.closed_at is None else record.closed_at * dt,
+                  switches=[step * dt for step in record.switch_steps])

@@ -6,7 +6,6 @@ re-identifies the plant from the logged ``u``/``y`` with the batch ML fit.
 """
 
 import argparse
-import json
 import os
 import sys
 from typing import List, Optional
@@ -49,7 +48,7 @@ def main(args: Optional[List[str]] = None) -> int:
     """Command-line entry point."""
     from .config import config_path, desired_roots, load_parameters
     from .core.simulation import summarize
-    from .plots import report_figure
+    from .plots import write_run
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('mcap')
@@ -77,15 +76,8 @@ def main(args: Optional[List[str]] = None) -> int:
                           'xi': None if truth is None else relative_parameter_error(
                               truth, fit.model.theta)}
     summary = summarize(record, extra)
-    os.makedirs(options.out, exist_ok=True)
-    with open(os.path.join(options.out, 'summary.json'), 'w', encoding='utf-8') as stream:
-        json.dump(summary, stream, indent=2)
-    steps = record.y.shape[0]
-    report_figure(np.arange(steps) * record.dt, record.y, record.r, record.u, record.xi,
-                  record.pole_steps * record.dt, record.achieved_poles, record.desired_poles,
-                  os.path.join(options.out, 'report.png'), title=f'report of {options.mcap}',
-                  closed_at=None if record.closed_at is None else record.closed_at * record.dt)
-    print(f'wrote {options.out}/summary.json and report.png ({steps} steps)')
+    write_run(record, summary, options.out, f'report of {options.mcap}')
+    print(f'wrote {options.out}/summary.json and report.png ({record.y.shape[0]} steps)')
     if options.refit:
         print(f'refit: {extra["refit"]}')
     return 0

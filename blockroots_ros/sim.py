@@ -5,18 +5,16 @@ plant's file in ``config/`` (or ``--config``); options given here override it.
 """
 
 import argparse
-import json
 import os
 import sys
 import time
 from typing import List, Optional
 
-import numpy as np
 
 from .config import ConfigError, build_controller, build_plant, build_reference, config_path
 from .config import load_parameters
 from .core.simulation import simulate, summarize
-from .plots import report_figure
+from .plots import write_run
 
 __all__ = ['run', 'main']
 
@@ -33,17 +31,8 @@ def run(parameters, steps: int, out: Optional[str] = None, quiet: bool = True):
                                  'identifier_method': parameters['identifier_method'],
                                  'wall_time_s': elapsed})
     if out is not None:
-        os.makedirs(out, exist_ok=True)
-        with open(os.path.join(out, 'summary.json'), 'w', encoding='utf-8') as stream:
-            json.dump(summary, stream, indent=2)
-        t = np.arange(steps) * plant.dt
-        report_figure(t, record.y, record.r, record.u, record.xi, record.pole_steps * plant.dt,
-                      record.achieved_poles, record.desired_poles,
-                      os.path.join(out, 'report.png'),
-                      title=f'{plant.name}: self-tuning block-root control, seed '
-                            f'{parameters["seed"]}',
-                      closed_at=None if record.closed_at is None else record.closed_at * plant.dt,
-                      switches=[step * plant.dt for step in record.switch_steps])
+        write_run(record, summary, out, f'{plant.name}: self-tuning block-root control, seed '
+                                        f'{parameters["seed"]}')
     if not quiet:
         keys = ('xi_1000', 'xi_final', 'tracking_rms', 'steady_state_error', 'overshoot',
                 'pole_error', 'stable', 'gain_updates', 'rejected_designs', 'closed_at')

@@ -23,7 +23,7 @@ Plants:
 """
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Mapping, Optional, Sequence
+from typing import Any, List, Mapping, Optional, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -34,7 +34,6 @@ from .canonical_forms import block_observable_form, observable_form_coefficients
 from .exceptions import ShapeError
 from .kalman import kalman_gain
 from .paper_examples import example1_jet, example2_armax, example3_robot
-from .polynomial_filter import spectral_radius
 from .realization import frequency_response, hinf_norm, ho_kalman, markov_parameters
 from .validation import as_real_array, as_square_matrix
 
@@ -256,11 +255,11 @@ def _noise_for_snr(A, B, C, snr_db: float, process_fraction: float):
     """
     if spectral_radius_matrix(A) >= 1.0:
         raise ValueError('noise is sized on a stable nominal plant; A is unstable')
-    signal = _output_variance(A, B, C)
-    target = signal / 10.0 ** (snr_db / 10.0)
-    process = _output_variance(A, B, C)
-    sigma_w2 = process_fraction * float(np.min(target / process))
-    measurement = target - sigma_w2 * process
+    # the signal (unit white inputs) and the process noise both enter through B
+    response = _output_variance(A, B, C)
+    target = response / 10.0 ** (snr_db / 10.0)
+    sigma_w2 = process_fraction * float(np.min(target / response))
+    measurement = target - sigma_w2 * response
     m, p = B.shape[1], C.shape[0]
     G = np.hstack([np.sqrt(sigma_w2) * B, np.zeros((A.shape[0], p))])
     H = np.hstack([np.zeros((p, m)), np.diag(np.sqrt(measurement))])
@@ -579,16 +578,3 @@ def load_plant_file(path: str, seed: int = 0, snr_db: Optional[float] = None) ->
     if isinstance(config, Mapping) and 'plant' in config and len(config) == 1:
         config = config['plant']
     return plant_from_config(config, seed=seed, snr_db=snr_db, where=f'plant file {path}')
-
-
-def describe(plant: StateSpacePlant) -> Dict[str, Any]:
-    """Facts about a plant for reports: poles, zeros radius, regimes."""
-    model = plant.innovations_model(0)
-    return {
-        'name': plant.name,
-        'states': plant.n, 'inputs': plant.m, 'outputs': plant.p, 'dt': plant.dt,
-        'open_loop_poles': [complex(value) for value in np.linalg.eigvals(plant.A)],
-        'noise_model_radius': spectral_radius(model.D),
-        'switch_steps': plant.switch_steps(),
-        'regimes': plant.regime_labels(),
-    }

@@ -341,13 +341,7 @@ class RecursiveArmax:
 
     def _d_radius(self, theta: NDArray) -> float:
         p, order = self.p, self.order
-        D = theta[-order * p * p:].reshape(order, p, p)
-        if order == 1:
-            return float(np.abs(np.linalg.eigvals(-D[0])).max())
-        companion = np.zeros((order * p, order * p))
-        companion[:p, :] = -D.transpose(1, 0, 2).reshape(p, order * p)
-        companion[p:, :-p] = np.eye((order - 1) * p)
-        return float(np.abs(np.linalg.eigvals(companion)).max())
+        return spectral_radius(theta[-order * p * p:].reshape(order, p, p))
 
     def run(self, y: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Feed a whole record; return ``theta`` after every sample, shape (N, d).

@@ -11,7 +11,7 @@ from .plants import StateSpacePlant
 from .self_tuning import SelfTuningController, _spectrum_distance
 
 __all__ = ['square_wave', 'SimulationRecord', 'simulate', 'summarize', 'closed_loop_matrix',
-           'step_metrics']
+           'loop_matrix', 'state_feedback_poles', 'step_metrics']
 
 
 def square_wave(steps: int, amplitudes: ArrayLike, periods: ArrayLike,
@@ -79,21 +79,25 @@ class SimulationRecord:
     prediction_error: Optional[NDArray] = None
 
 
-def closed_loop_matrix(plant: StateSpacePlant, controller: SelfTuningController) -> NDArray:
-    """The true loop of plant and adaptive observer with the current gains (2n states).
+def loop_matrix(A: NDArray, B: NDArray, C: NDArray, form, K: NDArray) -> NDArray:
+    """Plant ``(A, B, C)`` with the adaptive observer of ``form`` and gain ``K`` (2n states).
 
-    ``[x; x_bar](k+1) = [[A, -B K], [L_o C, A_o - B_o K - L_o C_o]] [x; x_bar]``
-    with the plant's ``A, B, C`` and the controller's model ``A_o, B_o, L_o``.
+    ``[x; x_bar](k+1) = [[A, -B K], [L_o C, A_o - B_o K - L_o C_o]] [x; x_bar]``.
     """
-    form = controller.model.innovations_form()
-    K = controller.design.K
-    top = np.hstack([plant.A, -plant.B @ K])
-    bottom = np.hstack([form.L_o @ plant.C, form.A_o - form.B_o @ K - form.L_o @ form.C_o])
+    top = np.hstack([A, -B @ K])
+    bottom = np.hstack([form.L_o @ C, form.A_o - form.B_o @ K - form.L_o @ form.C_o])
     return np.vstack([top, bottom])
 
 
-def _true_state_feedback_poles(plant: StateSpacePlant, K: NDArray, step: int) -> NDArray:
-    form = plant.innovations_model(step).innovations_form()
+def closed_loop_matrix(plant: StateSpacePlant, controller: SelfTuningController) -> NDArray:
+    """The true loop of plant and adaptive observer with the current gains (2n states)."""
+    return loop_matrix(plant.A, plant.B, plant.C, controller.model.innovations_form(),
+                       controller.design.K)
+
+
+def state_feedback_poles(model, K: NDArray) -> NDArray:
+    """``eig(A_o - B_o K)`` of an ARMAX model's block observable form."""
+    form = model.innovations_form()
     return np.linalg.eigvals(form.A_o - form.B_o @ K)
 
 
@@ -122,7 +126,8 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
             if controller.design is None or not controller.closed_loop:
                 poles.append(np.full(controller.n, np.nan + 0j))  # no gains applied yet
             else:
-                poles.append(_true_state_feedback_poles(plant, controller.design.K, k))
+                poles.append(state_feedback_poles(plant.innovations_model(k),
+                                                  controller.design.K))
     record = SimulationRecord(
         plant=plant.name, dt=plant.dt, desired_poles=controller.desired.eigenvalues, y=y, u=u,
         r=reference[:steps], xi=xi, closed=closed, pole_steps=np.array(pole_steps),
