@@ -137,6 +137,8 @@ def main():
     parser.add_argument('--steps', type=int, default=3000)
     parser.add_argument('--realtime-seconds', type=float, default=60.0)
     options = parser.parse_args()
+    from blockroots_ros.ros_env import ensure_local_ros_env
+    ensure_local_ros_env()
     chain = echo_chain(options.samples)
     periods, latency = bare_loop(options.steps)
     loop = lockstep_loop(options.steps)

@@ -32,6 +32,8 @@ def main():
     parser.add_argument('--rate', type=float, default=1000.0)
     parser.add_argument('--seconds', type=float, default=60.0)
     options = parser.parse_args()
+    from blockroots_ros.ros_env import ensure_local_ros_env
+    ensure_local_ros_env()
     namespace = '/load' + uuid.uuid4().hex[:6]
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, 'load.mcap')

@@ -310,6 +310,8 @@ def main(args: Optional[List[str]] = None) -> int:
     parser.add_argument('--params-file', default=None)
     parser.add_argument('--seed', type=int, default=None)
     options = parser.parse_args(args)
+    from .ros_env import ensure_local_ros_env
+    ensure_local_ros_env()
     if os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':
         print('note: ROS_AUTOMATIC_DISCOVERY_RANGE is not LOCALHOST; discovery may leave this '
               'machine', file=sys.stderr)

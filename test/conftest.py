@@ -1,19 +1,17 @@
 """Shared fixtures. Also pins ROS 2 discovery to this machine for every test process."""
 
 import os
-import random
 
 import numpy as np
 import pytest
 
+from blockroots_ros.ros_env import ensure_local_ros_env
+
 # Any test that starts ROS 2 must never multicast beyond localhost, and parallel runs
 # must not cross-talk: force localhost discovery and keep a per-run domain id.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(10, 99)))
-# Several ROS processes at once need the wider Fast DDS initial-peers range of this profile.
-os.environ.setdefault('FASTDDS_DEFAULT_PROFILES_FILE', os.path.join(
-    os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
-    'fastdds_localhost.xml'))
+# a per-run domain id and the Fast DDS profile that several processes at once need
+ensure_local_ros_env()
 
 
 @pytest.fixture
