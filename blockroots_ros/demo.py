@@ -235,7 +235,6 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
              stall_timeout: float = 15.0) -> Dict:
     """Run the 4-process demo; write and return the summary."""
     import rclpy
-    import rclpy.executors
 
     from .config import config_path, desired_roots, load_parameters
     from .core.simulation import summarize
@@ -256,10 +255,14 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
         os.remove(mcap_path)
     from rclpy.parameter import Parameter
 
+    from .nodes.common import make_executor
     from .nodes.mcap_logger import McapLoggerNode
     # the logger runs in this process, beside the monitor: one DDS participant fewer
     recorder = McapLoggerNode(namespace=namespace, parameter_overrides=[
         Parameter('path', value=os.path.abspath(mcap_path))])
+    executor = make_executor()
+    executor.add_node(node)
+    executor.add_node(recorder)
     processes = start_nodes(params_file, namespace, steps, extra, log_dir=out, y_subscribers=4)
     print(f'started {", ".join(NODE_EXECUTABLES)} as separate processes in {namespace} '
           f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}); {steps} lockstep steps',
@@ -267,9 +270,6 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     deadline = time.monotonic() + timeout
     last_count, last_progress = -1, time.monotonic()
     try:
-        executor = rclpy.executors.SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.add_node(recorder)
         while not monitor.complete and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
             if any(process.poll() is not None for process in processes):

@@ -14,10 +14,15 @@
         <address>127.0.0.1</address>
       </interfaceWhiteList>
     </transport_descriptor>
+    <transport_descriptor>
+      <transport_id>shm_local</transport_id>
+      <type>SHM</type>
+    </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="blockroots_localhost" is_default_profile="true">
     <rtps>
       <userTransports>
+        <transport_id>shm_local</transport_id>
         <transport_id>udp_loopback</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>

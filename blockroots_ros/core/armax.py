@@ -135,9 +135,12 @@ class ArmaxModel:
         vector = as_real_array('theta', theta, (theta_size(outputs, inputs, order),))
         a_end = order * outputs * outputs
         b_end = a_end + order * outputs * inputs
-        return cls(vector[:a_end].reshape(order, outputs, outputs),
-                   vector[a_end:b_end].reshape(order, outputs, inputs),
-                   vector[b_end:].reshape(order, outputs, outputs), noise_cov, dt)
+        stacks = (vector[:a_end].reshape(order, outputs, outputs),
+                  vector[a_end:b_end].reshape(order, outputs, inputs),
+                  vector[b_end:].reshape(order, outputs, outputs))
+        if noise_cov is None and np.isfinite(dt) and dt > 0:
+            return cls._trusted(*stacks, None, float(dt))  # theta is checked; once is enough
+        return cls(*stacks, noise_cov, dt)
 
     def _check_data(self, name: str, data: ArrayLike, width: int) -> NDArray:
         array = as_real_array(name, data)

@@ -70,7 +70,9 @@ def _rank_report(matrix: NDArray) -> tuple:
     singular_values = np.linalg.svd(matrix, compute_uv=False)
     condition = float(singular_values[0] / singular_values[-1]) if singular_values[-1] > 0 \
         else float('inf')
-    rank = int(np.linalg.matrix_rank(matrix))
+    # numpy.linalg.matrix_rank's default tolerance, from the same singular values
+    tolerance = singular_values.max(initial=0.0) * max(matrix.shape) * np.finfo(float).eps
+    rank = int(np.count_nonzero(singular_values > tolerance))
     return rank, condition
 
 

@@ -17,6 +17,7 @@ __all__ = [
     'InsufficientDataError',
     'ConfigError',
     'McapFileError',
+    'StepOrderError',
     'ConvergenceWarning',
     'IllConditionedWarning',
 ]
@@ -82,6 +83,10 @@ class ConfigError(ValueError):
 
 class McapFileError(ValueError):
     """An MCAP file is missing, truncated, corrupt, or holds what cannot be decoded."""
+
+
+class StepOrderError(ValueError):
+    """A stepping object's methods were called out of order for the current sample."""
 
 
 class ConvergenceWarning(UserWarning):

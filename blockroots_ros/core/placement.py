@@ -153,18 +153,28 @@ def feedback_gain(
     inputs = input_matrix.shape[1]
     if method == 'controllable':
         transform = _controllability_transform(state_matrix, input_matrix)
-        degree = size // inputs
-        stack = _solvent_stack_for('solvents', solvents, degree, inputs)
-        controllable_matrix = np.linalg.solve(transform, state_matrix @ transform)
-        last_row = controllable_matrix[-inputs:, :]  # -[A_l, ..., A_1]
-        plant_coefficients = -last_row.reshape(inputs, degree, inputs).transpose(1, 0, 2)[::-1]
-        desired_coefficients = monic_coefficients(stack, side)
-        gain_blocks = (desired_coefficients - plant_coefficients)[::-1]  # K_ci = A_di - A_i
-        controllable_gain = np.concatenate(list(gain_blocks), axis=1)
-        return np.linalg.solve(transform.T, controllable_gain.T).T  # K = K_c T^-1
+        stack = _solvent_stack_for('solvents', solvents, size // inputs, inputs)
+        return _controllable_gain(state_matrix, transform, monic_coefficients(stack, side))
     if method == 'paper':
         return _paper_feedback_gain(state_matrix, inputs, solvents, C)
     raise ValueError(f"method must be 'controllable' or 'paper', got {method!r}")
+
+
+def _controllable_gain(state_matrix: NDArray, transform: NDArray,
+                       desired_coefficients: NDArray) -> NDArray:
+    """``K = K_c T^-1`` from validated inputs and the desired ``A_d1 .. A_dl``.
+
+    ``transform`` is ``T`` of block controllable form and ``desired_coefficients``
+    is ``(l, m, m)``; a caller that keeps them can re-design on a new model without
+    recomputing the desired coefficients.
+    """
+    degree, inputs, _ = desired_coefficients.shape
+    controllable_matrix = np.linalg.solve(transform, state_matrix @ transform)
+    last_row = controllable_matrix[-inputs:, :]  # -[A_l, ..., A_1]
+    plant_coefficients = -last_row.reshape(inputs, degree, inputs).transpose(1, 0, 2)[::-1]
+    gain_blocks = (desired_coefficients - plant_coefficients)[::-1]  # K_ci = A_di - A_i
+    controllable_gain = np.concatenate(list(gain_blocks), axis=1)
+    return np.linalg.solve(transform.T, controllable_gain.T).T  # K = K_c T^-1
 
 
 def _paper_feedback_gain(

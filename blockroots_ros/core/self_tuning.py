@@ -40,15 +40,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, InnovationsForm
+from .canonical_forms import _controllability_transform
 from .exceptions import (
     ConjugatePairError,
     DesignError,
     NotBlockControllableError,
     ShapeError,
     SingularVandermondeError,
+    StepOrderError,
 )
 from .matrix_polynomial import monic_coefficients
-from .placement import feedback_gain, feedforward_gain
+from .placement import _controllable_gain, feedback_gain, feedforward_gain
 from .anfis_identifier import AnfisArmax
 from .recursive_armax import RecursiveArmax
 from .signals import prbs
@@ -332,12 +334,17 @@ class BlockRootController:
             raise ShapeError(f'desired roots must be {self.n} poles in solvents of size {self.m}'
                              f', got {value.eigenvalues.size} in size {value.order}')
         self._desired = value
-        self._solvents = value.solvents if value.solvents is not None else value.unit_solvents()
+        self._set_solvents(value.solvents if value.solvents is not None
+                           else value.unit_solvents())
         self._chosen_norm = np.inf
         self._chosen_at = -10 ** 9
         self._chosen_theta = np.zeros(0)
         self._needs_choice = value.solvents is None
         self._redesign_now = True
+
+    def _set_solvents(self, solvents: NDArray) -> None:
+        self._solvents = solvents
+        self._desired_coefficients: Optional[NDArray] = None  # computed at the next design
 
     @property
     def solvents(self) -> NDArray:
@@ -373,6 +380,7 @@ class BlockRootController:
         self.closed_loop = False
         self.closed_at: Optional[int] = None
         self.design: Optional[Design] = None
+        self._adapted_step = -1
         self.counters = _Counters()
         self._prbs = prbs(4096, self.m, np.random.default_rng(self.seed))
         self.desired = self._desired
@@ -387,7 +395,7 @@ class BlockRootController:
         except (NotBlockControllableError, DesignError, ValueError) as error:
             self._reject('design_failed', f'choosing solvents: {error}')
             return False
-        self._solvents = choice.solvents
+        self._set_solvents(choice.solvents)
         self._chosen_norm = choice.gain_norm
         self._chosen_at = self.k
         self._chosen_theta = model.theta
@@ -403,7 +411,14 @@ class BlockRootController:
         """
         form = model.innovations_form() if form is None else form
         try:
-            K = feedback_gain(form.A_o, form.B_o, self._solvents, method=self._design_method)
+            if self._design_method == 'controllable':
+                # the desired A_d1 .. A_dl change only with the solvents: keep them
+                if self._desired_coefficients is None:
+                    self._desired_coefficients = monic_coefficients(self._solvents)
+                transform = _controllability_transform(form.A_o, form.B_o)
+                K = _controllable_gain(form.A_o, transform, self._desired_coefficients)
+            else:
+                K = feedback_gain(form.A_o, form.B_o, self._solvents, method='paper')
         except NotBlockControllableError as error:
             return self._reject('not_block_controllable', str(error))
         except (SingularVandermondeError, ConjugatePairError) as error:
@@ -446,24 +461,26 @@ class BlockRootController:
                 and status.xi_estimate <= self.close_loop_xi and self.design is not None)
 
     # ---------------------------------------------------------------- control
-    def control(self, x: ArrayLike, model: ArmaxModel, r: ArrayLike,
-                status: EstimatorStatus, form: Optional[InnovationsForm] = None
-                ) -> NDArray[np.float64]:
-        """``u(k)`` from ``x_bar(k)``, the model and reference of step ``k`` (eq. 43).
+    def adapt(self, model: ArmaxModel, status: EstimatorStatus,
+              form: Optional[InnovationsForm] = None) -> None:
+        """The model half of :meth:`control`: re-design and decide on closing the loop.
+
+        It needs only the step's model, so a node can run it as soon as the
+        parameters of step ``k`` arrive, while the observer is still computing
+        ``x_bar(k)``; :meth:`output` then finishes the step. ``adapt`` followed by
+        ``output`` is exactly :meth:`control`.
 
         Parameters
         ----------
-        x : (n,) array_like
-            ``x_bar(k)`` from the observer.
         model : ArmaxModel
             The estimate after ``y(k)``.
-        r : (p,) array_like
         status : EstimatorStatus
         form : InnovationsForm, optional
             ``model.innovations_form()`` if already computed.
         """
-        state = as_real_array('x', x, (self.n,))
-        reference = as_real_array('r', r, (self.p,))
+        if self._adapted_step == self.k:
+            raise StepOrderError(f'adapt() was already called for step {self.k}; call '
+                                 'output() to finish the step')
         form = model.innovations_form() if form is None else form
         if self._redesign_now or self.k % self.design_interval == 0:
             if self.redesign(model, form) is not None:
@@ -478,9 +495,30 @@ class BlockRootController:
               and self._model_moved(model)):
             if self.choose_solvents(model):  # the model moved far from the one they fit
                 self.redesign(model, form)
+        self._adapted_step = self.k
+
+    def output(self, x: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
+        """The state half of :meth:`control`: ``u(k)`` after :meth:`adapt` (eq. 43).
+
+        Parameters
+        ----------
+        x : (n,) array_like
+            ``x_bar(k)`` from the observer.
+        r : (p,) array_like
+
+        Returns
+        -------
+        u : (m,) ndarray
+            Clipped to the input limits.
+        """
+        state = as_real_array('x', x, (self.n,))
+        reference = as_real_array('r', r, (self.p,))
+        if self._adapted_step != self.k:
+            raise StepOrderError(f'call adapt() with the model of step {self.k} before '
+                                 'output()')
         probe = self._prbs[self.k % self._prbs.shape[0]]
         if self.closed_loop:
-            u = -self.design.K @ state + self.design.F @ reference + self._dither * probe
+            u = -self.design.K @ state + self.design.F @ reference + self._dither * probe  # eq. 43
         else:
             u = self._excitation * probe
         clipped = np.clip(u, self.u_min, self.u_max)
@@ -488,6 +526,29 @@ class BlockRootController:
             self.counters.saturated_steps += 1
         self.k += 1
         return clipped
+
+    def control(self, x: ArrayLike, model: ArmaxModel, r: ArrayLike,
+                status: EstimatorStatus, form: Optional[InnovationsForm] = None
+                ) -> NDArray[np.float64]:
+        """``u(k)`` from ``x_bar(k)``, the model and reference of step ``k`` (eq. 43).
+
+        The same as :meth:`adapt` then :meth:`output`.
+
+        Parameters
+        ----------
+        x : (n,) array_like
+            ``x_bar(k)`` from the observer.
+        model : ArmaxModel
+            The estimate after ``y(k)``.
+        r : (p,) array_like
+        status : EstimatorStatus
+        form : InnovationsForm, optional
+            ``model.innovations_form()`` if already computed.
+        """
+        state = as_real_array('x', x, (self.n,))
+        reference = as_real_array('r', r, (self.p,))
+        self.adapt(model, status, form)
+        return self.output(state, reference)
 
 
 class SelfTuningController:

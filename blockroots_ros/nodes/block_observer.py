@@ -34,7 +34,7 @@ def take_parameters(node, message: JointState, into: Dict[int, tuple]) -> bool:
 def model_from_message(message: JointState, outputs: int, inputs: int, order: int):
     """``(ArmaxModel, ready, xi_estimate, correction)`` from ``parameters``, or ``None``."""
     names = parameter_names(outputs, inputs, order)
-    if list(message.name) != names or not valid_message(message.position, len(names)):
+    if tuple(message.name) != names or not valid_message(message.position, len(names)):
         values = named_values(message)
         if not all(name in values for name in names):
             return None

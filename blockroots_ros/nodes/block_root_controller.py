@@ -86,6 +86,8 @@ class BlockRootControllerNode(Node):
         self.models: Dict[int, Tuple[ArmaxModel, bool, float, np.ndarray]] = {}
         self.references: Dict[int, np.ndarray] = {}
         self.next_step = 0
+        self._adapted = -1  # the step whose parameters adapt() has used
+        self._gains_sent = False
         self._drop = DropCounter(self)
         self.u_publisher = self.create_publisher(JointState, 'u', LOOP_QOS)
         self.gain_publisher = self.create_publisher(JointState, 'gains', LOOP_QOS)
@@ -144,26 +146,39 @@ class BlockRootControllerNode(Node):
             self._process()
 
     def _process(self) -> None:
+        # adapt() needs only parameters(k), so it runs as soon as they arrive, while the
+        # observer computes x_bar(k); output() then only multiplies (eq. 43).
         while True:
             step = self.next_step
-            if not (step in self.states and step in self.models and step in self.references):
+            if self._adapted != step:
+                if step not in self.models:
+                    return
+                model, ready, xi_estimate, _ = self.models.pop(step)
+                self.controller.adapt(model, EstimatorStatus(ready, xi_estimate))
+                self._adapted = step
+                self._gains_sent = False
+            if not (step in self.states and step in self.references):
+                if not self._gains_sent:  # off the critical path while x_bar(k) is on its way
+                    self._publish_gains(step)
                 return
-            model, ready, xi_estimate, _ = self.models.pop(step)
-            u = self.controller.control(self.states.pop(step), model,
-                                        self.references.pop(step),
-                                        EstimatorStatus(ready, xi_estimate))  # eq. 43
+            u = self.controller.output(self.states.pop(step), self.references.pop(step))
             self.u_publisher.publish(vector_message(step, self.dt, self.input_names, u,
                                                     field='effort'))
-            design = self.controller.design
-            counters = self.controller.counters
-            K = design.K.ravel() if design is not None else np.full(self.m * self.order * self.p,
-                                                                    np.nan)
-            F = design.F.ravel() if design is not None else np.full(self.m * self.p, np.nan)
-            values = np.concatenate([K, F, [float(self.controller.closed_loop),
-                                            counters.gain_updates],
-                                     [counters.rejected[r] for r in REJECTION_REASONS]])
-            self.gain_publisher.publish(vector_message(step, self.dt, self.gain_names, values))
+            if not self._gains_sent:
+                self._publish_gains(step)
             self.next_step = step + 1
+
+    def _publish_gains(self, step: int) -> None:
+        design = self.controller.design
+        counters = self.controller.counters
+        K = design.K.ravel() if design is not None else np.full(self.m * self.order * self.p,
+                                                                np.nan)
+        F = design.F.ravel() if design is not None else np.full(self.m * self.p, np.nan)
+        values = np.concatenate([K, F, [float(self.controller.closed_loop),
+                                        counters.gain_updates],
+                                 [counters.rejected[r] for r in REJECTION_REASONS]])
+        self.gain_publisher.publish(vector_message(step, self.dt, self.gain_names, values))
+        self._gains_sent = True
 
 
 def main(args=None) -> int:

@@ -7,6 +7,7 @@ exactly ``k * T`` (integer nanoseconds), so the step is recovered exactly.
 """
 
 import math
+import os
 import signal
 import sys
 import threading
@@ -29,11 +30,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 
 from ..config import finite_numbers  # noqa: F401  (re-exported for the nodes)
+from ..core.exceptions import ConfigError
 
 __all__ = [
     'LOOP_QOS', 'LATCHED_QOS', 'step_stamp', 'stamp_step', 'vector_message', 'named_values',
     'theta_names', 'matrix_names', 'declare', 'ParameterGuard', 'DropCounter', 'run',
-    'run_nodes',
+    'run_nodes', 'make_executor', 'EXECUTORS',
 ]
 
 #: The loop topics: reliable, deep enough that lockstep never drops a sample, and
@@ -194,8 +196,38 @@ def valid_message(values: Sequence[float], count: int) -> bool:
     return len(values) == count and all(math.isfinite(value) for value in values)
 
 
-def run_nodes(nodes: Sequence[Node]) -> None:
+#: Executors a process can spin its nodes on; the environment variable
+#: ``BLOCKROOTS_EXECUTOR`` picks one (default ``'events'``).
+EXECUTORS = ('events', 'single')
+
+
+def make_executor(kind: Optional[str] = None):
+    """The executor the nodes spin on.
+
+    ``'events'`` (the default) is rclpy's ``EventsExecutor``
+    (``rclpy.experimental``, Jazzy): it dispatches in C++ instead of rebuilding
+    a wait set in Python for every callback, which roughly halves the CPU a
+    message costs a node (``benchmarks/bench_loop.py`` measures both).
+    ``'single'`` is the classic ``SingleThreadedExecutor``.
+
+    Parameters
+    ----------
+    kind : {'events', 'single'}, optional
+        Defaults to ``$BLOCKROOTS_EXECUTOR``, else ``'events'``.
+    """
+    kind = kind or os.environ.get('BLOCKROOTS_EXECUTOR', 'events')
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    if kind == 'single':
+        return rclpy.executors.SingleThreadedExecutor()
+    raise ConfigError(f"BLOCKROOTS_EXECUTOR must be one of {', '.join(EXECUTORS)}, got {kind!r}")
+
+
+def run_nodes(nodes: Sequence[Node], executor_kind: Optional[str] = None) -> None:
     """Spin nodes on one executor until SIGINT/SIGTERM; shut down in the safe order.
+
+    ``executor_kind`` is passed to :func:`make_executor`.
 
     The order is executor shutdown, node destruction, then ``rclpy.shutdown()``:
     letting a signal shut the context down first can crash rclpy at exit. So the
@@ -204,7 +236,7 @@ def run_nodes(nodes: Sequence[Node]) -> None:
     stop = threading.Event()
     for number in (signal.SIGINT, signal.SIGTERM):
         signal.signal(number, lambda *_: stop.set())
-    executor = rclpy.executors.SingleThreadedExecutor()
+    executor = make_executor(executor_kind)
     for node in nodes:
         executor.add_node(node)
     try:

@@ -10,16 +10,33 @@ everything up to the last flush.
 """
 
 import time
+from typing import Sequence
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ..mcap_io import McapLog, message_class, qos_yaml
-from .common import LATCHED_QOS, LOOP_QOS, declare
+from .common import LOOP_QOS, declare
 
-__all__ = ['McapLoggerNode', 'LOOP_TOPICS', 'main']
+__all__ = ['McapLoggerNode', 'LOOP_TOPICS', 'recording_qos', 'main']
 
 LOOP_TOPICS = ['y', 'u', 'r', 'state', 'parameters', 'gains', 'observer_gain', 'true_parameters',
                '/clock']
+
+
+def recording_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
+    """A subscription QoS that matches every offered profile and loses the least.
+
+    Reliable and transient-local where every writer offers it (a reliable or
+    transient-local reader cannot match a best-effort or volatile writer), with
+    the loop topics' depth.
+    """
+    reliable = all(profile.reliability == ReliabilityPolicy.RELIABLE for profile in offered)
+    latched = all(profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for profile in offered)
+    return QoSProfile(
+        history=LOOP_QOS.history, depth=LOOP_QOS.depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 class McapLoggerNode(Node):
@@ -61,7 +78,10 @@ class McapLoggerNode(Node):
                 self.get_logger().warning(f'cannot record {topic}: {error}')
                 self._recorded[topic] = None
                 continue
-            qos = LATCHED_QOS if topic.endswith('true_parameters') else LOOP_QOS
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue  # known only from subscribers so far: their writers' QoS decides
+            qos = recording_qos([info.qos_profile for info in publishers])
             self.log.add_channel(topic, type_name, qos_yaml(qos))
             self._recorded[topic] = self.create_subscription(
                 cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos,

@@ -6,10 +6,12 @@ estimator's status (``status/ready``, ``status/xi_estimate``,
 ``status/skipped_samples``).
 """
 
+import functools
 import time
-from typing import Dict
+from typing import Dict, Tuple
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -40,10 +42,11 @@ def correction_names(outputs: int):
     return [f'correction[{i + 1}]' for i in range(outputs)]
 
 
-def parameter_names(outputs: int, inputs: int, order: int):
-    """Names of the ``parameters`` message entries."""
-    return theta_names(outputs, inputs, order) + matrix_names('noise_cov', outputs, outputs) + \
-        STATUS_NAMES + correction_names(outputs)
+@functools.lru_cache(maxsize=16)
+def parameter_names(outputs: int, inputs: int, order: int) -> Tuple[str, ...]:
+    """Names of the ``parameters`` message entries (cached: every message needs them)."""
+    return tuple(theta_names(outputs, inputs, order) + matrix_names(
+        'noise_cov', outputs, outputs) + STATUS_NAMES + correction_names(outputs))
 
 
 def declare_shape(node: Node) -> tuple:
@@ -87,7 +90,9 @@ class MlIdentifierNode(Node):
         self.publisher = self.create_publisher(JointState, 'parameters', LOOP_QOS)
         self.create_subscription(JointState, 'y', self.on_output, LOOP_QOS)
         self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
-        self.create_timer(0.05, self._process)  # applies input_timeout while waiting
+        # applies input_timeout while waiting; on the steady clock, since the timeout is in
+        # wall seconds and simulated time stands still while the loop waits
+        self.create_timer(0.05, self._process, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
         def check_method(values):
             if values['identifier_method'] not in ('rml', 'rels'):

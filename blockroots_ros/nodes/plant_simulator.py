@@ -1,16 +1,20 @@
 """``plant_simulator``: runs a core plant, publishes ``y`` and ``r``, takes ``u``.
 
-Lockstep (``mode: lockstep``): publishes ``/clock`` = ``k T``, ``y(k)`` and ``r(k)``,
+Lockstep (``mode: lockstep``): publishes ``y(k)``, ``/clock`` = ``k T`` and ``r(k)``,
 then waits for ``u(k)`` (matched by stamp) before stepping; after
 ``lockstep_timeout`` seconds it holds the last input, steps anyway and counts a
-timeout. Real time (``mode: realtime``): steps on a wall-clock timer of period
-``T``, applying the latest ``u``.
+timeout. Real time (``mode: realtime``): steps on a steady wall-clock timer of
+period ``T``, applying the latest ``u``, and counts a missed deadline when a step
+is more than ``T/2`` late. Either way it reports the loop's health (step rate,
+jitter, ``y -> u`` round trips, timeouts, missed deadlines) on ``/diagnostics``.
 """
 
+import collections
 import time
-from typing import Optional
+from typing import Dict, Optional
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -29,9 +33,13 @@ from .common import (
     valid_message,
     vector_message,
 )
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 
-__all__ = ['PlantSimulatorNode', 'main']
+__all__ = ['PlantSimulatorNode', 'STATISTICS_WINDOW', 'main']
+
+#: Samples kept for the loop statistics on ``/diagnostics``.
+STATISTICS_WINDOW = 10000
 
 
 class PlantSimulatorNode(Node):
@@ -64,6 +72,8 @@ class PlantSimulatorNode(Node):
         declare(self, 'reference_start', DEFAULTS['reference_start'],
                 'references are zero before this sample', True, 0, 10 ** 9)
         declare(self, 'publish_reference', True, 'publish r (false: another node does)', True)
+        declare(self, 'diagnostics_period', 1.0, 'seconds between /diagnostics reports; 0 none',
+                True, 0.0, 3600.0)
         values = {name: self.get_parameter(name).value for name in (
             'plant', 'seed', 'snr_db', 'uncertainty', 'sample_time', 'schedule',
             'reference_amplitude', 'reference_period', 'reference_start')}
@@ -105,11 +115,22 @@ class PlantSimulatorNode(Node):
                                                             self.plant.p),
             'reference_period': lambda v: None,
         }, self._apply_parameters)
+        self._steady = RosClock(clock_type=ClockType.STEADY_TIME)
+        # the last STATISTICS_WINDOW sample times and y(k) -> u(k) round trips, wall seconds
+        self._published_at: Dict[int, float] = {}
+        self._sample_times = collections.deque(maxlen=STATISTICS_WINDOW)
+        self._round_trips = collections.deque(maxlen=STATISTICS_WINDOW)
+        self._first_sample_time: Optional[float] = None
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        period = self.get_parameter('diagnostics_period').value
+        if period > 0:
+            self.create_timer(period, self.publish_diagnostics, clock=self._steady)
         if self.mode == 'lockstep':
-            self.create_timer(0.01, self._lockstep_tick)
+            self.create_timer(0.01, self._lockstep_tick, clock=self._steady)
         else:
-            self._next_deadline = time.monotonic() + self.dt
-            self.create_timer(self.dt, self._realtime_tick)
+            self._grid_start, self._last_slot = 0.0, 0
+            self.create_timer(self.dt, self._realtime_tick,
+                              clock=self._steady)
         self.get_logger().info(
             f'{self.plant.name}: n={self.plant.n} m={self.plant.m} p={self.plant.p} '
             f'T={self.dt:g}s, {self.mode}, {self.total_steps or "unlimited"} steps')
@@ -141,6 +162,7 @@ class PlantSimulatorNode(Node):
                 self.get_logger().info(
                     f'done: {self.k} samples, {self.timeouts} timeouts, '
                     f'{self.missed_deadlines} missed deadlines')
+                self.publish_diagnostics()
             return
         regime = self.plant.regime
         if regime is not self._regime:
@@ -149,14 +171,21 @@ class PlantSimulatorNode(Node):
             self.truth_publisher.publish(vector_message(
                 self.k, self.dt, theta_names(self.plant.p, self.plant.m, self.plant.order),
                 model.theta))
-        if self.clock_publisher is not None:
-            self.clock_publisher.publish(Clock(clock=step_stamp(self.k, self.dt)))
+        # y first: it starts the loop's critical path; the nodes take time from the stamps
         self.y_publisher.publish(vector_message(self.k, self.dt, self.plant.output_names,
                                                 self.plant.output()))
+        if self.clock_publisher is not None:
+            self.clock_publisher.publish(Clock(clock=step_stamp(self.k, self.dt)))
         if self.r_publisher is not None:
             self.r_publisher.publish(vector_message(self.k, self.dt, self.plant.output_names,
                                                     self.reference(self.k)))
-        self._waiting_since = time.monotonic()
+        now = time.monotonic()
+        self._waiting_since = now
+        self._sample_times.append(now)
+        if self._first_sample_time is None:
+            self._first_sample_time = now
+        if self.mode == 'lockstep':
+            self._published_at = {self.k: now}
 
     def _advance(self, u: np.ndarray) -> None:
         self.u = u
@@ -197,6 +226,9 @@ class PlantSimulatorNode(Node):
         if self.done or step != self.k:
             self.stale_inputs += 1
             return
+        published = self._published_at.pop(step, None)
+        if published is not None:
+            self._round_trips.append(time.monotonic() - published)
         self._advance(u)
 
     # ---------------------------------------------------------------- real time
@@ -204,14 +236,61 @@ class PlantSimulatorNode(Node):
         if self.done:
             return
         now = time.monotonic()
-        if now - self._next_deadline > 0.5 * self.dt:
-            self.missed_deadlines += 1
-        self._next_deadline = max(self._next_deadline + self.dt, now)
-        if not self._started:
+        if not self._started:  # the first tick sets the grid t0 + j T of the deadlines
             self._started = True
+            self._grid_start, self._last_slot = now, 0
             self._publish_sample()
             return
+        # the nearest grid time: a step more than T/2 late leaves its own grid time empty
+        slot = int(round((now - self._grid_start) / self.dt))
+        self.missed_deadlines += max(0, slot - self._last_slot - 1)
+        self._last_slot = max(self._last_slot, slot)
         self._advance(self.u)
+
+    # ---------------------------------------------------------------- diagnostics
+    def statistics(self) -> Dict[str, float]:
+        """Loop health over the last :data:`STATISTICS_WINDOW` samples (times in ms).
+
+        ``period_ms_*`` are the intervals between published samples (real time:
+        the jitter about ``T``); ``round_trip_ms_*`` are lockstep's ``y(k)``
+        published to ``u(k)`` received; ``step_rate_hz`` is samples per wall
+        second since the first one.
+        """
+        values = {'step': float(self.k), 'timeouts': float(self.timeouts),
+                  'missed_deadlines': float(self.missed_deadlines),
+                  'stale_inputs': float(self.stale_inputs),
+                  'dropped_messages': float(self._drop.total)}
+        times = np.array(self._sample_times)
+        if times.size > 1:
+            periods = np.diff(times) * 1e3
+            values.update(period_ms_median=float(np.median(periods)),
+                          period_ms_max=float(periods.max()),
+                          jitter_ms_p99=float(np.percentile(np.abs(periods - self.dt * 1e3),
+                                                            99)),
+                          step_rate_hz=float((len(self._sample_times) - 1)
+                                             / (times[-1] - times[0])))
+        if self._round_trips:
+            trips = np.array(self._round_trips) * 1e3
+            values.update(round_trip_ms_p50=float(np.median(trips)),
+                          round_trip_ms_p99=float(np.percentile(trips, 99)))
+        return values
+
+    def publish_diagnostics(self) -> None:
+        """One ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` with :meth:`statistics`."""
+        values = self.statistics()
+        late = values['timeouts'] + values['missed_deadlines']
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if late else DiagnosticStatus.OK,
+            name=f'{self.get_fully_qualified_name()}: loop',
+            message=(f'{int(values["timeouts"])} timeouts, {int(values["missed_deadlines"])} '
+                     'missed deadlines') if late else 'on time',
+            hardware_id=self.plant.name,
+            values=[KeyValue(key='mode', value=self.mode), KeyValue(key='done',
+                                                                      value=str(self.done))]
+            + [KeyValue(key=key, value=f'{value:.6g}') for key, value in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_publisher.publish(array)
 
 
 def main(args=None) -> int:
