@@ -85,6 +85,7 @@ class MlIdentifierNode(Node):
         self.pending: Dict[int, np.ndarray] = {}
         self.arrived: Dict[int, float] = {}
         self.late_inputs = 0
+        self._busy_until = -np.inf
         self.inputs: Dict[int, np.ndarray] = {}
         self._drop = DropCounter(self)
         self.publisher = self.create_publisher(JointState, 'parameters', LOOP_QOS)
@@ -129,7 +130,9 @@ class MlIdentifierNode(Node):
         timeout = self.get_parameter('input_timeout').value
         while self.pending:
             step = min(self.pending)
-            waited = time.monotonic() - self.arrived[step]
+            # time spent in our own updates (the warm-start fit can take a second) is not
+            # waiting: inputs that came meanwhile are still queued for this node
+            waited = time.monotonic() - max(self.arrived[step], self._busy_until)
             if step > self.next_step and waited < timeout:
                 return  # a gap: y(next_step) may still come
             have_input = step == 0 or (step - 1) in self.inputs
@@ -146,6 +149,7 @@ class MlIdentifierNode(Node):
             y = self.pending.pop(step)
             del self.arrived[step]
             model = self.identifier.update(y, previous)  # y(k), u(k-1)
+            self._busy_until = time.monotonic()
             status = EstimatorStatus.of(self.estimator)
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [
                 float(status.ready), status.xi_estimate, self.estimator.skipped_samples],
