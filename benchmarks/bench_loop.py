@@ -144,6 +144,16 @@ def realtime(seconds: float) -> dict:
         rclpy.try_shutdown()
 
 
+def steal_ticks() -> int:
+    """The machine's CPU ticks stolen by the hypervisor so far (``/proc/stat``), or 0."""
+    try:
+        with open('/proc/stat', encoding='ascii') as stat:
+            fields = stat.readline().split()
+        return int(fields[8])
+    except (OSError, IndexError, ValueError):
+        return 0
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--samples', type=int, default=2000)
@@ -172,12 +182,15 @@ def main():
         print(f'ratio to the {kind} echo chain (target <= 1.5): bare step median '
               f'{bare["period_ms_median"] / echo:.2f}, demo step mean {demo_step / echo:.2f}')
     if options.realtime_seconds > 0:
+        steal_before = steal_ticks()
         timing = realtime(options.realtime_seconds)
+        steal = (steal_ticks() - steal_before) / os.sysconf('SC_CLK_TCK')
         print(f'real time, jet at 100 Hz for {options.realtime_seconds:g} s (timed by the plant'
               f'): {timing["step"]:.0f} samples, period median '
               f'{timing["period_ms_median"]:.3f} ms, max {timing["period_ms_max"]:.2f} ms, '
               f'jitter p99 {timing["jitter_ms_p99"]:.3f} ms, '
-              f'{timing["missed_deadlines"]:.0f} missed deadlines (a step more than T/2 late)')
+              f'{timing["missed_deadlines"]:.0f} missed deadlines (a step more than T/2 late); '
+              f'CPU time stolen by the hypervisor meanwhile: {steal:.2f} s')
 
 
 if __name__ == '__main__':

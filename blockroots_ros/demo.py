@@ -94,6 +94,8 @@ class LoopMonitor:
         self.u_time = np.full(steps, np.nan)
         self.progress = progress
         self._reported = 0
+        #: the plant's latest /diagnostics values (``done`` is 'True' in its final report)
+        self.plant_diagnostics: Dict[str, str] = {}
         self.counts = dict.fromkeys(('y', 'r', 'u', 'parameters', 'gains'), 0)
         self.callbacks = {'y': self._on_y, 'r': self._on_r, 'u': self._on_u,
                           'parameters': self._on_parameters, 'gains': self._on_gains,
@@ -105,6 +107,14 @@ class LoopMonitor:
             for topic, callback in self.callbacks.items():
                 node.create_subscription(JointState, topic, callback,
                                          LATCHED_QOS if topic == 'true_parameters' else LOOP_QOS)
+            from diagnostic_msgs.msg import DiagnosticArray
+            self._plant_status = f'{node.get_namespace().rstrip("/")}/plant_simulator: loop'
+            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
+
+    def _on_diagnostics(self, message) -> None:
+        for status in message.status:
+            if status.name == self._plant_status:
+                self.plant_diagnostics = {item.key: item.value for item in status.values}
 
     def _step(self, message) -> Optional[int]:
         from .nodes.common import stamp_step
@@ -279,8 +289,10 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
             elif time.monotonic() - last_progress > stall_timeout:
                 raise RuntimeError(f'the loop stalled at {last_count} of {steps} steps; '
                                    f'message counts {monitor.counts}; logs in {out}')
-        for _ in range(20):
+        for _ in range(40):  # the plant's final /diagnostics and anything still in flight
             executor.spin_once(timeout_sec=0.05)
+            if monitor.plant_diagnostics.get('done') == 'True':
+                break
     finally:
         codes = stop_processes(processes)
         for _ in range(20):  # the logger last: anything still in flight
@@ -295,6 +307,7 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     record.desired_poles = desired_roots(parameters, 2, int(parameters['order'])).eigenvalues
     summary = summarize(record, {'seed': int(parameters['seed']), 'processes': 4,
                                  'exit_codes': codes, 'message_counts': monitor.counts,
+                                 'plant_diagnostics': monitor.plant_diagnostics,
                                  'mcap': mcap_path, **monitor.timing()})
     write_run(record, summary, out, 'two_link_robot: 4 ROS 2 processes in lockstep')
     np.savez_compressed(os.path.join(out, 'signals.npz'), y=record.y, u=record.u, r=record.r,

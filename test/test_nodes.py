@@ -118,6 +118,13 @@ def test_four_processes_reproduce_the_offline_engine(tmp_path):
     assert summary['exit_codes'] == [0, 0, 0, 0]
     for key in ('loop_rate_hz', 'latency_ms_p50', 'latency_ms_p99'):
         assert summary[key] > 0
+    # the plant's own final report on /diagnostics
+    health = summary['plant_diagnostics']
+    assert health['done'] == 'True' and health['mode'] == 'lockstep'
+    assert float(health['step']) == steps
+    assert float(health['timeouts']) == 0 and float(health['dropped_messages']) == 0
+    assert 0 < float(health['round_trip_ms_p50']) <= float(health['round_trip_ms_p99'])
+    assert float(health['step_rate_hz']) > 0
     assert (tmp_path / 'report.png').stat().st_size > 10000
 
 
@@ -277,3 +284,61 @@ def test_plant_simulator_runs_the_nonlinear_arm(ros_node):
         process.send_signal(signal.SIGINT)
         output, _ = process.communicate(timeout=10)
     assert 'two_link_arm' in output and list(received[0].name) == ['theta1', 'theta2']
+
+
+def test_real_time_plant_keeps_its_period_and_reports_it(ros_node):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from blockroots_ros.demo import executable, stop_processes
+    namespace = unique_namespace()
+    samples = 200
+    process = subprocess.Popen([executable('plant_simulator'), '--ros-args', '--params-file',
+                                config_path('jet'), '-r', f'__ns:={namespace}', '-p',
+                                'mode:=realtime', '-p', 'sample_time:=0.01', '-p',
+                                f'steps:={samples}'])
+    reports = []
+
+    def on_diagnostics(message):
+        for status in message.status:
+            if status.name == f'{namespace}/plant_simulator: loop':
+                reports.append({item.key: item.value for item in status.values})
+
+    ros_node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+    try:
+        assert spin_until(ros_node, lambda: reports and reports[-1]['done'] == 'True', 60)
+    finally:
+        stop_processes([process])
+    final = reports[-1]
+    assert final['mode'] == 'realtime' and float(final['step']) == samples
+    # a steady 100 Hz timer: the median period is T; a few late steps on a shared machine
+    # are allowed, a lost phase (every step counted late) is not
+    np.testing.assert_allclose(float(final['period_ms_median']), 10.0, atol=0.5)
+    assert float(final['missed_deadlines']) <= 0.05 * samples
+    assert 'round_trip_ms_p50' not in final  # no controller: u never came
+
+
+def test_executor_choice_is_checked():
+    from blockroots_ros.core.exceptions import ConfigError
+    from blockroots_ros.nodes.common import make_executor
+    with pytest.raises(ConfigError, match='BLOCKROOTS_EXECUTOR must be one of events, single'):
+        make_executor('threads')
+
+
+@pytest.mark.parametrize('offered, reliable, latched', [
+    (['loop'], True, True),
+    (['loop', 'volatile'], True, False),
+    (['loop', 'best_effort'], False, True),
+])
+def test_the_logger_subscribes_with_what_every_writer_offers(offered, reliable, latched):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from blockroots_ros.nodes.common import LOOP_QOS
+    from blockroots_ros.nodes.mcap_logger import recording_qos
+    profiles = {'loop': LOOP_QOS,
+                'volatile': QoSProfile(depth=10),
+                'best_effort': QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                                          durability=DurabilityPolicy.TRANSIENT_LOCAL)}
+    qos = recording_qos([profiles[name] for name in offered])
+    assert (qos.reliability == ReliabilityPolicy.RELIABLE) == reliable
+    assert (qos.durability == DurabilityPolicy.TRANSIENT_LOCAL) == latched
+    assert qos.depth == LOOP_QOS.depth

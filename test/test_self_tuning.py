@@ -131,3 +131,25 @@ def test_cli_reports_a_bad_configuration(tmp_path):
     result = subprocess.run([sys.executable, '-m', 'blockroots_ros.sim', '--plant', 'nope'],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and 'unknown plant' in result.stderr
+
+
+def test_adapt_then_output_is_control_and_checks_the_order(rng):
+    from blockroots_ros.core.exceptions import StepOrderError
+    from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
+    plant = two_link_robot()
+    model = plant.innovations_model()
+    desired = DesiredRoots.from_eigenvalues([0.85, 0.8, 0.75, 0.7], 2)
+    whole, split = (BlockRootController(2, 2, 2, desired, min_open_loop_steps=5, seed=1)
+                    for _ in range(2))
+    ready = EstimatorStatus(True, 0.0)
+    for _ in range(40):
+        x, r = rng.standard_normal(4), rng.standard_normal(2)
+        expected = whole.control(x, model, r, ready)
+        split.adapt(model, ready)
+        np.testing.assert_array_equal(split.output(x, r), expected)
+    assert split.closed_loop and split.counters.gain_updates == whole.counters.gain_updates
+    with pytest.raises(StepOrderError, match='call adapt'):
+        split.output(np.zeros(4), np.zeros(2))
+    split.adapt(model, ready)
+    with pytest.raises(StepOrderError, match='already called for step 40'):
+        split.adapt(model, ready)

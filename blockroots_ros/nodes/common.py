@@ -6,6 +6,7 @@ the gains of one sample carry the same stamp. The stamp of sample ``k`` is
 exactly ``k * T`` (integer nanoseconds), so the step is recovered exactly.
 """
 
+import gc
 import math
 import os
 import signal
@@ -266,5 +267,8 @@ def run(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = Non
             node.destroy_node()
         rclpy.try_shutdown()
         return 2
+    # everything built so far lives as long as the process: keep it out of the young
+    # generations, so that the collector's pauses in the loop stay short
+    gc.freeze()
     run_nodes(nodes)
     return 0

@@ -128,7 +128,7 @@ class PlantSimulatorNode(Node):
         if self.mode == 'lockstep':
             self.create_timer(0.01, self._lockstep_tick, clock=self._steady)
         else:
-            self._grid_start, self._last_slot = 0.0, 0
+            self._grid_start, self._last_slot, self._previous_tick = 0.0, 0, 0.0
             self.create_timer(self.dt, self._realtime_tick,
                               clock=self._steady)
         self.get_logger().info(
@@ -238,13 +238,20 @@ class PlantSimulatorNode(Node):
         now = time.monotonic()
         if not self._started:  # the first tick sets the grid t0 + j T of the deadlines
             self._started = True
-            self._grid_start, self._last_slot = now, 0
+            self._grid_start, self._last_slot, self._previous_tick = now, 0, now
             self._publish_sample()
             return
         # the nearest grid time: a step more than T/2 late leaves its own grid time empty
         slot = int(round((now - self._grid_start) / self.dt))
-        self.missed_deadlines += max(0, slot - self._last_slot - 1)
+        missed = max(0, slot - self._last_slot - 1)
+        if missed:
+            self.missed_deadlines += missed
+            self.get_logger().warning(
+                f'missed {missed} deadline(s) before step {self.k}: '
+                f'{(now - self._previous_tick) * 1e3:.1f} ms since the last step '
+                f'({self.missed_deadlines} so far)', throttle_duration_sec=5.0)
         self._last_slot = max(self._last_slot, slot)
+        self._previous_tick = now
         self._advance(self.u)
 
     # ---------------------------------------------------------------- diagnostics
