@@ -53,6 +53,7 @@ def echo_chain(samples: int, executor_kind: str):
             raise RuntimeError('echo chain did not connect')
     time.sleep(1.0)  # let every hop match
     durations = []
+    relay_cpu = [cpu_seconds(relay.pid) for relay in relays]
     for k in range(samples + 50):
         start = time.perf_counter()
         publisher.publish(vector_message(k, 0.05, ['a', 'b'], [float(k), 0.0]))
@@ -60,12 +61,14 @@ def echo_chain(samples: int, executor_kind: str):
             executor.spin_once(timeout_sec=1.0)
         if k >= 50:
             durations.append(time.perf_counter() - start)
+    relay_cpu = [(cpu_seconds(relay.pid) - before) / (samples + 50)
+                 for relay, before in zip(relays, relay_cpu)]
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()
     from blockroots_ros.demo import stop_processes
     stop_processes(relays)
-    return np.array(durations) * 1e3
+    return np.array(durations) * 1e3, float(np.mean(relay_cpu)) * 1e3
 
 
 def lockstep_loop(steps: int):
@@ -79,8 +82,13 @@ def lockstep_loop(steps: int):
     return summary
 
 
-def plant_diagnostics(namespace: str, processes, timeout: float) -> dict:
-    """Wait for the plant's final ``/diagnostics`` report; return its values as floats."""
+def plant_diagnostics(namespace: str, processes, timeout: float,
+                      cpu_from_step: int = 1000) -> dict:
+    """Wait for the plant's final ``/diagnostics`` report; return its values as floats.
+
+    With them, ``cpu_ms_per_step/<executable>``: each process's CPU per sample from
+    the first report at or after ``cpu_from_step`` to the end.
+    """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
 
@@ -89,14 +97,23 @@ def plant_diagnostics(namespace: str, processes, timeout: float) -> dict:
     node = rclpy.create_node('bench_diagnostics')
     executor = make_executor()
     executor.add_node(node)
-    final = {}
+    final, baseline = {}, {}
 
     def on_diagnostics(message):
         for status in message.status:
             if status.name.startswith(f'{namespace}/plant_simulator'):
                 values = {item.key: item.value for item in status.values}
+                if not baseline and float(values['step']) >= cpu_from_step:
+                    baseline.update(step=float(values['step']),
+                                    cpu=[cpu_seconds(process.pid) for process in processes])
                 if values.get('done') == 'True':
                     final.update(values)
+                    if baseline:
+                        steps = float(values['step']) - baseline['step']
+                        for process, before in zip(processes, baseline['cpu']):
+                            name = os.path.basename(process.args[0])
+                            final[f'cpu_ms_per_step/{name}'] = \
+                                (cpu_seconds(process.pid) - before) / steps * 1e3
 
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
     deadline = time.monotonic() + timeout
@@ -144,6 +161,13 @@ def realtime(seconds: float) -> dict:
         rclpy.try_shutdown()
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (``/proc/<pid>/stat``)."""
+    with open(f'/proc/{pid}/stat', encoding='ascii') as stat:
+        fields = stat.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def steal_ticks() -> int:
     """The machine's CPU ticks stolen by the hypervisor so far (``/proc/stat``), or 0."""
     try:
@@ -162,18 +186,26 @@ def main():
     options = parser.parse_args()
     from blockroots_ros.ros_env import ensure_local_ros_env
     ensure_local_ros_env()
-    chains = {kind: echo_chain(options.samples, kind) for kind in ('single', 'events')}
+    chains, relay_cpu = {}, {}
+    for kind in ('single', 'events'):
+        chains[kind], relay_cpu[kind] = echo_chain(options.samples, kind)
     bare = bare_loop(options.steps)
     loop = lockstep_loop(options.steps)
     demo_step = 1e3 / loop['loop_rate_hz']
     for kind, label in (('single', 'SingleThreadedExecutor, plain rclpy'),
                         ('events', 'EventsExecutor, as our nodes')):
         print(f'bare 4-hop echo chain, {label} ({options.samples} round trips): median '
-              f'{np.median(chains[kind]):.2f} ms, p99 {np.percentile(chains[kind], 99):.2f} ms')
+              f'{np.median(chains[kind]):.2f} ms, p99 {np.percentile(chains[kind], 99):.2f} ms;'
+              f' {relay_cpu[kind]:.2f} ms of CPU per message in a relay')
     print(f'bare loop (the 4 nodes alone, timed by the plant; {options.steps} steps): step '
           f'median {bare["period_ms_median"]:.2f} ms, mean {1e3 / bare["step_rate_hz"]:.2f} ms; '
           f'y(k) published -> u(k) received median {bare["round_trip_ms_p50"]:.2f} ms, p99 '
           f'{bare["round_trip_ms_p99"]:.2f} ms; {bare["timeouts"]:.0f} timeouts')
+    cpu = {key.split('/')[1]: value for key, value in bare.items()
+           if key.startswith('cpu_ms_per_step/')}
+    print('  CPU per step from step 1000 on: ' + ', '.join(
+        f'{name} {value:.2f} ms' for name, value in cpu.items())
+        + f'; {sum(cpu.values()):.2f} ms in all, on {os.cpu_count()} cores')
     print(f'demo loop (with the full monitor and the MCAP logger; {options.steps} steps): '
           f'{loop["loop_rate_hz"]:.0f} steps/s = {demo_step:.2f} ms per step; y -> u median '
           f'{loop["latency_ms_p50"]:.2f} ms, p99 {loop["latency_ms_p99"]:.2f} ms')
