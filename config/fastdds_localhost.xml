@@ -3,7 +3,8 @@
      ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. Discovery then uses unicast to 127.0.0.1 and
      by default probes only the first few participant ports there, so beyond about five
      processes some never find each other. This profile widens that range to 32, keeps
-     UDP on the loopback interface only. -->
+     UDP on the loopback interface only, and carries data between local processes over
+     shared memory (the SHM transport). -->
 <profiles xmlns="http://www.eprosima.com">
   <transport_descriptors>
     <transport_descriptor>
