@@ -342,3 +342,25 @@ def test_the_logger_subscribes_with_what_every_writer_offers(offered, reliable, 
     assert (qos.reliability == ReliabilityPolicy.RELIABLE) == reliable
     assert (qos.durability == DurabilityPolicy.TRANSIENT_LOCAL) == latched
     assert qos.depth == LOOP_QOS.depth
+
+
+def test_lockstep_waits_longer_for_the_first_input(ros_node):
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import executable, stop_processes
+    from blockroots_ros.nodes.common import LOOP_QOS
+    namespace = unique_namespace()
+    process = subprocess.Popen([executable('plant_simulator'), '--ros-args', '--params-file',
+                                config_path('two_link_robot'), '-r', f'__ns:={namespace}', '-p',
+                                'wait_for_subscribers:=1', '-p', 'lockstep_timeout:=0.05', '-p',
+                                'startup_timeout:=1.5'])
+    arrivals = []
+    ros_node.create_subscription(JointState, f'{namespace}/y',
+                                 lambda _: arrivals.append(time.monotonic()), LOOP_QOS)
+    try:
+        assert spin_until(ros_node, lambda: len(arrivals) >= 4, 30)
+    finally:
+        stop_processes([process])
+    # nobody sends u: u(0) is awaited startup_timeout, later inputs lockstep_timeout
+    assert arrivals[1] - arrivals[0] >= 1.4
+    assert max(np.diff(arrivals[1:4])) < 1.0

@@ -74,6 +74,8 @@ class MlIdentifierNode(Node):
                 'identifier and the observer use it')
         declare(self, 'input_timeout', 1.0, 'seconds to wait for u(k-1) before using the '
                 'latest input with y(k)', False, 0.0, 60.0)
+        declare(self, 'startup_timeout', 10.0, 'seconds to wait for the first input, while '
+                'the nodes still discover each other', False, 0.0, 600.0)
         warmup = self.get_parameter('warmup').value
         self.estimator = RecursiveArmax(
             self.p, self.m, self.order, method=self.get_parameter('identifier_method').value,
@@ -86,6 +88,7 @@ class MlIdentifierNode(Node):
         self.arrived: Dict[int, float] = {}
         self.late_inputs = 0
         self._busy_until = -np.inf
+        self._input_seen = False
         self.inputs: Dict[int, np.ndarray] = {}
         self._drop = DropCounter(self)
         self.publisher = self.create_publisher(JointState, 'parameters', LOOP_QOS)
@@ -124,10 +127,13 @@ class MlIdentifierNode(Node):
     def on_input(self, message: JointState) -> None:
         """``u(k)``: keep it for the update with ``y(k+1)``."""
         if take_vector(message, 'effort', self.m, self.dt, self._drop, 'u', self.inputs):
+            self._input_seen = True
             self._process()
 
     def _process(self) -> None:
         timeout = self.get_parameter('input_timeout').value
+        if not self._input_seen:  # u(0) needs the whole loop discovered: allow for that
+            timeout = max(timeout, self.get_parameter('startup_timeout').value)
         while self.pending:
             step = min(self.pending)
             # time spent in our own updates (the warm-start fit can take a second) is not

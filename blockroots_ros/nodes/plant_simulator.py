@@ -2,7 +2,8 @@
 
 Lockstep (``mode: lockstep``): publishes ``y(k)``, ``/clock`` = ``k T`` and ``r(k)``,
 then waits for ``u(k)`` (matched by stamp) before stepping; after
-``lockstep_timeout`` seconds it holds the last input, steps anyway and counts a
+``lockstep_timeout`` seconds (``startup_timeout`` for ``u(0)``, while the nodes
+still discover each other) it holds the last input, steps anyway and counts a
 timeout. Real time (``mode: realtime``): steps on a steady wall-clock timer of
 period ``T``, applying the latest ``u``, and counts a missed deadline when a step
 is more than ``T/2`` late. Either way it reports the loop's health (step rate,
@@ -63,6 +64,8 @@ class PlantSimulatorNode(Node):
                 10 ** 9)
         declare(self, 'lockstep_timeout', 1.0, 'seconds to wait for u(k) in lockstep', False,
                 0.001, 60.0)
+        declare(self, 'startup_timeout', 10.0, 'seconds to wait for u(0) in lockstep, while '
+                'the nodes still discover each other', False, 0.001, 600.0)
         declare(self, 'wait_for_subscribers', 2,
                 'lockstep starts once y has this many subscribers', True, 0, 100)
         declare(self, 'reference_amplitude', DEFAULTS['reference_amplitude'],
@@ -86,7 +89,6 @@ class PlantSimulatorNode(Node):
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
         self.dt = self.plant.dt
         self.total_steps = self.get_parameter('steps').value
-        self.timeout = self.get_parameter('lockstep_timeout').value
         self.snr_db = self.get_parameter('snr_db').value
         self._reference_parameters = dict(values)
         self._reference = None
@@ -205,10 +207,13 @@ class PlantSimulatorNode(Node):
                 self._started = True
                 self._publish_sample()
             return
+        timeout = self.get_parameter('lockstep_timeout').value
+        if self.k == 0:  # u(0) needs the whole loop discovered: allow for that
+            timeout = max(timeout, self.get_parameter('startup_timeout').value)
         if self._waiting_since is not None and \
-                time.monotonic() - self._waiting_since > self.timeout:
+                time.monotonic() - self._waiting_since > timeout:
             self.timeouts += 1
-            self.get_logger().warning(f'no u({self.k}) within {self.timeout:g} s; holding the '
+            self.get_logger().warning(f'no u({self.k}) within {timeout:g} s; holding the '
                                       f'last input ({self.timeouts} timeouts)',
                                       throttle_duration_sec=5.0)
             self._advance(self.u)
