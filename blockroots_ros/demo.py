@@ -239,6 +239,25 @@ class LoopMonitor:
                 'latency_ms_p99': float(np.percentile(latency, 99)) if latency.size else None}
 
 
+def loop_timing(monitor: 'LoopMonitor') -> Dict[str, float]:
+    """``loop_rate_hz`` and ``latency_ms_p50/p99``, from the plant's own clock if it reported.
+
+    The plant times each step from publishing ``y(k)`` to receiving ``u(k)``
+    (``/diagnostics``); the monitor's receive times also hold its own delays when
+    it falls behind, so its figures are kept as ``monitor_*``.
+    """
+    seen = monitor.timing()
+    timing = {f'monitor_{key}': value for key, value in seen.items()}
+    health = monitor.plant_diagnostics
+    try:
+        timing.update(loop_rate_hz=float(health['step_rate_hz']),
+                      latency_ms_p50=float(health['round_trip_ms_p50']),
+                      latency_ms_p99=float(health['round_trip_ms_p99']))
+    except (KeyError, ValueError):
+        timing.update(seen)  # no report from the plant: the monitor's view
+    return timing
+
+
 def run_demo(steps: int, out: str, params_file: Optional[str] = None,
              namespace: str = '/blockroots', seed: Optional[int] = None,
              timeout: float = 3600.0, progress: bool = True,
@@ -308,7 +327,7 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     summary = summarize(record, {'seed': int(parameters['seed']), 'processes': 4,
                                  'exit_codes': codes, 'message_counts': monitor.counts,
                                  'plant_diagnostics': monitor.plant_diagnostics,
-                                 'mcap': mcap_path, **monitor.timing()})
+                                 'mcap': mcap_path, **loop_timing(monitor)})
     write_run(record, summary, out, 'two_link_robot: 4 ROS 2 processes in lockstep')
     np.savez_compressed(os.path.join(out, 'signals.npz'), y=record.y, u=record.u, r=record.r,
                         xi=record.xi)
