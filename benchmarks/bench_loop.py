@@ -76,15 +76,13 @@ def lockstep_loop(steps: int):
 
     from blockroots_ros.demo import run_demo
     with tempfile.TemporaryDirectory() as out:
-        summary = run_demo(steps, out, namespace='/bench' + uuid.uuid4().hex[:6], progress=False)
-        signals = np.load(os.path.join(out, 'signals.npz'))
-        del signals
-    return summary
+        return run_demo(steps, out, namespace='/bench' + uuid.uuid4().hex[:6], progress=False)
 
 
 def plant_diagnostics(namespace: str, processes, timeout: float,
                       cpu_from_step: int = 1000) -> dict:
-    """Wait for the plant's final ``/diagnostics`` report; return its values as floats.
+    """Wait for the plant's final ``/diagnostics`` report, stop the processes, and return
+    the report's values as floats.
 
     With them, ``cpu_ms_per_step/<executable>``: each process's CPU per sample from
     the first report at or after ``cpu_from_step`` to the end.
@@ -94,26 +92,28 @@ def plant_diagnostics(namespace: str, processes, timeout: float,
 
     from blockroots_ros.demo import stop_processes
     from blockroots_ros.nodes.common import make_executor
+    from blockroots_ros.nodes.plant_simulator import loop_report
+    rclpy.init()
     node = rclpy.create_node('bench_diagnostics')
     executor = make_executor()
     executor.add_node(node)
     final, baseline = {}, {}
 
     def on_diagnostics(message):
-        for status in message.status:
-            if status.name.startswith(f'{namespace}/plant_simulator'):
-                values = {item.key: item.value for item in status.values}
-                if not baseline and float(values['step']) >= cpu_from_step:
-                    baseline.update(step=float(values['step']),
-                                    cpu=[cpu_seconds(process.pid) for process in processes])
-                if values.get('done') == 'True':
-                    final.update(values)
-                    if baseline:
-                        steps = float(values['step']) - baseline['step']
-                        for process, before in zip(processes, baseline['cpu']):
-                            name = os.path.basename(process.args[0])
-                            final[f'cpu_ms_per_step/{name}'] = \
-                                (cpu_seconds(process.pid) - before) / steps * 1e3
+        values = loop_report(message, f'{namespace}/plant_simulator')
+        if values is None:
+            return
+        if not baseline and float(values['step']) >= cpu_from_step:
+            baseline.update(step=float(values['step']),
+                            cpu=[cpu_seconds(process.pid) for process in processes])
+        if values.get('done') == 'True':
+            final.update(values)
+            if baseline:
+                steps = float(values['step']) - baseline['step']
+                for process, before in zip(processes, baseline['cpu']):
+                    name = os.path.basename(process.args[0])
+                    final[f'cpu_ms_per_step/{name}'] = \
+                        (cpu_seconds(process.pid) - before) / steps * 1e3
 
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
     deadline = time.monotonic() + timeout
@@ -122,6 +122,7 @@ def plant_diagnostics(namespace: str, processes, timeout: float,
     stop_processes(processes)
     executor.shutdown()
     node.destroy_node()
+    rclpy.try_shutdown()
     if not final:
         raise RuntimeError(f'no final diagnostics from {namespace}/plant_simulator')
     return {key: float(value) for key, value in final.items() if key not in ('mode', 'done')}
@@ -129,36 +130,24 @@ def plant_diagnostics(namespace: str, processes, timeout: float,
 
 def bare_loop(steps: int) -> dict:
     """The four nodes alone; the plant's own /diagnostics give the step times."""
-    import rclpy
-
     from blockroots_ros.config import config_path
     from blockroots_ros.demo import start_nodes
     namespace = '/bare' + uuid.uuid4().hex[:6]
-    rclpy.init()
     processes = start_nodes(config_path('two_link_robot'), namespace, steps, y_subscribers=2)
-    try:
-        return plant_diagnostics(namespace, processes, 600)
-    finally:
-        rclpy.try_shutdown()
+    return plant_diagnostics(namespace, processes, 600)
 
 
 def realtime(seconds: float) -> dict:
     """The jet in real time at 100 Hz; the plant's /diagnostics report its deadlines."""
-    import rclpy
-
     from blockroots_ros.config import config_path
     from blockroots_ros.demo import start_nodes
     namespace = '/rt' + uuid.uuid4().hex[:6]
     extra = {'plant_simulator': ['-p', 'mode:=realtime', '-p', 'sample_time:=0.01']}
     extra.update({name: ['-p', 'sample_time:=0.01', '-p', 'use_sim_time:=false']
                   for name in ('ml_identifier', 'block_observer', 'block_root_controller')})
-    rclpy.init()
     processes = start_nodes(config_path('jet'), namespace, int(seconds * 100), extra,
                             y_subscribers=2)
-    try:
-        return plant_diagnostics(namespace, processes, seconds + 30)
-    finally:
-        rclpy.try_shutdown()
+    return plant_diagnostics(namespace, processes, seconds + 30)
 
 
 def cpu_seconds(pid: int) -> float:

@@ -108,13 +108,14 @@ class LoopMonitor:
                 node.create_subscription(JointState, topic, callback,
                                          LATCHED_QOS if topic == 'true_parameters' else LOOP_QOS)
             from diagnostic_msgs.msg import DiagnosticArray
-            self._plant_status = f'{node.get_namespace().rstrip("/")}/plant_simulator: loop'
+            self._plant_node = f'{node.get_namespace().rstrip("/")}/plant_simulator'
             node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
 
     def _on_diagnostics(self, message) -> None:
-        for status in message.status:
-            if status.name == self._plant_status:
-                self.plant_diagnostics = {item.key: item.value for item in status.values}
+        from .nodes.plant_simulator import loop_report
+        report = loop_report(message, self._plant_node)
+        if report is not None:
+            self.plant_diagnostics = report
 
     def _step(self, message) -> Optional[int]:
         from .nodes.common import stamp_step

@@ -478,7 +478,7 @@ class BlockRootController:
         form : InnovationsForm, optional
             ``model.innovations_form()`` if already computed.
         """
-        if self._adapted_step == self.k:
+        if self.adapted:
             raise StepOrderError(f'adapt() was already called for step {self.k}; call '
                                  'output() to finish the step')
         form = model.innovations_form() if form is None else form
@@ -513,9 +513,17 @@ class BlockRootController:
         """
         state = as_real_array('x', x, (self.n,))
         reference = as_real_array('r', r, (self.p,))
-        if self._adapted_step != self.k:
+        if not self.adapted:
             raise StepOrderError(f'call adapt() with the model of step {self.k} before '
                                  'output()')
+        return self._finish(state, reference)
+
+    @property
+    def adapted(self) -> bool:
+        """Whether :meth:`adapt` has run for the current step (``output`` is due)."""
+        return self._adapted_step == self.k
+
+    def _finish(self, state: NDArray, reference: NDArray) -> NDArray[np.float64]:
         probe = self._prbs[self.k % self._prbs.shape[0]]
         if self.closed_loop:
             u = -self.design.K @ state + self.design.F @ reference + self._dither * probe  # eq. 43
@@ -545,10 +553,10 @@ class BlockRootController:
         form : InnovationsForm, optional
             ``model.innovations_form()`` if already computed.
         """
-        state = as_real_array('x', x, (self.n,))
+        state = as_real_array('x', x, (self.n,))  # checked before adapt() changes anything
         reference = as_real_array('r', r, (self.p,))
         self.adapt(model, status, form)
-        return self.output(state, reference)
+        return self._finish(state, reference)
 
 
 class SelfTuningController:

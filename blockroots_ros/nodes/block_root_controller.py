@@ -86,7 +86,6 @@ class BlockRootControllerNode(Node):
         self.models: Dict[int, Tuple[ArmaxModel, bool, float, np.ndarray]] = {}
         self.references: Dict[int, np.ndarray] = {}
         self.next_step = 0
-        self._adapted = -1  # the step whose parameters adapt() has used
         self._gains_sent = False
         self._drop = DropCounter(self)
         self.u_publisher = self.create_publisher(JointState, 'u', LOOP_QOS)
@@ -150,12 +149,11 @@ class BlockRootControllerNode(Node):
         # observer computes x_bar(k); output() then only multiplies (eq. 43).
         while True:
             step = self.next_step
-            if self._adapted != step:
+            if not self.controller.adapted:  # the controller's step is next_step
                 if step not in self.models:
                     return
                 model, ready, xi_estimate, _ = self.models.pop(step)
                 self.controller.adapt(model, EstimatorStatus(ready, xi_estimate))
-                self._adapted = step
                 self._gains_sent = False
             if not (step in self.states and step in self.references):
                 if not self._gains_sent:  # off the critical path while x_bar(k) is on its way

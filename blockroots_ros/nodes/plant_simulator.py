@@ -37,7 +37,8 @@ from .common import (
 from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 
-__all__ = ['PlantSimulatorNode', 'STATISTICS_WINDOW', 'main']
+__all__ = ['PlantSimulatorNode', 'STATISTICS_WINDOW', 'loop_status_name', 'loop_report',
+           'main']
 
 #: Samples kept for the loop statistics on ``/diagnostics``.
 STATISTICS_WINDOW = 10000
@@ -119,10 +120,8 @@ class PlantSimulatorNode(Node):
         }, self._apply_parameters)
         self._steady = RosClock(clock_type=ClockType.STEADY_TIME)
         # the last STATISTICS_WINDOW sample times and y(k) -> u(k) round trips, wall seconds
-        self._published_at: Dict[int, float] = {}
         self._sample_times = collections.deque(maxlen=STATISTICS_WINDOW)
         self._round_trips = collections.deque(maxlen=STATISTICS_WINDOW)
-        self._first_sample_time: Optional[float] = None
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         period = self.get_parameter('diagnostics_period').value
         if period > 0:
@@ -131,8 +130,7 @@ class PlantSimulatorNode(Node):
             self.create_timer(0.01, self._lockstep_tick, clock=self._steady)
         else:
             self._grid_start, self._last_slot, self._previous_tick = 0.0, 0, 0.0
-            self.create_timer(self.dt, self._realtime_tick,
-                              clock=self._steady)
+            self.create_timer(self.dt, self._realtime_tick, clock=self._steady)
         self.get_logger().info(
             f'{self.plant.name}: n={self.plant.n} m={self.plant.m} p={self.plant.p} '
             f'T={self.dt:g}s, {self.mode}, {self.total_steps or "unlimited"} steps')
@@ -181,13 +179,8 @@ class PlantSimulatorNode(Node):
         if self.r_publisher is not None:
             self.r_publisher.publish(vector_message(self.k, self.dt, self.plant.output_names,
                                                     self.reference(self.k)))
-        now = time.monotonic()
-        self._waiting_since = now
-        self._sample_times.append(now)
-        if self._first_sample_time is None:
-            self._first_sample_time = now
-        if self.mode == 'lockstep':
-            self._published_at = {self.k: now}
+        self._waiting_since = time.monotonic()  # y(k) is out: the wait for u(k) starts
+        self._sample_times.append(self._waiting_since)
 
     def _advance(self, u: np.ndarray) -> None:
         self.u = u
@@ -231,9 +224,8 @@ class PlantSimulatorNode(Node):
         if self.done or step != self.k:
             self.stale_inputs += 1
             return
-        published = self._published_at.pop(step, None)
-        if published is not None:
-            self._round_trips.append(time.monotonic() - published)
+        if self._waiting_since is not None:  # y(k) published -> u(k) received
+            self._round_trips.append(time.monotonic() - self._waiting_since)
         self._advance(u)
 
     # ---------------------------------------------------------------- real time
@@ -293,7 +285,7 @@ class PlantSimulatorNode(Node):
         late = values['timeouts'] + values['missed_deadlines']
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if late else DiagnosticStatus.OK,
-            name=f'{self.get_fully_qualified_name()}: loop',
+            name=loop_status_name(self.get_fully_qualified_name()),
             message=(f'{int(values["timeouts"])} timeouts, {int(values["missed_deadlines"])} '
                      'missed deadlines') if late else 'on time',
             hardware_id=self.plant.name,
@@ -303,6 +295,24 @@ class PlantSimulatorNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_publisher.publish(array)
+
+
+def loop_status_name(plant_node: str) -> str:
+    """The name of the plant's status on ``/diagnostics``, from its fully qualified name."""
+    return f'{plant_node}: loop'
+
+
+def loop_report(message: DiagnosticArray, plant_node: str) -> Optional[Dict[str, str]]:
+    """The values of the loop status of ``plant_node`` in a ``/diagnostics`` message.
+
+    ``plant_node`` is the plant's fully qualified node name (``/ns/plant_simulator``);
+    ``None`` if the message holds no status of that plant.
+    """
+    name = loop_status_name(plant_node)
+    for status in message.status:
+        if status.name == name:
+            return {item.key: item.value for item in status.values}
+    return None
 
 
 def main(args=None) -> int:
