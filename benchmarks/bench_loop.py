@@ -11,7 +11,8 @@ Run with ``make bench`` or ``python benchmarks/bench_loop.py``. In one run it me
    the plant, which reports on ``/diagnostics``) and once as ``make demo`` runs
    it (with the full monitor and the MCAP logger in the demo process);
 3. real-time mode: the jet sampled at 100 Hz for ``--realtime-seconds`` (60 by
-   default): the plant's missed deadlines and the jitter of its sample period.
+   default), with the plant at ``--realtime-nice`` (-10): the plant's missed
+   deadlines, late steps and the jitter of its sample period.
 """
 
 import argparse
@@ -79,10 +80,13 @@ def lockstep_loop(steps: int):
         return run_demo(steps, out, namespace='/bench' + uuid.uuid4().hex[:6], progress=False)
 
 
-def plant_diagnostics(namespace: str, processes, timeout: float,
+def plant_diagnostics(namespace: str, start, timeout: float,
                       cpu_from_step: int = 1000) -> dict:
-    """Wait for the plant's final ``/diagnostics`` report, stop the processes, and return
-    the report's values as floats.
+    """Start the processes (``start()`` returns them), wait for the plant's final
+    ``/diagnostics`` report, stop them, and return the report's values as floats.
+
+    The listener is up before ``start()``, so that matching it cannot stall the
+    plant's first steps.
 
     With them, ``cpu_ms_per_step/<executable>``: each process's CPU per sample from
     the first report at or after ``cpu_from_step`` to the end.
@@ -116,6 +120,7 @@ def plant_diagnostics(namespace: str, processes, timeout: float,
                         (cpu_seconds(process.pid) - before) / steps * 1e3
 
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+    processes = start()
     deadline = time.monotonic() + timeout
     while not final and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.1)
@@ -133,21 +138,22 @@ def bare_loop(steps: int) -> dict:
     from blockroots_ros.config import config_path
     from blockroots_ros.demo import start_nodes
     namespace = '/bare' + uuid.uuid4().hex[:6]
-    processes = start_nodes(config_path('two_link_robot'), namespace, steps, y_subscribers=2)
-    return plant_diagnostics(namespace, processes, 600)
+    return plant_diagnostics(namespace, lambda: start_nodes(
+        config_path('two_link_robot'), namespace, steps, y_subscribers=2), 600)
 
 
-def realtime(seconds: float) -> dict:
+def realtime(seconds: float, nice: int = 0) -> dict:
     """The jet in real time at 100 Hz; the plant's /diagnostics report its deadlines."""
     from blockroots_ros.config import config_path
     from blockroots_ros.demo import start_nodes
     namespace = '/rt' + uuid.uuid4().hex[:6]
-    extra = {'plant_simulator': ['-p', 'mode:=realtime', '-p', 'sample_time:=0.01']}
+    extra = {'plant_simulator': ['-p', 'mode:=realtime', '-p', 'sample_time:=0.01', '-p',
+                                 f'nice:={nice}']}
     extra.update({name: ['-p', 'sample_time:=0.01', '-p', 'use_sim_time:=false']
                   for name in ('ml_identifier', 'block_observer', 'block_root_controller')})
-    processes = start_nodes(config_path('jet'), namespace, int(seconds * 100), extra,
-                            y_subscribers=2)
-    return plant_diagnostics(namespace, processes, seconds + 30)
+    return plant_diagnostics(namespace, lambda: start_nodes(
+        config_path('jet'), namespace, int(seconds * 100), extra, y_subscribers=2),
+        seconds + 30)
 
 
 def cpu_seconds(pid: int) -> float:
@@ -172,6 +178,9 @@ def main():
     parser.add_argument('--samples', type=int, default=2000)
     parser.add_argument('--steps', type=int, default=3000)
     parser.add_argument('--realtime-seconds', type=float, default=60.0)
+    parser.add_argument('--realtime-nice', type=int, default=-10,
+                        help="the plant's nice value in real time (negative: needs "
+                        'CAP_SYS_NICE; the plant warns and runs at 0 without it)')
     options = parser.parse_args()
     from blockroots_ros.ros_env import ensure_local_ros_env
     ensure_local_ros_env()
@@ -204,14 +213,16 @@ def main():
               f'{bare["period_ms_median"] / echo:.2f}, demo step mean {demo_step / echo:.2f}')
     if options.realtime_seconds > 0:
         steal_before = steal_ticks()
-        timing = realtime(options.realtime_seconds)
+        timing = realtime(options.realtime_seconds, options.realtime_nice)
         steal = (steal_ticks() - steal_before) / os.sysconf('SC_CLK_TCK')
         print(f'real time, jet at 100 Hz for {options.realtime_seconds:g} s (timed by the plant'
               f'): {timing["step"]:.0f} samples, period median '
               f'{timing["period_ms_median"]:.3f} ms, max {timing["period_ms_max"]:.2f} ms, '
               f'jitter p99 {timing["jitter_ms_p99"]:.3f} ms, '
-              f'{timing["missed_deadlines"]:.0f} missed deadlines (a step more than T/2 late); '
-              f'CPU time stolen by the hypervisor meanwhile: {steal:.2f} s')
+              f'{timing["missed_deadlines"]:.0f} missed deadlines (periods with no step), '
+              f'{timing["late_steps"]:.0f} steps more than T/2 into their period; plant at '
+              f'nice {options.realtime_nice}; CPU time stolen by the hypervisor meanwhile: '
+              f'{steal:.2f} s')
 
 
 if __name__ == '__main__':

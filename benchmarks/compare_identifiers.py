@@ -17,7 +17,7 @@ from blockroots_ros.core.simulation import simulate, summarize
 
 
 def run(plant_name, seed, method, steps):
-    parameters = load_parameters(config_path(plant_name), {'seed': seed})
+    parameters = load_parameters(config_path(plant_name), {'seed': seed, 'estimate_delay': 0})
     if method in ('rml', 'rels'):
         parameters['identifier_method'] = method
     plant = build_plant(parameters)

@@ -42,6 +42,7 @@ DEFAULTS: Dict[str, Any] = {
     'design_method': 'controllable',
     'close_loop_xi': 0.01,
     'anfis': False,
+    'estimate_delay': 0,
     'reference_amplitude': [0.5, 0.25],
     'reference_period': 600,
     'reference_start': 0,
@@ -180,7 +181,8 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             close_loop_xi=float(parameters['close_loop_xi']), seed=int(parameters['seed']),
             dt=plant.dt, solvent_objective=str(parameters['solvent_choice'])
             if parameters['solvent_choice'] != 'unit' else 'robust',
-            anfis=bool(parameters.get('anfis', False)))
+            anfis=bool(parameters.get('anfis', False)),
+            estimate_delay=int(parameters.get('estimate_delay', 0)))
     except ValueError as error:
         raise ConfigError(str(error)) from error
 

@@ -52,6 +52,8 @@ def main(args: Optional[List[str]] = None) -> int:
     parser.add_argument('--config', default=None, help='parameter file (default: config/<plant>)')
     parser.add_argument('--snr', type=float, default=None, help='plant noise SNR, dB')
     parser.add_argument('--method', choices=('rml', 'rels'), default=None)
+    parser.add_argument('--estimate-delay', type=int, choices=(0, 1), default=None,
+                        help='control sample k with the estimate after y(k) (0) or y(k-1) (1)')
     parser.add_argument('--schedule', nargs='*', default=None,
                         help='plant switches such as unstable@1500 nonminimum_phase@1500')
     options = parser.parse_args(args)
@@ -67,7 +69,7 @@ def main(args: Optional[List[str]] = None) -> int:
             'plant': options.plant if options.config is None or options.plant != 'two_link_robot'
             else None,
             'seed': options.seed, 'snr_db': options.snr, 'identifier_method': options.method,
-            'schedule': options.schedule})
+            'schedule': options.schedule, 'estimate_delay': options.estimate_delay})
         run(parameters, options.steps, options.out, quiet=False)
     except ConfigError as error:
         print(f'error: {error}', file=sys.stderr)

@@ -14,6 +14,10 @@
     desired_solvents: [0.0]       # l*m*m numbers, row-major, to give solvents instead; [0.0] = none
     solvent_choice: robust        # robust | gain | balanced | unit
     identifier_method: rml        # rml | rels
+    # Sample k observes and controls with the estimate after y(k-1) and updates it
+    # with y(k) once u(k) is out: the identifier is off the path from y(k) to u(k).
+    # 0 is Fig. 4's order (identify first). Observer and controller must agree.
+    estimate_delay: 1
     forgetting: 1.0
     dither: 0.1                   # closed-loop PRBS amplitude, N m
     excitation: 1.0               # open-loop start-up PRBS amplitude, N m

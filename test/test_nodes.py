@@ -102,11 +102,20 @@ def test_colcon_build_into_a_temporary_workspace(tmp_path, ros_node):
             raise
 
 
-def test_four_processes_reproduce_the_offline_engine(tmp_path):
+@pytest.mark.parametrize('estimate_delay', [1, 0])
+def test_four_processes_reproduce_the_offline_engine(tmp_path, estimate_delay):
     from blockroots_ros.demo import run_demo
     steps = 900
-    summary = run_demo(steps, str(tmp_path), namespace=unique_namespace(), progress=False)
-    parameters = load_parameters(config_path('two_link_robot'))
+    params_file = config_path('two_link_robot')
+    if estimate_delay != load_parameters(params_file)['estimate_delay']:
+        text = pathlib.Path(params_file).read_text()
+        params_file = tmp_path / 'robot.yaml'
+        params_file.write_text(text.replace('estimate_delay: 1', 'estimate_delay: 0'))
+        params_file = str(params_file)
+    summary = run_demo(steps, str(tmp_path), params_file, namespace=unique_namespace(),
+                       progress=False)
+    parameters = load_parameters(params_file)
+    assert parameters['estimate_delay'] == estimate_delay
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     record = simulate(plant, controller, build_reference(parameters, steps, plant.p), steps)
@@ -295,7 +304,7 @@ def test_real_time_plant_keeps_its_period_and_reports_it(ros_node):
     process = subprocess.Popen([executable('plant_simulator'), '--ros-args', '--params-file',
                                 config_path('jet'), '-r', f'__ns:={namespace}', '-p',
                                 'mode:=realtime', '-p', 'sample_time:=0.01', '-p',
-                                f'steps:={samples}'])
+                                f'steps:={samples}', '-p', 'wait_for_subscribers:=0'])
     reports = []
 
     def on_diagnostics(message):
@@ -315,6 +324,30 @@ def test_real_time_plant_keeps_its_period_and_reports_it(ros_node):
     np.testing.assert_allclose(float(final['period_ms_median']), 10.0, atol=0.5)
     assert float(final['missed_deadlines']) <= 0.05 * samples
     assert 'round_trip_ms_p50' not in final  # no controller: u never came
+
+
+def test_real_time_starts_once_the_loop_is_connected(ros_node):
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import executable, stop_processes
+    from blockroots_ros.nodes.common import LOOP_QOS, stamp_step
+    namespace = unique_namespace()
+    process = subprocess.Popen([executable('plant_simulator'), '--ros-args', '--params-file',
+                                config_path('jet'), '-r', f'__ns:={namespace}', '-p',
+                                'mode:=realtime', '-p', 'sample_time:=0.01', '-p',
+                                'wait_for_subscribers:=1', '-p', 'nice:=3'])
+    outputs = []
+    ros_node.create_subscription(JointState, f'{namespace}/y', outputs.append, LOOP_QOS)
+    try:
+        # y has its subscriber, but no controller publishes u yet: no step
+        assert not spin_until(ros_node, lambda: outputs, 3.0)
+        ros_node.create_publisher(JointState, f'{namespace}/u', LOOP_QOS)
+        assert spin_until(ros_node, lambda: len(outputs) >= 10, 30)
+        threads = os.listdir(f'/proc/{process.pid}/task')
+        assert {os.getpriority(os.PRIO_PROCESS, int(thread)) for thread in threads} == {3}
+    finally:
+        stop_processes([process])
+    assert stamp_step(outputs[0].header.stamp, 0.01) == 0
 
 
 def test_executor_choice_is_checked():

@@ -103,6 +103,8 @@ def test_paper_method_runs_and_is_reported():
     ({'u_min': [-1.0]}, 'u_min must hold 2 numbers'),
     ({'plant': 'submarine'}, 'unknown plant'),
     ({'desired_solvents': [0.5, 0.0, 0.0]}, 'desired_solvents must hold 8 numbers'),
+    ({'estimate_delay': 2}, 'estimate_delay must be 0 or 1'),
+    ({'estimate_delay': 1, 'anfis': True}, 'estimate_delay 1 needs anfis off'),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):
     parameters = load_parameters(ROBOT, overrides)
@@ -153,3 +155,41 @@ def test_adapt_then_output_is_control_and_checks_the_order(rng):
     split.adapt(model, ready)
     with pytest.raises(StepOrderError, match='already called for step 40'):
         split.adapt(model, ready)
+
+
+@pytest.mark.parametrize('estimate_delay', [0, 1])
+def test_estimate_delay_decides_which_estimate_u_uses(estimate_delay):
+    """With delay 1, u(k) uses the estimate after y(k-1): the update on y(k) comes after it."""
+    parameters = load_parameters(ROBOT, {'estimate_delay': estimate_delay})
+    plant = build_plant(parameters)
+    engines = [build_controller(parameters, plant) for _ in range(2)]
+    reference = np.array([0.5, 0.25])
+    for _ in range(900):  # both see the same y; the plant follows the first one's u
+        y = plant.output()
+        u, twin = (engine.step(y, reference) for engine in engines)
+        np.testing.assert_array_equal(u, twin)
+        plant.step(u)
+    assert all(engine.closed_loop for engine in engines)
+    # the next sample: the second engine's identifier sees a y(k) that is way off
+    seen = []
+    estimator = engines[1].estimator
+    update = estimator.update
+    estimator.update = lambda y, u: seen.append(estimator.model) or update(y * 100.0, u)
+    y = plant.output()
+    first, second = (engine.step(y, reference) for engine in engines)
+    assert len(seen) == 1
+    if estimate_delay == 1:
+        np.testing.assert_array_equal(first, second)
+        # and u came from the estimate the update started from
+        assert engines[1].design.model is seen[0]
+    else:
+        assert np.max(np.abs(first - second)) > 1e-6
+
+
+def test_estimate_delay_first_sample_uses_its_own_estimate():
+    parameters = load_parameters(ROBOT, {'estimate_delay': 1})
+    plant = build_plant(parameters)
+    engine = build_controller(parameters, plant)
+    engine.step(np.array([0.1, -0.2]), np.zeros(2))
+    assert engine.estimator.samples == 1  # sample 0 is identified before it is controlled
+    assert engine.design is None or engine.design.model is engine.estimator.model

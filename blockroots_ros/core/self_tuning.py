@@ -616,6 +616,16 @@ class SelfTuningController:
     anfis : bool
         Correct the measurement by an online ANFIS before the identifier and the
         observer see it (:class:`AnfisArmax`).
+    estimate_delay : {0, 1}
+        Which estimate the observer and the design of sample ``k`` use. ``0``
+        (Fig. 4's order): identify with ``y(k)`` first, then observe and control
+        with that estimate. ``1``: observe and control with the estimate after
+        ``y(k-1)``, and update it with ``y(k)`` once ``u(k)`` is out, which takes
+        the identifier off the path from ``y(k)`` to ``u(k)`` (the usual way to
+        cut the computational delay of a self-tuner; Astrom and Wittenmark,
+        *Adaptive Control*, on implementation). Sample 0 has no earlier
+        estimate and uses the one after ``y(0)``. ``1`` needs ``anfis`` off:
+        the correction of ``y(k)`` is made by the identifier's update.
     """
 
     def __init__(self, outputs: int, inputs: int, order: int, desired: DesiredRoots,
@@ -629,7 +639,13 @@ class SelfTuningController:
                  model: Optional[ArmaxModel] = None, seed: int = 0, dt: float = 1.0,
                  warmup: Optional[int] = None, solvent_objective: str = 'robust',
                  rechoose_change: float = 0.1, rechoose_interval: int = 50,
-                 anfis: bool = False):
+                 anfis: bool = False, estimate_delay: int = 0):
+        if estimate_delay not in (0, 1):
+            raise ValueError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
+        if estimate_delay and anfis:
+            raise ValueError('estimate_delay 1 needs anfis off: the ANFIS correction of '
+                             'y(k) comes with the update on y(k)')
+        self.estimate_delay = int(estimate_delay)
         if method == 'fixed' and model is None:
             raise ValueError("method 'fixed' needs a model")
         if model is not None and (model.outputs, model.inputs, model.order) != (
@@ -725,13 +741,17 @@ class SelfTuningController:
         if output.shape != (self.p,):
             raise ShapeError(f'y must have shape ({self.p},), got {output.shape}')
         corrected = output
-        if self._method != 'fixed':
+        identify = self._method != 'fixed'
+        identify_later = identify and self.estimate_delay == 1 and self.controller.k > 0
+        if identify and not identify_later:
             self.identifier.update(output, self.u)  # 1. identify with y(k), u(k-1)
             corrected = output - self.identifier.correction  # the ANFIS part, if enabled
-        model = self.model
+        model = self.model  # with estimate_delay 1 (k > 0): the estimate after y(k-1)
         x = self.observer.correct(corrected, model)  # 2. observe (eq. 40)
         u = self.controller.control(x, model, r, self.status, self.observer.form)  # 3.-4.
         self.observer.predict(u)  # 5. x_bar(k+1)
+        if identify_later:
+            self.identifier.update(output, self.u)  # 1. after u(k) is out: y(k), u(k-1)
         self.u = u
         return u.copy()
 

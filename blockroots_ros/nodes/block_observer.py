@@ -1,8 +1,9 @@
 """``block_observer``: the adaptive block observer (eq. 39-40).
 
-Takes ``y(k)`` and ``parameters(k)``, publishes ``state`` = ``x_bar(k)`` (names
-``x1 .. xn``) and ``observer_gain`` = ``L_o = D_hat - A_hat`` (names
-``L_o[i,j]``), then takes ``u(k)`` to predict ``x_bar(k+1)``.
+Takes ``y(k)`` and ``parameters(k)`` (``parameters(k-1)`` with ``estimate_delay``
+1), publishes ``state`` = ``x_bar(k)`` (names ``x1 .. xn``) and ``observer_gain`` =
+``L_o = D_hat - A_hat`` (names ``L_o[i,j]``), then takes ``u(k)`` to predict
+``x_bar(k+1)``.
 """
 
 from typing import Dict
@@ -11,23 +12,42 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from ..config import DEFAULTS
 from ..core.armax import ArmaxModel, theta_size
 from ..core.self_tuning import AdaptiveBlockObserver
-from .common import LOOP_QOS, DropCounter, matrix_names, named_values, stamp_step, take_vector
+from .common import LOOP_QOS, DropCounter, declare, matrix_names, named_values, stamp_step
+from .common import take_vector
 from .common import valid_message, vector_message
 from .ml_identifier import declare_shape, parameter_names
 
-__all__ = ['BlockObserverNode', 'model_from_message', 'main']
+__all__ = ['BlockObserverNode', 'model_from_message', 'declare_estimate_delay', 'take_parameters',
+           'main']
+
+
+def declare_estimate_delay(node: Node) -> int:
+    """Declare and read ``estimate_delay``: which ``parameters`` sample ``k`` uses."""
+    declare(node, 'estimate_delay', DEFAULTS['estimate_delay'],
+            'sample k observes and controls with parameters(k) (0) or parameters(k-1) '
+            '(1: the identifier is off the path from y(k) to u(k)); the observer and the '
+            'controller must agree', True, 0, 1)
+    return node.get_parameter('estimate_delay').value
 
 
 def take_parameters(node, message: JointState, into: Dict[int, tuple]) -> bool:
-    """Store a ``parameters`` message's model under its sample index; count a malformed one."""
+    """Store a ``parameters`` message's model under the sample that uses it.
+
+    That is its own sample index, or the next one with ``node.estimate_delay``
+    1 (and sample 0 then also uses ``parameters(0)``, as
+    :class:`SelfTuningController` does). A malformed message is counted.
+    """
     step = stamp_step(message.header.stamp, node.dt)
     parsed = None if step is None else model_from_message(message, node.p, node.m, node.order)
     if parsed is None:
         node._drop('parameters')
         return False
-    into[step] = parsed
+    if node.estimate_delay and step == 0:
+        into[0] = parsed
+    into[step + node.estimate_delay] = parsed
     return True
 
 
@@ -56,6 +76,8 @@ class BlockObserverNode(Node):
     def __init__(self, **kwargs):
         super().__init__('block_observer', **kwargs)
         self.p, self.m, self.order, self.dt = declare_shape(self)
+        self.estimate_delay = declare_estimate_delay(self)
+        self._correction_ignored = False
         self.observer = AdaptiveBlockObserver(self.p, self.order)
         self.n = self.observer.n
         self.state_names = [f'x{i + 1}' for i in range(self.n)]
@@ -98,11 +120,19 @@ class BlockObserverNode(Node):
             if step not in self.outputs or step not in self.models:
                 return
             model, _, _, correction = self.models.pop(step)
+            if self.estimate_delay and np.any(correction != 0.0):
+                # parameters(k-1) carry the correction of y(k-1), not of y(k)
+                if not self._correction_ignored:
+                    self.get_logger().warning('the identifier runs ANFIS, but with '
+                                              'estimate_delay 1 its correction is ignored')
+                    self._correction_ignored = True
+                correction = np.zeros(self.p)
             # y minus the identifier's ANFIS correction (zero when it is off)
             x = self.observer.correct(self.outputs.pop(step) - correction, model)
             self.state_publisher.publish(vector_message(step, self.dt, self.state_names, x))
-            self.gain_publisher.publish(vector_message(
-                step, self.dt, self.gain_names, self.observer.form.L_o.ravel()))
+            if self.gain_publisher.get_subscription_count():  # nobody listening: skip
+                self.gain_publisher.publish(vector_message(
+                    step, self.dt, self.gain_names, self.observer.form.L_o.ravel()))
             self.next_correct = step + 1
 
 

@@ -15,7 +15,7 @@ from ..config import DEFAULTS, ConfigError, desired_roots
 from ..core.armax import ArmaxModel
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import REJECTION_REASONS, BlockRootController, EstimatorStatus
-from .block_observer import take_parameters
+from .block_observer import declare_estimate_delay, take_parameters
 from .common import (
     DropCounter,
     LOOP_QOS,
@@ -40,6 +40,7 @@ class BlockRootControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('block_root_controller', **kwargs)
         self.p, self.m, self.order, self.dt = declare_shape(self)
+        self.estimate_delay = declare_estimate_delay(self)
         declare(self, 'desired_poles_real', DEFAULTS['desired_poles_real'],
                 'real parts of the n = l m desired closed-loop poles, inside the unit circle')
         declare(self, 'desired_poles_imag', DEFAULTS['desired_poles_imag'],
@@ -167,6 +168,9 @@ class BlockRootControllerNode(Node):
             self.next_step = step + 1
 
     def _publish_gains(self, step: int) -> None:
+        self._gains_sent = True
+        if not self.gain_publisher.get_subscription_count():  # nobody listening: skip
+            return
         design = self.controller.design
         counters = self.controller.counters
         K = design.K.ravel() if design is not None else np.full(self.m * self.order * self.p,
@@ -176,7 +180,6 @@ class BlockRootControllerNode(Node):
                                         counters.gain_updates],
                                  [counters.rejected[r] for r in REJECTION_REASONS]])
         self.gain_publisher.publish(vector_message(step, self.dt, self.gain_names, values))
-        self._gains_sent = True
 
 
 def main(args=None) -> int:

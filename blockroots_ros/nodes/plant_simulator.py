@@ -5,12 +5,16 @@ then waits for ``u(k)`` (matched by stamp) before stepping; after
 ``lockstep_timeout`` seconds (``startup_timeout`` for ``u(0)``, while the nodes
 still discover each other) it holds the last input, steps anyway and counts a
 timeout. Real time (``mode: realtime``): steps on a steady wall-clock timer of
-period ``T``, applying the latest ``u``, and counts a missed deadline when a step
-is more than ``T/2`` late. Either way it reports the loop's health (step rate,
+period ``T`` once the loop is connected, applying the latest ``u``. Sample ``j`` is
+released at ``t0 + j T`` on the timer's grid and is due by the next release (an
+implicit deadline): a period in which no step runs, or whose step publishes
+``y`` after the next release, is a missed deadline; a step that starts more than
+``T/2`` into its period is counted as late. Either way it reports the loop's health (step rate,
 jitter, ``y -> u`` round trips, timeouts, missed deadlines) on ``/diagnostics``.
 """
 
 import collections
+import os
 import time
 from typing import Dict, Optional
 
@@ -68,7 +72,8 @@ class PlantSimulatorNode(Node):
         declare(self, 'startup_timeout', 10.0, 'seconds to wait for u(0) in lockstep, while '
                 'the nodes still discover each other', False, 0.001, 600.0)
         declare(self, 'wait_for_subscribers', 2,
-                'lockstep starts once y has this many subscribers', True, 0, 100)
+                'the loop starts once y has this many subscribers (real time: and u a '
+                'publisher)', True, 0, 100)
         declare(self, 'reference_amplitude', DEFAULTS['reference_amplitude'],
                 'square-wave reference amplitude per output')
         declare(self, 'reference_period', DEFAULTS['reference_period'],
@@ -76,6 +81,8 @@ class PlantSimulatorNode(Node):
         declare(self, 'reference_start', DEFAULTS['reference_start'],
                 'references are zero before this sample', True, 0, 10 ** 9)
         declare(self, 'publish_reference', True, 'publish r (false: another node does)', True)
+        declare(self, 'nice', 0, 'nice value of this process (-20 .. 19); below 0 needs '
+                'CAP_SYS_NICE, as real time on a busy machine may', True, -20, 19)
         declare(self, 'diagnostics_period', 1.0, 'seconds between /diagnostics reports; 0 none',
                 True, 0.0, 3600.0)
         values = {name: self.get_parameter(name).value for name in (
@@ -85,6 +92,7 @@ class PlantSimulatorNode(Node):
             self.plant = build_plant(values)
         except ConfigError as error:
             raise ValueError(str(error)) from error
+        set_nice(self, self.get_parameter('nice').value)
         self.mode = self.get_parameter('mode').value
         if self.mode not in ('lockstep', 'realtime'):
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
@@ -97,6 +105,7 @@ class PlantSimulatorNode(Node):
         self.stale_inputs = 0
         self._drop = DropCounter(self)
         self.missed_deadlines = 0
+        self.late_steps = 0
         self.k = 0
         self.u = np.zeros(self.plant.m)
         self.done = False
@@ -109,7 +118,8 @@ class PlantSimulatorNode(Node):
         # transient-local like the loop topics, so that a recorder matched late keeps /clock
         self.clock_publisher = self.create_publisher(Clock, '/clock', LOOP_QOS) \
             if self.mode == 'lockstep' else None
-        self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
+        self._input_topic = self.create_subscription(JointState, 'u', self.on_input,
+                                                     LOOP_QOS).topic_name
         self._regime = None
         ParameterGuard(self, {
             'snr_db': lambda v: None,
@@ -130,7 +140,8 @@ class PlantSimulatorNode(Node):
             self.create_timer(0.01, self._lockstep_tick, clock=self._steady)
         else:
             self._grid_start, self._last_slot, self._previous_tick = 0.0, 0, 0.0
-            self.create_timer(self.dt, self._realtime_tick, clock=self._steady)
+            self._realtime_timer = self.create_timer(self.dt, self._realtime_tick,
+                                                     clock=self._steady)
         self.get_logger().info(
             f'{self.plant.name}: n={self.plant.n} m={self.plant.m} p={self.plant.p} '
             f'T={self.dt:g}s, {self.mode}, {self.total_steps or "unlimited"} steps')
@@ -229,27 +240,52 @@ class PlantSimulatorNode(Node):
         self._advance(u)
 
     # ---------------------------------------------------------------- real time
+    def _loop_connected(self) -> bool:
+        """Real time starts once ``y`` has its subscribers and ``u`` a publisher.
+
+        There is no start-up timeout in real time: a controller still being
+        discovered would miss the first deadlines, and matching a late process
+        can hold up this node's first publishes.
+        """
+        wanted = self.get_parameter('wait_for_subscribers').value
+        return wanted == 0 or (self.y_publisher.get_subscription_count() >= wanted
+                               and self.count_publishers(self._input_topic) >= 1)
+
     def _realtime_tick(self) -> None:
         if self.done:
             return
         now = time.monotonic()
-        if not self._started:  # the first tick sets the grid t0 + j T of the deadlines
+        if not self._started:
+            if not self._loop_connected():
+                return
             self._started = True
-            self._grid_start, self._last_slot, self._previous_tick = now, 0, now
+            # the deadlines lie on the timer's own grid t0 + j T: t0 is this tick's release
+            # (now read first, so that t0 is never after the release)
+            until_next = self._realtime_timer.time_until_next_call()
+            self._grid_start = now + until_next * 1e-9 - self.dt
+            self._last_slot, self._previous_tick = 0, now
             self._publish_sample()
             return
-        # the nearest grid time: a step more than T/2 late leaves its own grid time empty
-        slot = int(round((now - self._grid_start) / self.dt))
-        missed = max(0, slot - self._last_slot - 1)
-        if missed:
-            self.missed_deadlines += missed
-            self.get_logger().warning(
-                f'missed {missed} deadline(s) before step {self.k}: '
-                f'{(now - self._previous_tick) * 1e3:.1f} ms since the last step '
-                f'({self.missed_deadlines} so far)', throttle_duration_sec=5.0)
+        # the period [t0 + j T, t0 + (j + 1) T) this step runs in: its deadline is the next
+        # release (an implicit deadline), so a period with no step is a missed deadline
+        slot = int((now - self._grid_start) // self.dt)
+        if now - (self._grid_start + slot * self.dt) > self.dt / 2:
+            self.late_steps += 1
+        skipped = max(0, slot - self._last_slot - 1)
+        if skipped:
+            self._miss(skipped, f'{(now - self._previous_tick) * 1e3:.1f} ms since the last '
+                       'step')
         self._last_slot = max(self._last_slot, slot)
         self._previous_tick = now
         self._advance(self.u)
+        overrun = time.monotonic() - (self._grid_start + (slot + 1) * self.dt)
+        if overrun >= 0:  # y(k) went out after the next release
+            self._miss(1, f'the step finished {overrun * 1e3:.1f} ms after its deadline')
+
+    def _miss(self, count: int, why: str) -> None:
+        self.missed_deadlines += count
+        self.get_logger().warning(f'missed {count} deadline(s) at step {self.k}: {why} '
+                                  f'({self.missed_deadlines} so far)', throttle_duration_sec=5.0)
 
     # ---------------------------------------------------------------- diagnostics
     def statistics(self) -> Dict[str, float]:
@@ -262,6 +298,7 @@ class PlantSimulatorNode(Node):
         """
         values = {'step': float(self.k), 'timeouts': float(self.timeouts),
                   'missed_deadlines': float(self.missed_deadlines),
+                  'late_steps': float(self.late_steps),
                   'stale_inputs': float(self.stale_inputs),
                   'dropped_messages': float(self._drop.total)}
         times = np.array(self._sample_times)
@@ -295,6 +332,26 @@ class PlantSimulatorNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_publisher.publish(array)
+
+
+def set_nice(node: Node, value: int) -> None:
+    """Give every thread of this process (and the threads it starts later) ``value``.
+
+    Linux keeps a nice value per thread, so the middleware's threads, already
+    running, are set one by one. Without the privilege for a negative value the
+    node warns and keeps running at its old priority.
+    """
+    if value == 0:
+        return
+    try:
+        threads = [int(name) for name in os.listdir('/proc/self/task')]
+    except OSError:
+        threads = [0]
+    try:
+        for thread in threads:
+            os.setpriority(os.PRIO_PROCESS, thread, value)
+    except (PermissionError, ProcessLookupError) as error:
+        node.get_logger().warning(f'could not set nice {value}: {error}')
 
 
 def loop_status_name(plant_node: str) -> str:
