@@ -11,6 +11,7 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
+from blockroots_ros.config import config_path, load_parameters  # noqa: E402
 from blockroots_ros.mcap_io import (  # noqa: E402
     McapFileError,
     McapLog,
@@ -34,8 +35,12 @@ def demo_run(tmp_path_factory):
 def test_every_published_message_is_in_the_file(demo_run):
     out, namespace, result = demo_run
     facts = summary(str(out / 'run.mcap'))
+    # with estimate_delay 1 the controller designs the gains of sample 400 (on
+    # parameters(399)) as soon as u(399) is out, before it learns the run is over
+    delay = load_parameters(config_path('two_link_robot'))['estimate_delay']
     for topic in LOOP:
-        assert facts[f'{namespace}/{topic}']['count'] == 400, topic
+        expected = 400 + delay if topic == 'gains' else 400
+        assert facts[f'{namespace}/{topic}']['count'] == expected, topic
         assert facts[f'{namespace}/{topic}']['type'] == 'sensor_msgs/msg/JointState'
         assert 'reliability: 1' in facts[f'{namespace}/{topic}']['qos']
     assert facts['/clock']['count'] == 400

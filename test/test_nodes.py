@@ -218,9 +218,11 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
         [double_array('desired_poles_real', new_poles)])).results[0]
     assert accepted.successful
     later = changed_at + 50
-    assert spin_until(ros_node, lambda: later in gains and later in models, 30)
+    # the gains of sample k are designed on parameters(k - estimate_delay)
+    designed_on = later - load_parameters(config_path('two_link_robot'))['estimate_delay']
+    assert spin_until(ros_node, lambda: later in gains and designed_on in models, 30)
     K = np.array([gains[later][n] for n in matrix_names('K_FB', 2, 4)]).reshape(2, 4)
-    form = ArmaxModel.from_theta(models[later], 2, 2, 2).innovations_form()
+    form = ArmaxModel.from_theta(models[designed_on], 2, 2, 2).innovations_form()
     placed = np.sort(np.linalg.eigvals(form.A_o - form.B_o @ K).real)
     np.testing.assert_allclose(placed, sorted(new_poles), atol=1e-6)
     before = np.array([gains[changed_at][n] for n in matrix_names('K_FB', 2, 4)])
