@@ -130,9 +130,8 @@ class BlockObserverNode(Node):
             # y minus the identifier's ANFIS correction (zero when it is off)
             x = self.observer.correct(self.outputs.pop(step) - correction, model)
             self.state_publisher.publish(vector_message(step, self.dt, self.state_names, x))
-            if self.gain_publisher.get_subscription_count():  # nobody listening: skip
-                self.gain_publisher.publish(vector_message(
-                    step, self.dt, self.gain_names, self.observer.form.L_o.ravel()))
+            self.gain_publisher.publish(vector_message(
+                step, self.dt, self.gain_names, self.observer.form.L_o.ravel()))
             self.next_correct = step + 1
 
 

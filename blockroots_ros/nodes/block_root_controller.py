@@ -169,8 +169,6 @@ class BlockRootControllerNode(Node):
 
     def _publish_gains(self, step: int) -> None:
         self._gains_sent = True
-        if not self.gain_publisher.get_subscription_count():  # nobody listening: skip
-            return
         design = self.controller.design
         counters = self.controller.counters
         K = design.K.ravel() if design is not None else np.full(self.m * self.order * self.p,
