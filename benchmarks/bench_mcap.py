@@ -16,13 +16,9 @@ import tempfile
 import time
 import uuid
 
+from bench_loop import cpu_seconds  # this folder is on sys.path when run as a script
+
 HERE = os.path.dirname(os.path.abspath(__file__))
-
-
-def cpu_seconds(pid: int) -> float:
-    with open(f'/proc/{pid}/stat', encoding='ascii') as stream:
-        fields = stream.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def main():

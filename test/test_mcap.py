@@ -103,7 +103,6 @@ def test_report_reads_the_log_like_the_demo(demo_run, tmp_path):
 def test_replay_into_a_fresh_identifier_gives_the_same_estimates(demo_run):
     from sensor_msgs.msg import JointState
 
-    from blockroots_ros.config import config_path
     from blockroots_ros.demo import executable, stop_processes
     from blockroots_ros.nodes.common import LOOP_QOS, stamp_step
     out, namespace, _ = demo_run

@@ -15,9 +15,17 @@ from sensor_msgs.msg import JointState
 from ..config import DEFAULTS
 from ..core.armax import ArmaxModel, theta_size
 from ..core.self_tuning import AdaptiveBlockObserver
-from .common import LOOP_QOS, DropCounter, declare, matrix_names, named_values, stamp_step
-from .common import take_vector
-from .common import valid_message, vector_message
+from .common import (
+    LOOP_QOS,
+    DropCounter,
+    declare,
+    matrix_names,
+    named_values,
+    stamp_step,
+    take_vector,
+    valid_message,
+    vector_message,
+)
 from .ml_identifier import declare_shape, parameter_names
 
 __all__ = ['BlockObserverNode', 'model_from_message', 'declare_estimate_delay', 'take_parameters',
