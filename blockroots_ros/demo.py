@@ -259,6 +259,16 @@ def loop_timing(monitor: 'LoopMonitor') -> Dict[str, float]:
     return timing
 
 
+def logger_missing(recorder, namespace: str, received: Dict[str, int]) -> Dict[str, int]:
+    """Per topic, how many fewer messages ``recorder`` has logged than ``received``."""
+    missing = {}
+    for topic, count in received.items():
+        logged = recorder.log.counts.get(f'{namespace.rstrip("/")}/{topic}', 0)
+        if logged < count:
+            missing[topic] = count - logged
+    return missing
+
+
 def run_demo(steps: int, out: str, params_file: Optional[str] = None,
              namespace: str = '/blockroots', seed: Optional[int] = None,
              timeout: float = 3600.0, progress: bool = True,
@@ -313,6 +323,17 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
             executor.spin_once(timeout_sec=0.05)
             if monitor.plant_diagnostics.get('done') == 'True':
                 break
+        # the logger looks for topics every discovery_period, so it may have matched one
+        # after the run began: it catches up from the writers' transient-local history,
+        # which is gone once they stop
+        missing = logger_missing(recorder, namespace, monitor.counts)
+        catch_up_until = time.monotonic() + 10.0
+        while missing and time.monotonic() < catch_up_until:
+            executor.spin_once(timeout_sec=0.05)
+            missing = logger_missing(recorder, namespace, monitor.counts)
+        if missing:
+            print(f'warning: the MCAP log lacks messages the monitor received: {missing}',
+                  file=sys.stderr)
     finally:
         codes = stop_processes(processes)
         for _ in range(20):  # the logger last: anything still in flight
