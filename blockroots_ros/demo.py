@@ -14,7 +14,7 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
@@ -79,7 +79,7 @@ class LoopMonitor:
     """A node that records ``y, r, u, parameters, gains`` and ``true_parameters``."""
 
     def __init__(self, node, steps: int, sample_time: float, outputs: int, inputs: int,
-                 order: int, progress: bool = True):
+                 order: int, progress: bool = True, subscribe: bool = True):
         self.node = node
         self.steps, self.dt = steps, sample_time
         self.p, self.m, self.order = outputs, inputs, order
@@ -101,15 +101,21 @@ class LoopMonitor:
                           'parameters': self._on_parameters, 'gains': self._on_gains,
                           'true_parameters': self._on_truth}
         if node is not None:
-            from sensor_msgs.msg import JointState
-
-            from .nodes.common import LATCHED_QOS, LOOP_QOS
-            for topic, callback in self.callbacks.items():
-                node.create_subscription(JointState, topic, callback,
-                                         LATCHED_QOS if topic == 'true_parameters' else LOOP_QOS)
-            from diagnostic_msgs.msg import DiagnosticArray
             self._plant_node = f'{node.get_namespace().rstrip("/")}/plant_simulator'
-            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
+            if subscribe:
+                self.subscribe()
+
+    def subscribe(self) -> None:
+        """Subscribe ``node`` to the loop's topics (the plant counts this ``y`` reader)."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import JointState
+
+        from .nodes.common import LATCHED_QOS, LOOP_QOS
+        for topic, callback in self.callbacks.items():
+            self.node.create_subscription(
+                JointState, topic, callback,
+                LATCHED_QOS if topic == 'true_parameters' else LOOP_QOS)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
 
     def _on_diagnostics(self, message) -> None:
         from .nodes.plant_simulator import loop_report
@@ -269,10 +275,30 @@ def logger_missing(recorder, namespace: str, received: Dict[str, int]) -> Dict[s
     return missing
 
 
+def wait_until_recording(executor, recorder, topics: Sequence[str], timeout: float,
+                         log_dir: str) -> None:
+    """Spin ``executor`` until ``recorder`` (an ``McapLoggerNode``) records every topic.
+
+    Raises
+    ------
+    RuntimeError
+        After ``timeout`` seconds, naming the topics still not found.
+    """
+    deadline = time.monotonic() + timeout
+    missing = recorder.not_recording(topics)
+    while missing and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        missing = recorder.not_recording(topics)
+    if missing:
+        raise RuntimeError(f'after {timeout:g} s the MCAP logger has found no publisher of '
+                           f'{", ".join(missing)}; check ROS_DOMAIN_ID and discovery (logs in '
+                           f'{log_dir})')
+
+
 def run_demo(steps: int, out: str, params_file: Optional[str] = None,
              namespace: str = '/blockroots', seed: Optional[int] = None,
              timeout: float = 3600.0, progress: bool = True,
-             stall_timeout: float = 15.0) -> Dict:
+             stall_timeout: float = 15.0, discovery_timeout: float = 60.0) -> Dict:
     """Run the 4-process demo; write and return the summary."""
     import rclpy
 
@@ -289,14 +315,18 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     os.makedirs(out, exist_ok=True)
     rclpy.init()
     node = rclpy.create_node('demo_monitor', namespace=namespace)
-    monitor = LoopMonitor(node, steps, 0.05, 2, 2, int(parameters['order']), progress)
+    # the monitor's y reader is the plant's last one (y_subscribers below), so the loop
+    # cannot start before the monitor subscribes, which it does once the logger records
+    # every loop topic: nothing is published before the logger can see it
+    monitor = LoopMonitor(node, steps, 0.05, 2, 2, int(parameters['order']), progress,
+                          subscribe=False)
     mcap_path = os.path.join(out, 'run.mcap')
     if os.path.exists(mcap_path):
         os.remove(mcap_path)
     from rclpy.parameter import Parameter
 
     from .nodes.common import make_executor
-    from .nodes.mcap_logger import McapLoggerNode
+    from .nodes.mcap_logger import LOOP_TOPICS, McapLoggerNode
     # the logger runs in this process, beside the monitor: one DDS participant fewer
     recorder = McapLoggerNode(namespace=namespace, parameter_overrides=[
         Parameter('path', value=os.path.abspath(mcap_path))])
@@ -308,8 +338,10 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
           f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}); {steps} lockstep steps',
           flush=True)
     deadline = time.monotonic() + timeout
-    last_count, last_progress = -1, time.monotonic()
     try:
+        wait_until_recording(executor, recorder, LOOP_TOPICS, discovery_timeout, out)
+        monitor.subscribe()
+        last_count, last_progress = -1, time.monotonic()
         while not monitor.complete and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
             if any(process.poll() is not None for process in processes):
@@ -326,11 +358,14 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
         # the logger looks for topics every discovery_period, so it may have matched one
         # after the run began: it catches up from the writers' transient-local history,
         # which is gone once they stop
-        missing = logger_missing(recorder, namespace, monitor.counts)
+        # the observer's topics go by the monitor: one message per sample each
+        received = dict(monitor.counts, state=monitor.counts['u'],
+                        observer_gain=monitor.counts['u'])
+        missing = logger_missing(recorder, namespace, received)
         catch_up_until = time.monotonic() + 10.0
         while missing and time.monotonic() < catch_up_until:
             executor.spin_once(timeout_sec=0.05)
-            missing = logger_missing(recorder, namespace, monitor.counts)
+            missing = logger_missing(recorder, namespace, received)
         if missing:
             print(f'warning: the MCAP log lacks messages the monitor received: {missing}',
                   file=sys.stderr)

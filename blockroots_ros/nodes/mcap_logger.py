@@ -10,7 +10,7 @@ everything up to the last flush.
 """
 
 import time
-from typing import Sequence
+from typing import List, Sequence
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -86,6 +86,11 @@ class McapLoggerNode(Node):
             self._recorded[topic] = self.create_subscription(
                 cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos,
                 raw=True)
+
+    def not_recording(self, topics: Sequence[str]) -> List[str]:
+        """Of ``topics`` (resolved in the node's namespace), those not subscribed to yet."""
+        resolved = [self.resolve_topic_name(topic) for topic in topics]
+        return [topic for topic in resolved if self._recorded.get(topic) is None]
 
     def _on_message(self, topic: str, data: bytes) -> None:
         now = time.time_ns()
