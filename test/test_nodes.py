@@ -260,8 +260,12 @@ def test_malformed_messages_are_dropped_and_counted(ros_node):
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     publisher = ros_node.create_publisher(JointState, f'{namespace}/state', LOOP_QOS)
     reference = ros_node.create_publisher(JointState, f'{namespace}/r', LOOP_QOS)
+    parameters = ros_node.create_publisher(JointState, f'{namespace}/parameters', LOOP_QOS)
     try:
-        assert spin_until(ros_node, lambda: publisher.get_subscription_count() > 0, 30)
+        assert spin_until(ros_node, lambda: all(
+            topic.get_subscription_count() > 0 for topic in (publisher, reference, parameters)),
+            30)
+        parameters.publish(b'\x00\x01\x00\x00' + b'\xff' * 9)  # garbled CDR bytes
         publisher.publish(vector_message(0, 0.05, ['x1', 'x2'], [1.0, 2.0]))  # wrong length
         reference.publish(vector_message(0, 0.05, ['y1', 'y2'], [float('nan'), 0.0]))
         bad = vector_message(0, 0.05, ['x1', 'x2', 'x3', 'x4'], [0.0] * 4)
@@ -274,6 +278,7 @@ def test_malformed_messages_are_dropped_and_counted(ros_node):
         output, _ = process.communicate(timeout=10)
     assert 'dropped a malformed state (1 so far)' in output
     assert 'dropped a malformed r' in output
+    assert 'dropped a malformed parameters (1 so far)' in output
     assert 'Traceback' not in output
 
 

@@ -6,26 +6,25 @@ Takes ``y(k)`` and ``parameters(k)`` (``parameters(k-1)`` with ``estimate_delay`
 ``x_bar(k+1)``.
 """
 
-from typing import Dict
+from typing import Dict, Optional
 
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
 
 from ..config import DEFAULTS
 from ..core.armax import ArmaxModel, theta_size
 from ..core.self_tuning import AdaptiveBlockObserver
 from .common import (
-    LOOP_QOS,
     DropCounter,
+    LoopPublisher,
     declare,
+    loop_subscription,
     matrix_names,
-    named_values,
-    stamp_step,
+    sample_step,
     take_vector,
     valid_message,
-    vector_message,
 )
+from .joint_state_wire import WireSample
 from .ml_identifier import declare_shape, parameter_names
 
 __all__ = ['BlockObserverNode', 'model_from_message', 'declare_estimate_delay', 'take_parameters',
@@ -41,14 +40,14 @@ def declare_estimate_delay(node: Node) -> int:
     return node.get_parameter('estimate_delay').value
 
 
-def take_parameters(node, message: JointState, into: Dict[int, tuple]) -> bool:
-    """Store a ``parameters`` message's model under the sample that uses it.
+def take_parameters(node, message: Optional[WireSample], into: Dict[int, tuple]) -> bool:
+    """Store a decoded ``parameters`` message's model under the sample that uses it.
 
     That is its own sample index, or the next one with ``node.estimate_delay``
     1 (and sample 0 then also uses ``parameters(0)``, as
     :class:`SelfTuningController` does). A malformed message is counted.
     """
-    step = stamp_step(message.header.stamp, node.dt)
+    step = sample_step(message, node.dt)
     parsed = None if step is None else model_from_message(message, node.p, node.m, node.order)
     if parsed is None:
         node._drop('parameters')
@@ -59,19 +58,23 @@ def take_parameters(node, message: JointState, into: Dict[int, tuple]) -> bool:
     return True
 
 
-def model_from_message(message: JointState, outputs: int, inputs: int, order: int):
-    """``(ArmaxModel, ready, xi_estimate, correction)`` from ``parameters``, or ``None``."""
+def model_from_message(message: WireSample, outputs: int, inputs: int, order: int):
+    """``(ArmaxModel, ready, xi_estimate, correction)`` from decoded ``parameters``, or ``None``.
+
+    The values are taken by name when the names are not exactly ours in our order.
+    """
     names = parameter_names(outputs, inputs, order)
-    if tuple(message.name) != names or not valid_message(message.position, len(names)):
-        values = named_values(message)
+    ordered = message.values
+    if message.names != names:
+        if len(message.names) != len(ordered):
+            return None
+        values = dict(zip(message.names, ordered))
         if not all(name in values for name in names):
             return None
-        ordered = [values[name] for name in names]
-    else:
-        ordered = list(message.position)
+        ordered = np.array([values[name] for name in names])
     size = theta_size(outputs, inputs, order)
-    theta = np.array(ordered[:size])
-    if not np.all(np.isfinite(theta)):
+    theta = ordered[:size]
+    if not valid_message(theta, size):
         return None
     model = ArmaxModel.from_theta(theta, outputs, inputs, order)
     status = ordered[size + outputs * outputs:]
@@ -96,25 +99,25 @@ class BlockObserverNode(Node):
         self.next_correct = 0
         self.predicted_to = 0  # x_bar is the prediction for this step
         self._drop = DropCounter(self)
-        self.state_publisher = self.create_publisher(JointState, 'state', LOOP_QOS)
-        self.gain_publisher = self.create_publisher(JointState, 'observer_gain', LOOP_QOS)
-        self.create_subscription(JointState, 'y', self.on_output, LOOP_QOS)
-        self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
-        self.create_subscription(JointState, 'parameters', self.on_parameters, LOOP_QOS)
+        self.state_publisher = LoopPublisher(self, 'state', self.state_names, self.dt)
+        self.gain_publisher = LoopPublisher(self, 'observer_gain', self.gain_names, self.dt)
+        loop_subscription(self, 'y', self.on_output)
+        loop_subscription(self, 'u', self.on_input, field='effort')
+        loop_subscription(self, 'parameters', self.on_parameters)
 
-    def on_output(self, message: JointState) -> None:
+    def on_output(self, message: Optional[WireSample]) -> None:
         """``y(k)``."""
-        if take_vector(message, 'position', self.p, self.dt, self._drop, 'y', self.outputs):
+        if take_vector(message, self.p, self.dt, self._drop, 'y', self.outputs):
             self._process()
 
-    def on_parameters(self, message: JointState) -> None:
+    def on_parameters(self, message: Optional[WireSample]) -> None:
         """``parameters(k)``."""
         if take_parameters(self, message, self.models):
             self._process()
 
-    def on_input(self, message: JointState) -> None:
+    def on_input(self, message: Optional[WireSample]) -> None:
         """``u(k)``."""
-        if take_vector(message, 'effort', self.m, self.dt, self._drop, 'u', self.inputs):
+        if take_vector(message, self.m, self.dt, self._drop, 'u', self.inputs):
             self._process()
 
     def _process(self) -> None:
@@ -137,9 +140,8 @@ class BlockObserverNode(Node):
                 correction = np.zeros(self.p)
             # y minus the identifier's ANFIS correction (zero when it is off)
             x = self.observer.correct(self.outputs.pop(step) - correction, model)
-            self.state_publisher.publish(vector_message(step, self.dt, self.state_names, x))
-            self.gain_publisher.publish(vector_message(
-                step, self.dt, self.gain_names, self.observer.form.L_o.ravel()))
+            self.state_publisher.publish(step, x)
+            self.gain_publisher.publish(step, self.observer.form.L_o.ravel())
             self.next_correct = step + 1
 
 

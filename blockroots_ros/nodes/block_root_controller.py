@@ -5,11 +5,10 @@ and ``gains`` (``K_FB[i,j]``, ``K_FF[i,j]``, ``status/closed_loop``,
 ``status/gain_updates`` and the rejected-design counts ``rejected/<reason>``).
 """
 
-from typing import Dict, Tuple
+from typing import Dict, Optional, Tuple
 
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
 
 from ..config import DEFAULTS, ConfigError, desired_roots
 from ..core.armax import ArmaxModel
@@ -18,14 +17,15 @@ from ..core.self_tuning import REJECTION_REASONS, BlockRootController, Estimator
 from .block_observer import declare_estimate_delay, take_parameters
 from .common import (
     DropCounter,
-    LOOP_QOS,
+    LoopPublisher,
     ParameterGuard,
     declare,
     finite_numbers,
+    loop_subscription,
     matrix_names,
     take_vector,
-    vector_message,
 )
+from .joint_state_wire import WireSample
 from .ml_identifier import declare_shape
 
 __all__ = ['BlockRootControllerNode', 'main']
@@ -89,12 +89,12 @@ class BlockRootControllerNode(Node):
         self.next_step = 0
         self._gains_sent = False
         self._drop = DropCounter(self)
-        self.u_publisher = self.create_publisher(JointState, 'u', LOOP_QOS)
-        self.gain_publisher = self.create_publisher(JointState, 'gains', LOOP_QOS)
-        self.create_subscription(JointState, 'state', self.on_state, LOOP_QOS)
-        self.create_subscription(JointState, 'parameters', self.on_parameters, LOOP_QOS)
-        self.create_subscription(JointState, 'r', self.on_reference, LOOP_QOS)
         self.input_names = [f'u{i + 1}' for i in range(self.m)]
+        self.u_publisher = LoopPublisher(self, 'u', self.input_names, self.dt, field='effort')
+        self.gain_publisher = LoopPublisher(self, 'gains', self.gain_names, self.dt)
+        loop_subscription(self, 'state', self.on_state)
+        loop_subscription(self, 'parameters', self.on_parameters)
+        loop_subscription(self, 'r', self.on_reference)
 
         def check_design(values):
             desired_roots(values, self.m, self.order)  # raises ConfigError, a ValueError
@@ -129,20 +129,19 @@ class BlockRootControllerNode(Node):
         if 'close_loop_xi' in changed:
             self.controller.close_loop_xi = changed['close_loop_xi']
 
-    def on_state(self, message: JointState) -> None:
+    def on_state(self, message: Optional[WireSample]) -> None:
         """``x_bar(k)``."""
-        if take_vector(message, 'position', self.order * self.p, self.dt, self._drop, 'state',
-                       self.states):
+        if take_vector(message, self.order * self.p, self.dt, self._drop, 'state', self.states):
             self._process()
 
-    def on_parameters(self, message: JointState) -> None:
+    def on_parameters(self, message: Optional[WireSample]) -> None:
         """``parameters(k)``."""
         if take_parameters(self, message, self.models):
             self._process()
 
-    def on_reference(self, message: JointState) -> None:
+    def on_reference(self, message: Optional[WireSample]) -> None:
         """``r(k)``."""
-        if take_vector(message, 'position', self.p, self.dt, self._drop, 'r', self.references):
+        if take_vector(message, self.p, self.dt, self._drop, 'r', self.references):
             self._process()
 
     def _process(self) -> None:
@@ -161,8 +160,7 @@ class BlockRootControllerNode(Node):
                     self._publish_gains(step)
                 return
             u = self.controller.output(self.states.pop(step), self.references.pop(step))
-            self.u_publisher.publish(vector_message(step, self.dt, self.input_names, u,
-                                                    field='effort'))
+            self.u_publisher.publish(step, u)
             if not self._gains_sent:
                 self._publish_gains(step)
             self.next_step = step + 1
@@ -177,7 +175,7 @@ class BlockRootControllerNode(Node):
         values = np.concatenate([K, F, [float(self.controller.closed_loop),
                                         counters.gain_updates],
                                  [counters.rejected[r] for r in REJECTION_REASONS]])
-        self.gain_publisher.publish(vector_message(step, self.dt, self.gain_names, values))
+        self.gain_publisher.publish(step, values)
 
 
 def main(args=None) -> int:

@@ -32,11 +32,13 @@ from sensor_msgs.msg import JointState
 
 from ..config import finite_numbers  # noqa: F401  (re-exported for the nodes)
 from ..core.exceptions import ConfigError
+from .joint_state_wire import JointStateWire, WireSample
 
 __all__ = [
     'LOOP_QOS', 'LATCHED_QOS', 'step_stamp', 'stamp_step', 'vector_message', 'named_values',
     'theta_names', 'matrix_names', 'declare', 'ParameterGuard', 'DropCounter', 'run',
-    'run_nodes', 'make_executor', 'EXECUTORS',
+    'run_nodes', 'make_executor', 'EXECUTORS', 'LoopPublisher', 'loop_subscription',
+    'sample_step', 'take_vector', 'valid_message',
 ]
 
 #: The loop topics: reliable, deep enough that lockstep never drops a sample, and
@@ -175,25 +177,68 @@ class DropCounter:
         return sum(self.counts.values())
 
 
-def take_vector(message: JointState, field: str, count: int, sample_time: float,
-                drop: 'DropCounter', kind: str, into: Dict[int, np.ndarray]) -> bool:
-    """Store ``message.<field>`` under its sample index in ``into``.
+class LoopPublisher:
+    """A loop topic's publisher: :meth:`publish` sends sample ``step``'s values.
 
-    A message whose stamp is not a multiple of ``T``, or whose field has the wrong
-    length or a non-finite value, is counted by ``drop`` as a malformed ``kind``.
-    Returns whether it was stored.
+    The JointState goes out as CDR bytes written by a :class:`JointStateWire`,
+    with ``names`` in every message and the values in ``field``.
     """
-    step = stamp_step(message.header.stamp, sample_time)
-    values = getattr(message, field)
-    if step is None or not valid_message(values, count):
+
+    def __init__(self, node: Node, topic: str, names: Sequence[str], sample_time: float,
+                 field: str = 'position', qos: QoSProfile = LOOP_QOS):
+        self.wire = JointStateWire(names, field)
+        self.period_ns = nanoseconds(sample_time)
+        self.publisher = node.create_publisher(JointState, topic, qos)
+
+    def publish(self, step: int, values: Iterable[float]) -> None:
+        """Publish ``values`` stamped ``step * T``."""
+        self.publisher.publish(self.wire.encode(step * self.period_ns, values))
+
+    def get_subscription_count(self) -> int:
+        """The matched subscriptions, as ``Publisher.get_subscription_count``."""
+        return self.publisher.get_subscription_count()
+
+
+def loop_subscription(node: Node, topic: str, callback: Callable[[Optional[WireSample]], None],
+                      field: str = 'position', qos: QoSProfile = LOOP_QOS):
+    """Subscribe to a loop topic's raw bytes; ``callback`` gets them decoded.
+
+    ``callback`` receives a :class:`WireSample` of ``field``, or ``None`` if the
+    bytes are not a JointState.
+    """
+    wire = JointStateWire(field=field)
+    return node.create_subscription(JointState, topic, lambda data: callback(wire.decode(data)),
+                                    qos, raw=True)
+
+
+def sample_step(sample: Optional[WireSample], sample_time: float) -> Optional[int]:
+    """The sample index of a decoded message, or ``None`` (no message, or off the grid)."""
+    if sample is None:
+        return None
+    step, remainder = divmod(sample.stamp_ns, nanoseconds(sample_time))
+    return int(step) if remainder == 0 else None
+
+
+def take_vector(sample: Optional[WireSample], count: int, sample_time: float,
+                drop: 'DropCounter', kind: str, into: Dict[int, np.ndarray]) -> bool:
+    """Store a decoded message's values under its sample index in ``into``.
+
+    A message that is garbled, whose stamp is not a multiple of ``T``, or whose
+    values have the wrong length or a non-finite entry, is counted by ``drop``
+    as a malformed ``kind``. Returns whether it was stored.
+    """
+    step = sample_step(sample, sample_time)
+    if step is None or not valid_message(sample.values, count):
         drop(kind)
         return False
-    into[step] = np.array(values, dtype=float)
+    into[step] = sample.values
     return True
 
 
 def valid_message(values: Sequence[float], count: int) -> bool:
     """Whether a received vector has the right length and only finite values."""
+    if isinstance(values, np.ndarray):
+        return values.shape == (count,) and bool(np.isfinite(values).all())
     return len(values) == count and all(math.isfinite(value) for value in values)
 
 

@@ -8,12 +8,11 @@ estimator's status (``status/ready``, ``status/xi_estimate``,
 
 import functools
 import time
-from typing import Dict, Tuple
+from typing import Dict, Optional, Tuple
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
 
 from ..config import DEFAULTS
 from ..core.anfis_identifier import AnfisArmax
@@ -21,16 +20,17 @@ from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import EstimatorStatus
 from .common import (
     DropCounter,
-    LOOP_QOS,
+    LoopPublisher,
     ParameterGuard,
     declare,
+    loop_subscription,
     matrix_names,
-    stamp_step,
+    sample_step,
     take_vector,
     theta_names,
     valid_message,
-    vector_message,
 )
+from .joint_state_wire import WireSample
 
 __all__ = ['MlIdentifierNode', 'parameter_names', 'main']
 
@@ -91,9 +91,9 @@ class MlIdentifierNode(Node):
         self._input_seen = False
         self.inputs: Dict[int, np.ndarray] = {}
         self._drop = DropCounter(self)
-        self.publisher = self.create_publisher(JointState, 'parameters', LOOP_QOS)
-        self.create_subscription(JointState, 'y', self.on_output, LOOP_QOS)
-        self.create_subscription(JointState, 'u', self.on_input, LOOP_QOS)
+        self.publisher = LoopPublisher(self, 'parameters', self.names, self.dt)
+        loop_subscription(self, 'y', self.on_output)
+        loop_subscription(self, 'u', self.on_input, field='effort')
         # applies input_timeout while waiting; on the steady clock, since the timeout is in
         # wall seconds and simulated time stands still while the loop waits
         self.create_timer(0.05, self._process, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -114,19 +114,19 @@ class MlIdentifierNode(Node):
         ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None,
                               'anfis': lambda v: None}, apply)
 
-    def on_output(self, message: JointState) -> None:
+    def on_output(self, message: Optional[WireSample]) -> None:
         """``y(k)``: queue it until ``u(k-1)`` is known."""
-        step = stamp_step(message.header.stamp, self.dt)
-        if step is None or not valid_message(message.position, self.p):
+        step = sample_step(message, self.dt)
+        if step is None or not valid_message(message.values, self.p):
             return self._drop('y')
         if step >= self.next_step:
-            self.pending[step] = np.array(message.position, dtype=float)
+            self.pending[step] = message.values
             self.arrived[step] = time.monotonic()
             self._process()
 
-    def on_input(self, message: JointState) -> None:
+    def on_input(self, message: Optional[WireSample]) -> None:
         """``u(k)``: keep it for the update with ``y(k+1)``."""
-        if take_vector(message, 'effort', self.m, self.dt, self._drop, 'u', self.inputs):
+        if take_vector(message, self.m, self.dt, self._drop, 'u', self.inputs):
             self._input_seen = True
             self._process()
 
@@ -160,7 +160,7 @@ class MlIdentifierNode(Node):
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [
                 float(status.ready), status.xi_estimate, self.estimator.skipped_samples],
                 self.identifier.correction])
-            self.publisher.publish(vector_message(step, self.dt, self.names, values))
+            self.publisher.publish(step, values)
             self.next_step = step + 1
             for old in [key for key in self.inputs if key < step - 1]:
                 del self.inputs[old]

@@ -29,15 +29,18 @@ from .common import (
     DropCounter,
     LATCHED_QOS,
     LOOP_QOS,
+    LoopPublisher,
     ParameterGuard,
     declare,
     finite_numbers,
-    stamp_step,
+    loop_subscription,
+    sample_step,
     step_stamp,
     theta_names,
     valid_message,
     vector_message,
 )
+from .joint_state_wire import WireSample
 from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 
@@ -111,15 +114,15 @@ class PlantSimulatorNode(Node):
         self.done = False
         self._waiting_since: Optional[float] = None
         self._started = False
-        self.y_publisher = self.create_publisher(JointState, 'y', LOOP_QOS)
-        self.r_publisher = self.create_publisher(JointState, 'r', LOOP_QOS) if \
+        self.y_publisher = LoopPublisher(self, 'y', self.plant.output_names, self.dt)
+        self.r_publisher = LoopPublisher(self, 'r', self.plant.output_names, self.dt) if \
             self.get_parameter('publish_reference').value else None
         self.truth_publisher = self.create_publisher(JointState, 'true_parameters', LATCHED_QOS)
         # transient-local like the loop topics, so that a recorder matched late keeps /clock
         self.clock_publisher = self.create_publisher(Clock, '/clock', LOOP_QOS) \
             if self.mode == 'lockstep' else None
-        self._input_topic = self.create_subscription(JointState, 'u', self.on_input,
-                                                     LOOP_QOS).topic_name
+        self._input_topic = loop_subscription(self, 'u', self.on_input,
+                                              field='effort').topic_name
         self._regime = None
         ParameterGuard(self, {
             'snr_db': lambda v: None,
@@ -183,13 +186,11 @@ class PlantSimulatorNode(Node):
                 self.k, self.dt, theta_names(self.plant.p, self.plant.m, self.plant.order),
                 model.theta))
         # y first: it starts the loop's critical path; the nodes take time from the stamps
-        self.y_publisher.publish(vector_message(self.k, self.dt, self.plant.output_names,
-                                                self.plant.output()))
+        self.y_publisher.publish(self.k, self.plant.output())
         if self.clock_publisher is not None:
             self.clock_publisher.publish(Clock(clock=step_stamp(self.k, self.dt)))
         if self.r_publisher is not None:
-            self.r_publisher.publish(vector_message(self.k, self.dt, self.plant.output_names,
-                                                    self.reference(self.k)))
+            self.r_publisher.publish(self.k, self.reference(self.k))
         self._waiting_since = time.monotonic()  # y(k) is out: the wait for u(k) starts
         self._sample_times.append(self._waiting_since)
 
@@ -222,13 +223,13 @@ class PlantSimulatorNode(Node):
                                       throttle_duration_sec=5.0)
             self._advance(self.u)
 
-    def on_input(self, message: JointState) -> None:
+    def on_input(self, message: Optional[WireSample]) -> None:
         """``u(k)``: step the plant (lockstep) or hold it for the next tick (real time)."""
-        step = stamp_step(message.header.stamp, self.dt)
-        if not valid_message(message.effort, self.plant.m):
+        if message is None or not valid_message(message.values, self.plant.m):
             self._drop('u', f'need {self.plant.m} finite efforts')
             return
-        u = np.array(message.effort, dtype=float)
+        step = sample_step(message, self.dt)
+        u = message.values
         if self.mode == 'realtime':
             self.u = u
             return
