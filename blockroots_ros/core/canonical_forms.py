@@ -146,6 +146,11 @@ def controllability_transform(A: ArrayLike, B: ArrayLike) -> NDArray[np.float64]
 
 
 def _controllability_transform(A: NDArray, B: NDArray) -> NDArray:
+    return _controllability_transforms(A, B)[0]
+
+
+def _controllability_transforms(A: NDArray, B: NDArray) -> tuple:
+    """``(T, T^-1)`` of block controllable form from validated ``A, B``."""
     size, inputs = A.shape[0], B.shape[1]
     degree = _block_degree(size, inputs, 'controllable', NotBlockControllableError)
     blocks = [B]
@@ -166,7 +171,7 @@ def _controllability_transform(A: NDArray, B: NDArray) -> NDArray:
     for _ in range(degree - 1):
         rows.append(rows[-1] @ A)
     inverse = np.vstack(rows)
-    return np.linalg.inv(inverse)
+    return np.linalg.inv(inverse), inverse
 
 
 def block_observable_form(A: ArrayLike, B: ArrayLike, C: ArrayLike) -> CanonicalForm:

@@ -161,20 +161,26 @@ def feedback_gain(
 
 
 def _controllable_gain(state_matrix: NDArray, transform: NDArray,
-                       desired_coefficients: NDArray) -> NDArray:
+                       desired_coefficients: NDArray,
+                       inverse: Optional[NDArray] = None) -> NDArray:
     """``K = K_c T^-1`` from validated inputs and the desired ``A_d1 .. A_dl``.
 
-    ``transform`` is ``T`` of block controllable form and ``desired_coefficients``
-    is ``(l, m, m)``; a caller that keeps them can re-design on a new model without
-    recomputing the desired coefficients.
+    ``transform`` is ``T`` of block controllable form (``inverse`` its inverse,
+    if known) and ``desired_coefficients`` is ``(l, m, m)``; a caller that keeps
+    them can re-design on a new model without recomputing the desired coefficients.
     """
     degree, inputs, _ = desired_coefficients.shape
-    controllable_matrix = np.linalg.solve(transform, state_matrix @ transform)
-    last_row = controllable_matrix[-inputs:, :]  # -[A_l, ..., A_1]
+    if inverse is None:
+        last_row = np.linalg.solve(transform, state_matrix @ transform)[-inputs:, :]
+    else:
+        last_row = inverse[-inputs:, :] @ state_matrix @ transform
+    # the last block row of T^-1 A T is -[A_l, ..., A_1]
     plant_coefficients = -last_row.reshape(inputs, degree, inputs).transpose(1, 0, 2)[::-1]
     gain_blocks = (desired_coefficients - plant_coefficients)[::-1]  # K_ci = A_di - A_i
     controllable_gain = np.concatenate(list(gain_blocks), axis=1)
-    return np.linalg.solve(transform.T, controllable_gain.T).T  # K = K_c T^-1
+    if inverse is None:
+        return np.linalg.solve(transform.T, controllable_gain.T).T  # K = K_c T^-1
+    return controllable_gain @ inverse  # K = K_c T^-1
 
 
 def _paper_feedback_gain(
@@ -243,14 +249,20 @@ def feedforward_gain(
             f'rows and B has {inputs} columns'
         )
     gain = as_real_array('K', K, (inputs, size))
+    return _feedforward_gain(state_matrix, input_matrix, output_matrix, gain)
+
+
+def _feedforward_gain(A: NDArray, B: NDArray, C: NDArray, K: NDArray) -> NDArray:
+    """The feedforward gain of eq. 48 from validated inputs of a square loop."""
     try:
-        dc_state = np.linalg.solve(np.eye(size) - state_matrix + input_matrix @ gain,
-                                   input_matrix)
-        dc_gain = output_matrix @ dc_state
-        condition = np.linalg.cond(dc_gain)
+        dc_gain = C @ np.linalg.solve(np.eye(A.shape[0]) - A + B @ K, B)
+        # one SVD gives the condition number and the inverse
+        left, singular_values, right = np.linalg.svd(dc_gain)
+        smallest = singular_values[-1]
+        condition = singular_values[0] / smallest if smallest > 0 else np.inf
         if not np.isfinite(condition) or condition > 1e12:
             raise np.linalg.LinAlgError(f'condition number {condition:.3g}')
-        return np.linalg.inv(dc_gain)  # eq. 48: F_FF = [C (I - A + B K)^-1 B]^-1
+        return (right.T / singular_values) @ left.T  # eq. 48: F_FF = [C (I - A + B K)^-1 B]^-1
     except np.linalg.LinAlgError as error:
         raise DesignError(
             'the closed-loop DC gain C (I - A + B K)^-1 B is singular, so no feedforward gain '

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, InnovationsForm
-from .canonical_forms import _controllability_transform
+from .canonical_forms import _controllability_transforms
 from .exceptions import (
     ConjugatePairError,
     DesignError,
@@ -50,7 +50,7 @@ from .exceptions import (
     StepOrderError,
 )
 from .matrix_polynomial import monic_coefficients
-from .placement import _controllable_gain, feedback_gain, feedforward_gain
+from .placement import _controllable_gain, _feedforward_gain, feedback_gain
 from .anfis_identifier import AnfisArmax
 from .recursive_armax import RecursiveArmax
 from .signals import prbs
@@ -415,8 +415,8 @@ class BlockRootController:
                 # the desired A_d1 .. A_dl change only with the solvents: keep them
                 if self._desired_coefficients is None:
                     self._desired_coefficients = monic_coefficients(self._solvents)
-                transform = _controllability_transform(form.A_o, form.B_o)
-                K = _controllable_gain(form.A_o, transform, self._desired_coefficients)
+                transform, inverse = _controllability_transforms(form.A_o, form.B_o)
+                K = _controllable_gain(form.A_o, transform, self._desired_coefficients, inverse)
             else:
                 K = feedback_gain(form.A_o, form.B_o, self._solvents, method='paper')
         except NotBlockControllableError as error:
@@ -438,7 +438,7 @@ class BlockRootController:
                 return self._reject('design_failed', f'placed poles miss the desired ones by '
                                     f'{error:.3g}')
         try:
-            F = feedforward_gain(form.A_o, form.B_o, form.C_o, K)  # eq. 48
+            F = _feedforward_gain(form.A_o, form.B_o, form.C_o, K)  # eq. 48
         except DesignError as error:
             return self._reject('design_failed', str(error))
         self.design = Design(self.k, K, F, placed, model)
