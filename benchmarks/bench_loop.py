@@ -6,13 +6,20 @@ Run with ``make bench`` or ``python benchmarks/bench_loop.py``. In one run it me
    processes pass it on, and it comes back here (4 hops, the same QoS and
    message type as the loop), one message at a time; once with plain rclpy's
    SingleThreadedExecutor and once with the EventsExecutor our nodes use;
-2. the 4-process self-tuning loop on the two-link robot in lockstep: the
-   time per step and ``y(k) -> u(k)``, once bare (the four nodes alone, timed by
-   the plant, which reports on ``/diagnostics``) and once as ``make demo`` runs
-   it (with the full monitor and the MCAP logger in the demo process);
-3. real-time mode: the jet sampled at 100 Hz for ``--realtime-seconds`` (60 by
+2. the 4-process self-tuning loop on the two-link robot in lockstep: the time
+   per step and ``y(k) -> u(k)``, bare (the four nodes alone, timed by the plant,
+   which reports on ``/diagnostics``). Steps 1 and 2 alternate for ``--rounds``
+   rounds, so that a change in the machine's load falls on both sides of the
+   ratio, which is of the medians over the rounds (each round's is printed too);
+3. the loop once as ``make demo`` runs it (with the full monitor and the MCAP
+   logger in the demo process);
+4. real-time mode: the jet sampled at 100 Hz for ``--realtime-seconds`` (60 by
    default), with the plant at ``--realtime-nice`` (-10): the plant's missed
-   deadlines, late steps and the jitter of its sample period.
+   deadlines, late steps and the jitter of its sample period. Beside it a
+   process that only sleeps 1 ms at a time, at the same nice, records when it
+   wakes more than 10 ms late; a missed deadline in one of those windows is a
+   stall of the whole machine (the hypervisor or the host), which no scheduling
+   inside this VM can prevent.
 """
 
 import argparse
@@ -130,7 +137,12 @@ def plant_diagnostics(namespace: str, start, timeout: float,
     rclpy.try_shutdown()
     if not final:
         raise RuntimeError(f'no final diagnostics from {namespace}/plant_simulator')
-    return {key: float(value) for key, value in final.items() if key not in ('mode', 'done')}
+    report = {key: float(value) for key, value in final.items()
+              if key not in ('mode', 'done', 'missed_deadline_windows')}
+    report['missed_deadline_windows'] = [
+        tuple(float(time_) for time_ in window.split(':'))
+        for window in final.get('missed_deadline_windows', '').split()]
+    return report
 
 
 def bare_loop(steps: int) -> dict:
@@ -140,6 +152,46 @@ def bare_loop(steps: int) -> dict:
     namespace = '/bare' + uuid.uuid4().hex[:6]
     return plant_diagnostics(namespace, lambda: start_nodes(
         config_path('two_link_robot'), namespace, steps, y_subscribers=2), 600)
+
+
+#: A process that only sleeps 1 ms at a time and records every wake-up later than
+#: ``threshold`` seconds: when it and the plant stall at the same moment, the machine
+#: stalled (the hypervisor or the host), not the loop.
+STALL_WATCHER = """
+import os, sys, time
+nice, threshold, seconds = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
+try:
+    os.setpriority(os.PRIO_PROCESS, 0, nice)
+except PermissionError:
+    pass
+last, end = time.monotonic(), time.monotonic() + seconds
+while last < end:
+    time.sleep(0.001)
+    now = time.monotonic()
+    if now - last > threshold:  # printed at once: the watcher is killed when the run ends
+        offset = time.time() - now
+        print(f'{last + offset:.3f}:{now + offset:.3f}', flush=True)
+    last = now
+"""
+
+
+def start_stall_watcher(seconds: float, nice: int, threshold: float) -> subprocess.Popen:
+    """Start :data:`STALL_WATCHER` for ``seconds`` at ``nice``."""
+    return subprocess.Popen([sys.executable, '-c', STALL_WATCHER, str(nice), str(threshold),
+                             str(seconds)], stdout=subprocess.PIPE, text=True)
+
+
+def stall_windows(watcher: subprocess.Popen) -> list:
+    """Stop the watcher; the ``(start, end)`` wall-clock windows it slept too long in."""
+    watcher.kill()
+    output, _ = watcher.communicate(timeout=60)
+    return [tuple(float(time_) for time_ in window.split(':')) for window in output.split()]
+
+
+def overlapping(windows: list, others: list, slack: float = 0.005) -> int:
+    """How many of ``windows`` overlap one of ``others`` (within ``slack`` seconds)."""
+    return sum(any(start <= other_end + slack and other_start <= end + slack
+                   for other_start, other_end in others) for start, end in windows)
 
 
 def realtime(seconds: float, nice: int = 0) -> dict:
@@ -175,8 +227,12 @@ def steal_ticks() -> int:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--samples', type=int, default=2000)
-    parser.add_argument('--steps', type=int, default=3000)
+    parser.add_argument('--samples', type=int, default=2000,
+                        help='echo round trips per chain and round')
+    parser.add_argument('--steps', type=int, default=3000, help='loop steps per run')
+    parser.add_argument('--rounds', type=int, default=3,
+                        help='interleaved rounds of the two echo chains and the bare loop; '
+                        'the ratio is of the medians over the rounds')
     parser.add_argument('--realtime-seconds', type=float, default=60.0)
     parser.add_argument('--realtime-nice', type=int, default=-10,
                         help="the plant's nice value in real time (negative: needs "
@@ -184,45 +240,76 @@ def main():
     options = parser.parse_args()
     from blockroots_ros.ros_env import ensure_local_ros_env
     ensure_local_ros_env()
-    chains, relay_cpu = {}, {}
-    for kind in ('single', 'events'):
-        chains[kind], relay_cpu[kind] = echo_chain(options.samples, kind)
-    bare = bare_loop(options.steps)
+    kinds = {'single': 'SingleThreadedExecutor, plain rclpy',
+             'events': 'EventsExecutor, as our nodes'}
+    chains = {kind: [] for kind in kinds}
+    relay_cpu = {kind: [] for kind in kinds}
+    bares = []
+    # interleaved, so that a change in the machine's load falls on both sides of the ratio
+    for round_ in range(options.rounds):
+        for kind in kinds:
+            trips, cpu = echo_chain(options.samples, kind)
+            chains[kind].append(np.median(trips))
+            relay_cpu[kind].append(cpu)
+        bares.append(bare_loop(options.steps))
+        print(f'round {round_ + 1}: echo chain median {chains["single"][-1]:.2f} ms (single), '
+              f'{chains["events"][-1]:.2f} ms (events); bare loop step median '
+              f'{bares[-1]["period_ms_median"]:.2f} ms, ratio to the single chain '
+              f'{bares[-1]["period_ms_median"] / chains["single"][-1]:.2f}', flush=True)
     loop = lockstep_loop(options.steps)
     demo_step = 1e3 / loop['loop_rate_hz']
-    for kind, label in (('single', 'SingleThreadedExecutor, plain rclpy'),
-                        ('events', 'EventsExecutor, as our nodes')):
-        print(f'bare 4-hop echo chain, {label} ({options.samples} round trips): median '
-              f'{np.median(chains[kind]):.2f} ms, p99 {np.percentile(chains[kind], 99):.2f} ms;'
-              f' {relay_cpu[kind]:.2f} ms of CPU per message in a relay')
-    print(f'bare loop (the 4 nodes alone, timed by the plant; {options.steps} steps): step '
-          f'median {bare["period_ms_median"]:.2f} ms, mean {1e3 / bare["step_rate_hz"]:.2f} ms; '
-          f'y(k) published -> u(k) received median {bare["round_trip_ms_p50"]:.2f} ms, p99 '
-          f'{bare["round_trip_ms_p99"]:.2f} ms; {bare["timeouts"]:.0f} timeouts')
-    cpu = {key.split('/')[1]: value for key, value in bare.items()
-           if key.startswith('cpu_ms_per_step/')}
-    print('  CPU per step from step 1000 on: ' + ', '.join(
+
+    def over_rounds(key):
+        return float(np.median([bare[key] for bare in bares]))
+
+    step = over_rounds('period_ms_median')
+    round_steps = ', '.join(f'{bare["period_ms_median"]:.2f}' for bare in bares)
+    for kind, label in kinds.items():
+        print(f'bare 4-hop echo chain, {label} ({options.rounds} x {options.samples} round '
+              f'trips): median {np.median(chains[kind]):.2f} ms (rounds '
+              f'{", ".join(f"{value:.2f}" for value in chains[kind])}); '
+              f'{np.median(relay_cpu[kind]):.2f} ms of CPU per message in a relay')
+    print(f'bare loop (the 4 nodes alone, timed by the plant; {options.rounds} x {options.steps}'
+          f' steps): step median {step:.2f} ms (rounds '
+          f'{round_steps}), '
+          f'mean {1e3 / over_rounds("step_rate_hz"):.2f} ms; y(k) published -> u(k) received '
+          f'median {over_rounds("round_trip_ms_p50"):.2f} ms, p99 '
+          f'{over_rounds("round_trip_ms_p99"):.2f} ms; '
+          f'{sum(bare["timeouts"] for bare in bares):.0f} timeouts')
+    names = [key.split('/')[1] for key in bares[0] if key.startswith('cpu_ms_per_step/')]
+    cpu = {name: over_rounds(f'cpu_ms_per_step/{name}') for name in names}
+    print('  CPU per step from step 1000 on (median over the rounds): ' + ', '.join(
         f'{name} {value:.2f} ms' for name, value in cpu.items())
         + f'; {sum(cpu.values()):.2f} ms in all, on {os.cpu_count()} cores')
     print(f'demo loop (with the full monitor and the MCAP logger; {options.steps} steps): '
           f'{loop["loop_rate_hz"]:.0f} steps/s = {demo_step:.2f} ms per step; y -> u median '
           f'{loop["latency_ms_p50"]:.2f} ms, p99 {loop["latency_ms_p99"]:.2f} ms')
-    for kind in ('single', 'events'):
-        echo = np.median(chains[kind])
-        print(f'ratio to the {kind} echo chain (target <= 1.5): bare step median '
-              f'{bare["period_ms_median"] / echo:.2f}, demo step mean {demo_step / echo:.2f}')
+    for kind in kinds:
+        echo = float(np.median(chains[kind]))
+        per_round = [bare['period_ms_median'] / chain for bare, chain in zip(bares, chains[kind])]
+        print(f'ratio to the {kind} echo chain (target <= 1.5): bare step median {step / echo:.2f}'
+              f' (rounds {", ".join(f"{value:.2f}" for value in per_round)}), demo step mean '
+              f'{demo_step / echo:.2f}')
     if options.realtime_seconds > 0:
         steal_before = steal_ticks()
+        watcher = start_stall_watcher(options.realtime_seconds + 60, options.realtime_nice,
+                                      0.01)
         timing = realtime(options.realtime_seconds, options.realtime_nice)
+        stalls = stall_windows(watcher)
         steal = (steal_ticks() - steal_before) / os.sysconf('SC_CLK_TCK')
+        misses = timing['missed_deadline_windows']
         print(f'real time, jet at 100 Hz for {options.realtime_seconds:g} s (timed by the plant'
               f'): {timing["step"]:.0f} samples, period median '
               f'{timing["period_ms_median"]:.3f} ms, max {timing["period_ms_max"]:.2f} ms, '
               f'jitter p99 {timing["jitter_ms_p99"]:.3f} ms, '
-              f'{timing["missed_deadlines"]:.0f} missed deadlines (periods with no step), '
+              f'{timing["missed_deadlines"]:.0f} missed deadlines (periods with no step, or whose '
+              f'y went out after the next release) in {len(misses)} events, '
               f'{timing["late_steps"]:.0f} steps more than T/2 into their period; plant at '
               f'nice {options.realtime_nice}; CPU time stolen by the hypervisor meanwhile: '
               f'{steal:.2f} s')
+        print(f'  a process that only sleeps 1 ms at a time, at the same nice, woke more than '
+              f'10 ms late {len(stalls)} times meanwhile; {overlapping(misses, stalls)} of the '
+              f'{len(misses)} missed-deadline events fell in one of those machine stalls')
 
 
 if __name__ == '__main__':

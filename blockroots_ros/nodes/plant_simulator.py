@@ -49,6 +49,8 @@ __all__ = ['PlantSimulatorNode', 'STATISTICS_WINDOW', 'loop_status_name', 'loop_
 
 #: Samples kept for the loop statistics on ``/diagnostics``.
 STATISTICS_WINDOW = 10000
+#: Missed-deadline events whose wall-clock windows ``/diagnostics`` reports.
+MISS_WINDOWS_KEPT = 100
 
 
 class PlantSimulatorNode(Node):
@@ -108,6 +110,9 @@ class PlantSimulatorNode(Node):
         self.stale_inputs = 0
         self._drop = DropCounter(self)
         self.missed_deadlines = 0
+        #: wall-clock (start, end) of the latest missed-deadline events, for matching them
+        #: against other records of the machine's time (``missed_deadline_windows``)
+        self.miss_windows = collections.deque(maxlen=MISS_WINDOWS_KEPT)
         self.late_steps = 0
         self.k = 0
         self.u = np.zeros(self.plant.m)
@@ -275,16 +280,21 @@ class PlantSimulatorNode(Node):
         skipped = max(0, slot - self._last_slot - 1)
         if skipped:
             self._miss(skipped, f'{(now - self._previous_tick) * 1e3:.1f} ms since the last '
-                       'step')
+                       'step', self._previous_tick, now)
         self._last_slot = max(self._last_slot, slot)
         self._previous_tick = now
         self._advance(self.u)
-        overrun = time.monotonic() - (self._grid_start + (slot + 1) * self.dt)
+        finished = time.monotonic()
+        overrun = finished - (self._grid_start + (slot + 1) * self.dt)
         if overrun >= 0:  # y(k) went out after the next release
-            self._miss(1, f'the step finished {overrun * 1e3:.1f} ms after its deadline')
+            self._miss(1, f'the step finished {overrun * 1e3:.1f} ms after its deadline', now,
+                       finished)
 
-    def _miss(self, count: int, why: str) -> None:
+    def _miss(self, count: int, why: str, start: float, end: float) -> None:
+        """Count ``count`` missed deadlines in the monotonic interval ``[start, end]``."""
         self.missed_deadlines += count
+        wall_offset = time.time() - time.monotonic()
+        self.miss_windows.append((start + wall_offset, end + wall_offset))
         self.get_logger().warning(f'missed {count} deadline(s) at step {self.k}: {why} '
                                   f'({self.missed_deadlines} so far)', throttle_duration_sec=5.0)
 
@@ -327,8 +337,10 @@ class PlantSimulatorNode(Node):
             message=(f'{int(values["timeouts"])} timeouts, {int(values["missed_deadlines"])} '
                      'missed deadlines') if late else 'on time',
             hardware_id=self.plant.name,
-            values=[KeyValue(key='mode', value=self.mode), KeyValue(key='done',
-                                                                      value=str(self.done))]
+            values=[KeyValue(key='mode', value=self.mode),
+                    KeyValue(key='done', value=str(self.done)),
+                    KeyValue(key='missed_deadline_windows', value=' '.join(
+                        f'{start:.3f}:{end:.3f}' for start, end in self.miss_windows))]
             + [KeyValue(key=key, value=f'{value:.6g}') for key, value in values.items()])
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
