@@ -43,6 +43,8 @@ DEFAULTS: Dict[str, Any] = {
     'close_loop_xi': 0.01,
     'anfis': False,
     'estimate_delay': 0,
+    'change_threshold': 0.0,
+    'restart_covariance': 1.0,
     'reference_amplitude': [0.5, 0.25],
     'reference_period': 600,
     'reference_start': 0,
@@ -171,6 +173,9 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
     forgetting = float(parameters['forgetting'])
     if not 0.5 <= forgetting <= 1.0:
         raise ConfigError(f'forgetting must lie in [0.5, 1], got {forgetting}')
+    change_threshold = float(parameters.get('change_threshold', 0.0))
+    if not (np.isfinite(change_threshold) and change_threshold >= 0):
+        raise ConfigError(f'change_threshold must be 0 (off) or positive, got {change_threshold}')
     try:
         return SelfTuningController(
             plant.p, plant.m, order, desired, method=method, forgetting=forgetting,
@@ -182,7 +187,9 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             dt=plant.dt, solvent_objective=str(parameters['solvent_choice'])
             if parameters['solvent_choice'] != 'unit' else 'robust',
             anfis=bool(parameters.get('anfis', False)),
-            estimate_delay=int(parameters.get('estimate_delay', 0)))
+            estimate_delay=int(parameters.get('estimate_delay', 0)),
+            change_threshold=change_threshold or None,
+            restart_covariance=float(parameters.get('restart_covariance', 1.0)))
     except ValueError as error:
         raise ConfigError(str(error)) from error
 

@@ -19,6 +19,13 @@
     # 0 is Fig. 4's order (identify first). Observer and controller must agree.
     estimate_delay: 1
     forgetting: 1.0
+    # Change detector: once warm-started, a 20-sample mean of e' Lambda^-1 e (about
+    # p = 2 while the model fits; at most 4.24 in 20 runs of 3000 steps at 20 and 30 dB,
+    # benchmarks/plant_jumps.py --seeds 10)
+    # above this restarts the estimator from its estimate, with P = restart_covariance I
+    # and a new warm start on the samples after the change. 0 is off.
+    change_threshold: 8.0
+    restart_covariance: 1.0
     dither: 0.1                   # closed-loop PRBS amplitude, N m
     excitation: 1.0               # open-loop start-up PRBS amplitude, N m
     u_min: [-20.0, -20.0]

@@ -55,6 +55,48 @@ def test_rml_recovers_from_a_parameter_jump():
         assert recovered is not None and recovered <= 1500
 
 
+def jumped_example2():
+    base = example2_model()
+    A = base.A.copy()
+    A[0] += np.diag([0.2, -0.2])
+    return ArmaxModel(A, base.B * 1.3, base.D)
+
+
+@pytest.mark.parametrize('seed', [0, 1])
+def test_change_detector_restarts_once_after_a_jump(seed):
+    jumped = jumped_example2()
+    data = example2_data(np.random.default_rng(seed), samples=4000)
+    y = simulate_switched([data.model, jumped], [2000], data.u, data.e)
+    estimator = RecursiveArmax(2, 2, 2, change_threshold=8.0, restart_covariance=1.0)
+    restarted_at, previous = [], np.zeros(2)
+    for k in range(4000):
+        before = estimator.theta
+        estimator.update(y[k], previous)
+        previous = data.u[k]
+        if estimator.restarts > len(restarted_at):
+            restarted_at.append(k)
+            # it starts again from its estimate, with P = restart_covariance I
+            np.testing.assert_array_equal(estimator.theta, before)
+            np.testing.assert_array_equal(estimator.covariance, np.eye(estimator.dimension))
+            assert not estimator.warm_started
+    print(f'seed {seed}: restarted at {restarted_at}')
+    assert len(restarted_at) == 1 and 2000 <= restarted_at[0] < 2020
+    # the new warm start fits the samples after the change
+    assert estimator.warm_started
+    assert relative_parameter_error(jumped.theta, estimator.theta) < 0.01
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_change_detector_stays_quiet_without_a_change(seed):
+    data = example2_data(np.random.default_rng(seed), samples=4000)
+    estimator = RecursiveArmax(2, 2, 2, change_threshold=8.0)
+    estimator.run(data.y, data.u)
+    assert estimator.restarts == 0
+    assert 1.0 < estimator.change_statistic < 4.0  # about p = 2 while the model fits
+    # and off by default
+    assert np.isnan(RecursiveArmax(2, 2, 2).change_statistic)
+
+
 def test_cold_start_recursion_converges_on_a_simple_process(rng):
     model = ArmaxModel([[[-0.7]]], [[[1.0]]], [[[0.4]]])
     data = simulate_armax_snr(model, prbs(3000, 1, rng), 20.0, rng)
@@ -109,3 +151,9 @@ def test_bad_arguments():
     estimator = RecursiveArmax(2, 2, 2)
     with pytest.raises(ShapeError, match=r'y of shape \(2,\)'):
         estimator.update([1.0, 2.0, 3.0], [0.0, 0.0])
+    with pytest.raises(ValueError, match='change_threshold must be positive'):
+        RecursiveArmax(2, 2, 2, change_threshold=-1.0)
+    with pytest.raises(ValueError, match='change_window must be a positive integer'):
+        RecursiveArmax(2, 2, 2, change_window=0)
+    with pytest.raises(ValueError, match='restart_covariance must be positive'):
+        RecursiveArmax(2, 2, 2, restart_covariance=0.0)

@@ -41,14 +41,42 @@ def test_summary_has_the_documented_keys(robot_runs):
                                                       'ill_conditioned', 'design_failed'}
 
 
-def test_poles_approach_the_design_once_xi_is_small():
-    """At 60 dB xi reaches about 1e-4; the true closed-loop poles are then within 5e-3.
+@pytest.mark.parametrize('seed, snr_db, bound', [(0, 80.0, 1e-3), (3, 80.0, 1e-3),
+                                                  (0, 60.0, 5e-3)])
+def test_poles_approach_the_design_once_xi_is_small(seed, snr_db, bound):
+    """Once xi is small the true closed-loop poles lie within 1e-3 of the desired ones.
 
-    At the default 30 dB the pole error is 2e-2 to 5e-1: the robot's poles are very
-    sensitive to its coefficients (see the issue notes)."""
-    summary = run(load_parameters(ROBOT, {'seed': 0, 'snr_db': 60.0}), 3000)
+    At 80 dB xi ends below 2e-4 and the pole error is 2e-4 to 4e-4 (the issue's 1e-3);
+    it scales with the noise amplitude: 3e-3 at 60 dB, 2e-2 to 5e-2 at the default
+    30 dB, where xi never gets that small (the robot's poles are very sensitive to
+    its A and B coefficients; see the README's known limits).
+    """
+    summary = run(load_parameters(ROBOT, {'seed': seed, 'snr_db': snr_db}), 3000)
+    assert summary['stable']
     assert summary['xi_final'] < 2e-4
-    assert summary['pole_error'] < 5e-3
+    assert summary['pole_error'] < bound
+
+
+@pytest.mark.parametrize('seed', [0, 3])
+def test_loop_readapts_after_a_jump_to_a_nonminimum_phase_robot(seed):
+    """The change detector restarts the identifier a few samples after the jump.
+
+    The old gains do not stabilise the new plant (loop spectral radius 1.07), so the
+    loop swings, saturated, for 300-700 samples until the restarted identifier's
+    warm start; then it tracks again.
+    """
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate, step_metrics
+    parameters = load_parameters(ROBOT, {'seed': seed, 'schedule': ['nonminimum_phase@1500']})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    record = simulate(plant, controller, build_reference(parameters, 3000, 2))
+    assert controller.estimator.restarts == 1
+    assert controller.estimator.warm_started
+    assert record.final['loop_spectral_radius'] < 1.0
+    assert np.abs(record.y[2500:]).max() < 1.0  # the references are 0.5 and 0.25 rad
+    steady, _ = step_metrics(record.y, record.r, 2400)
+    assert max(steady) < 0.03
 
 
 def test_robust_solvents_reproduce_the_robust_gain():
@@ -105,6 +133,8 @@ def test_paper_method_runs_and_is_reported():
     ({'desired_solvents': [0.5, 0.0, 0.0]}, 'desired_solvents must hold 8 numbers'),
     ({'estimate_delay': 2}, 'estimate_delay must be 0 or 1'),
     ({'estimate_delay': 1, 'anfis': True}, 'estimate_delay 1 needs anfis off'),
+    ({'change_threshold': -1.0}, 'change_threshold must be 0 .off. or positive'),
+    ({'restart_covariance': 0.0}, 'restart_covariance must be positive'),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):
     parameters = load_parameters(ROBOT, overrides)

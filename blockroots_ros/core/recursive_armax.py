@@ -21,9 +21,9 @@ samples the state is replaced once by the batch ML fit of those samples
 the recursion continues from there.
 """
 
-from typing import Literal, Optional
-
+import collections
 import warnings
+from typing import Literal, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -81,6 +81,17 @@ class RecursiveArmax:
         at least what :func:`fit_armax` needs; ``0`` disables the warm start.
     dt : float
         Sample time passed to the returned models.
+    change_threshold : float, optional
+        Detect a change of the plant: once warm-started, the mean over the last
+        ``change_window`` samples of the normalised prediction error
+        ``e' Lambda^-1 e`` (``p`` on average while the model fits) above this
+        restarts the estimator from its current estimate, with ``P =
+        restart_covariance I``, a new innovation covariance and a new warm start
+        on the samples after the change. ``None`` (default) never restarts.
+    change_window : int
+        Samples in that mean.
+    restart_covariance : float
+        ``P`` after a restart.
 
     Attributes
     ----------
@@ -95,13 +106,19 @@ class RecursiveArmax:
         Whether the batch re-initialisation has happened.
     warmup_retries : int
         Warm-start fits put off for lack of data.
+    restarts : int
+        Restarts after a detected change (see ``change_threshold``).
+    change_statistic : float
+        The current mean of ``e' Lambda^-1 e`` over ``change_window`` (NaN
+        while the window fills or detection is off).
     """
 
     def __init__(self, p: int, m: int, order: int,
                  method: Literal['rml', 'rels'] = 'rml', forgetting: float = 1.0,
                  forgetting_rate: Optional[float] = None, initial_covariance: float = 100.0,
                  initial: Optional[ArmaxModel] = None, warmup: Optional[int] = None,
-                 dt: float = 1.0):
+                 dt: float = 1.0, change_threshold: Optional[float] = None,
+                 change_window: int = 20, restart_covariance: float = 1.0):
         for name, value in (('p', p), ('m', m), ('order', order)):
             if not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f'{name} must be a positive integer, got {value!r}')
@@ -124,6 +141,13 @@ class RecursiveArmax:
             raise ValueError(f'warmup must be a non-negative integer, got {warmup!r}')
         self.warmup = int(warmup)
         self.dt = float(dt)
+        self.change_threshold = change_threshold
+        if not isinstance(change_window, (int, np.integer)) or change_window < 1:
+            raise ValueError(f'change_window must be a positive integer, got {change_window!r}')
+        self.change_window = int(change_window)
+        if not (restart_covariance > 0 and np.isfinite(restart_covariance)):
+            raise ValueError(f'restart_covariance must be positive, got {restart_covariance!r}')
+        self.restart_covariance = float(restart_covariance)
         self._build_index()
         self.reset()
 
@@ -149,6 +173,17 @@ class RecursiveArmax:
         if not (0.5 <= value <= 1.0):
             raise ValueError(f'forgetting must lie in [0.5, 1], got {value!r}')
         self._forgetting = float(value)
+
+    @property
+    def change_threshold(self) -> Optional[float]:
+        """The change detector's threshold, or ``None`` (off); may change between updates."""
+        return self._change_threshold
+
+    @change_threshold.setter
+    def change_threshold(self, value: Optional[float]) -> None:
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise ValueError(f'change_threshold must be positive (or None), got {value!r}')
+        self._change_threshold = None if value is None else float(value)
 
     @property
     def forgetting_rate(self) -> Optional[float]:
@@ -187,6 +222,27 @@ class RecursiveArmax:
         self._record_y = []
         self._record_u = []
         self._model = None
+        self.restarts = 0
+        self._clear_change_window()
+
+    def _clear_change_window(self) -> None:
+        self._change_values = collections.deque(maxlen=self.change_window)
+        self._change_sum = 0.0
+
+    @property
+    def change_statistic(self) -> float:
+        """Mean of ``e' Lambda^-1 e`` over the last ``change_window`` samples, or NaN."""
+        values = self._change_values
+        return self._change_sum / len(values) if len(values) == values.maxlen else float('nan')
+
+    def _restart(self) -> None:
+        """Start again from the current estimate after a detected change."""
+        kept = (self._initial_theta, self.restarts + 1, self.skipped_samples,
+                self.halved_updates, self.warmup_retries)
+        self.reset(initial=self.model)
+        (self._initial_theta, self.restarts, self.skipped_samples, self.halved_updates,
+         self.warmup_retries) = kept
+        self.P = np.eye(self.dimension) * self.restart_covariance
 
     @property
     def covariance(self) -> NDArray[np.float64]:
@@ -258,6 +314,17 @@ class RecursiveArmax:
             self._push(output, np.zeros(self.p), regressor)
             return self.model
         error = output - prediction
+        if self._change_threshold is not None and (self.warm_started or self.warmup == 0) \
+                and self._detect_change(error):
+            # the plant changed: restart from here; y(k) begins the new history and the
+            # record of the next warm start
+            self._restart()
+            self._u_history[0] = control
+            self._push(output, np.zeros(self.p), np.zeros_like(regressor))
+            if self.warmup:
+                self._record_y.append(output)
+                self._record_u.append(control)
+            return self.model
         D = self.theta[-self.order * self.p * self.p:].reshape(self.order, self.p, self.p)
         if self._method == 'rml':
             # psi(k) = D(q^-1)^-1 Phi(k): the gradient of the prediction
@@ -295,6 +362,20 @@ class RecursiveArmax:
             if len(self._record_y) >= self._warmup_due:
                 self._warm_start()
         return self.model
+
+    def _detect_change(self, error: NDArray) -> bool:
+        """Add ``e' Lambda^-1 e`` of this sample to the window; whether it signals a change."""
+        try:
+            value = float(error @ np.linalg.solve(self.innovation_covariance, error))
+        except np.linalg.LinAlgError:
+            return False
+        values = self._change_values
+        if len(values) == values.maxlen:
+            self._change_sum -= values[0]
+        values.append(value)
+        self._change_sum += value
+        return len(values) == values.maxlen and \
+            self._change_sum / len(values) > self._change_threshold
 
     def _push(self, output, residual, psi) -> None:
         self._y_history[1:] = self._y_history[:-1]
@@ -336,6 +417,7 @@ class RecursiveArmax:
         self._psi_history[:] = -jacobian[::-1][:order]  # psi = d y_hat / d theta = -de/dtheta
         self._u_history[:] = u[::-1][1:order + 1]  # u(k-2), u(k-3), ... before the next update
         self.warm_started = True
+        self._clear_change_window()  # judge the warm-started model on its own errors
         self._record_y, self._record_u = [], []
         self._model = None
 

@@ -580,6 +580,9 @@ class SelfTuningController:
         design with a known model).
     forgetting, forgetting_rate : float
         See :class:`RecursiveArmax`.
+    change_threshold, restart_covariance : float
+        The identifier's change detector (off with ``change_threshold=None``);
+        see :class:`RecursiveArmax`.
     dither : float or (m,) array_like
         Amplitude of the PRBS added to ``u`` once the loop is closed.
     excitation : float or (m,) array_like
@@ -639,7 +642,8 @@ class SelfTuningController:
                  model: Optional[ArmaxModel] = None, seed: int = 0, dt: float = 1.0,
                  warmup: Optional[int] = None, solvent_objective: str = 'robust',
                  rechoose_change: float = 0.1, rechoose_interval: int = 50,
-                 anfis: bool = False, estimate_delay: int = 0):
+                 anfis: bool = False, estimate_delay: int = 0,
+                 change_threshold: Optional[float] = None, restart_covariance: float = 1.0):
         if estimate_delay not in (0, 1):
             raise ValueError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
         if estimate_delay and anfis:
@@ -654,7 +658,9 @@ class SelfTuningController:
         self._fixed_model = model
         self.estimator = RecursiveArmax(outputs, inputs, order, method='rml',
                                         forgetting=forgetting, forgetting_rate=forgetting_rate,
-                                        initial=model, warmup=warmup, dt=dt)
+                                        initial=model, warmup=warmup, dt=dt,
+                                        change_threshold=change_threshold,
+                                        restart_covariance=restart_covariance)
         self.identifier = AnfisArmax(self.estimator, enabled=anfis)
         if min_open_loop_steps is None:
             min_open_loop_steps = 0 if method == 'fixed' else self.estimator.warmup

@@ -142,6 +142,7 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
             'gain_norm': float(np.linalg.norm(controller.design.K)),
         }
     record.final['saturated_steps'] = controller.counters.saturated_steps
+    record.final['identifier_restarts'] = controller.estimator.restarts
     return record
 
 
@@ -186,7 +187,8 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     ``steady_state_error`` and ``overshoot`` (per output, worst step of the last
     third, as fractions of the step size), ``desired_poles, achieved_poles``
     (true plant with the final gains), ``pole_error``, ``stable``,
-    ``gain_updates, rejected_designs, closed_at, switch_steps``.
+    ``gain_updates, rejected_designs, closed_at, switch_steps``, ``identifier_restarts``
+    (the change detector's; ``None`` when the record does not say).
     """
     steps = record.y.shape[0]
     third = steps - steps // 3
@@ -215,6 +217,7 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'closed_at': record.closed_at,
         'switch_steps': list(record.switch_steps),
         'saturated_steps': record.final.get('saturated_steps', 0),
+        'identifier_restarts': record.final.get('identifier_restarts'),
     }
     if record.prediction_error is not None and np.any(np.isfinite(record.prediction_error)):
         tail = record.prediction_error[third:]

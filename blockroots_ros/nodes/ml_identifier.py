@@ -76,11 +76,19 @@ class MlIdentifierNode(Node):
                 'latest input with y(k)', False, 0.0, 60.0)
         declare(self, 'startup_timeout', 10.0, 'seconds to wait for the first input, while '
                 'the nodes still discover each other', False, 0.0, 600.0)
+        declare(self, 'change_threshold', DEFAULTS['change_threshold'], 'restart the estimator '
+                "when the mean of e' Lambda^-1 e over 20 samples exceeds this (about p while "
+                'the model fits); 0 is off', False, 0.0, 1e6)
+        declare(self, 'restart_covariance', DEFAULTS['restart_covariance'],
+                'P = restart_covariance I after such a restart', True, 1e-9, 1e9)
         warmup = self.get_parameter('warmup').value
         self.estimator = RecursiveArmax(
             self.p, self.m, self.order, method=self.get_parameter('identifier_method').value,
             forgetting=self.get_parameter('forgetting').value,
-            warmup=None if warmup < 0 else warmup, dt=self.dt)
+            warmup=None if warmup < 0 else warmup, dt=self.dt,
+            change_threshold=self.get_parameter('change_threshold').value or None,
+            restart_covariance=self.get_parameter('restart_covariance').value)
+        self._restarts_reported = 0
         self.identifier = AnfisArmax(self.estimator, enabled=self.get_parameter('anfis').value)
         self.names = parameter_names(self.p, self.m, self.order)
         self.next_step = 0
@@ -108,11 +116,14 @@ class MlIdentifierNode(Node):
                 self.estimator.method = changed['identifier_method']
             if 'forgetting' in changed:
                 self.estimator.forgetting = changed['forgetting']
+            if 'change_threshold' in changed:
+                self.estimator.change_threshold = changed['change_threshold'] or None
             if 'anfis' in changed:
                 self.identifier.enabled = bool(changed['anfis'])
 
         ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None,
-                              'anfis': lambda v: None}, apply)
+                              'anfis': lambda v: None, 'change_threshold': lambda v: None},
+                       apply)
 
     def on_output(self, message: Optional[WireSample]) -> None:
         """``y(k)``: queue it until ``u(k-1)`` is known."""
@@ -156,6 +167,11 @@ class MlIdentifierNode(Node):
             del self.arrived[step]
             model = self.identifier.update(y, previous)  # y(k), u(k-1)
             self._busy_until = time.monotonic()
+            if self.estimator.restarts != self._restarts_reported:
+                self._restarts_reported = self.estimator.restarts
+                self.get_logger().warning(
+                    f'y({step}) signals a change of the plant: the estimator restarts from its '
+                    f'current estimate ({self.estimator.restarts} restarts so far)')
             status = EstimatorStatus.of(self.estimator)
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [
                 float(status.ready), status.xi_estimate, self.estimator.skipped_samples],

@@ -1,0 +1,134 @@
+"""The robot jumping at mid-run to an unstable and to a non-minimum-phase variant.
+
+Run with ``python benchmarks/plant_jumps.py [--seeds 4] [--limits 20 60]``. It prints
+the change detector's statistic on runs without a jump (at 30 and 20 dB: how far
+below the robot config's threshold of 8 it stays), then for each variant
+
+* the old model and gains on the new plant: the spectral radius of the loop
+  (plant, observer and feedback) right after the jump, before any adaptation;
+* the design with the true model (no adaptation: the robot's own model, then
+  the variant's from the jump on, with the solvents chosen at the start): the
+  largest and the median ``|u|`` and the largest ``|y|`` over the last third,
+  with the given limits and with practically none (1000 N m), which says what
+  torque tracking the references needs;
+* the self-tuning loop with a jump at step 1500 (the robot config, with its
+  change detector), per input limit and seed: bounded or not (the largest
+  ``|y|`` over the last 500 samples below 1000 rad), that largest ``|y|``, the
+  worst steady-state error of the steps after sample 2400, xi at the end, and
+  the identifier's restarts.
+"""
+
+import argparse
+
+import numpy as np
+
+from blockroots_ros.config import build_controller, build_plant, build_reference, config_path
+from blockroots_ros.config import load_parameters
+from blockroots_ros.core.simulation import loop_matrix, simulate, step_metrics
+
+STEPS, JUMP = 3000, 1500
+
+
+def parameters_for(variant: str, at: int, seed: int, limit: float) -> dict:
+    return load_parameters(config_path('two_link_robot'), {
+        'seed': seed, 'schedule': [f'{variant}@{at}'], 'u_min': [-limit, -limit],
+        'u_max': [limit, limit]})
+
+
+def old_gains_on_new_plant(variant: str, seed: int) -> float:
+    parameters = parameters_for(variant, JUMP, seed, 20.0)
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    simulate(plant, controller, build_reference(parameters, JUMP, plant.p))
+    new = plant.innovations_model(JUMP).innovations_form()
+    loop = loop_matrix(new.A_o, new.B_o, new.C_o, controller.model.innovations_form(),
+                       controller.design.K)
+    return float(np.abs(np.linalg.eigvals(loop)).max())
+
+
+def true_model_design(variant: str, seed: int, limit: float):
+    """The loop with the true model in force (the old one, then the variant's at the jump)."""
+    parameters = parameters_for(variant, JUMP, seed, limit)
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    controller._fixed_model = plant.innovations_model(0)
+    controller.method = 'fixed'
+    controller.controller.min_open_loop_steps = 0
+    reference = build_reference(parameters, STEPS, plant.p)
+    y, u = np.zeros((STEPS, plant.p)), np.zeros((STEPS, plant.m))
+    with np.errstate(all='ignore'):
+        for k in range(STEPS):
+            if k == JUMP:  # the design moves to the variant's model; the solvents stay
+                controller._fixed_model = plant.innovations_model(JUMP)
+                controller.controller._redesign_now = True
+            y[k] = plant.output()
+            u[k] = controller.step(y[k], reference[k])
+            plant.step(u[k])
+    last = slice(STEPS - STEPS // 3, STEPS)
+    peak_y = float(np.abs(y[last]).max()) if np.all(np.isfinite(y)) else float('inf')
+    return (float(np.abs(u[last]).max()), float(np.median(np.abs(u[last]).max(axis=1))),
+            peak_y, float(np.linalg.norm(controller.design.K)))
+
+
+def self_tuning(variant: str, seed: int, limit: float) -> dict:
+    parameters = parameters_for(variant, JUMP, seed, limit)
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    with np.errstate(all='ignore'):
+        record = simulate(plant, controller, build_reference(parameters, STEPS, plant.p))
+        late = np.abs(record.y[-500:]).max()
+        steady, _ = step_metrics(record.y, record.r, 2400)
+    return {'bounded': bool(np.isfinite(late) and late < 1e3), 'late': float(late),
+            'steady': float(np.nanmax(steady)), 'xi': float(record.xi[-1]),
+            'restarts': controller.estimator.restarts}
+
+
+def detector_without_a_jump(seed: int, snr_db: float):
+    """The largest change statistic of a run without a jump, and the restarts it caused."""
+    parameters = load_parameters(config_path('two_link_robot'), {'seed': seed,
+                                                                  'snr_db': snr_db})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    reference = build_reference(parameters, STEPS, plant.p)
+    largest = 0.0
+    for k in range(STEPS):
+        plant.step(controller.step(plant.output(), reference[k]))
+        statistic = controller.estimator.change_statistic
+        if np.isfinite(statistic):
+            largest = max(largest, statistic)
+    return largest, controller.estimator.restarts
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--seeds', type=int, default=4)
+    parser.add_argument('--limits', type=float, nargs='+', default=[20.0, 60.0],
+                        help='input limits +-L in N m')
+    options = parser.parse_args()
+    for snr_db in (30.0, 20.0):
+        runs = [detector_without_a_jump(seed, snr_db) for seed in range(options.seeds)]
+        print(f'no jump, {snr_db:g} dB, {options.seeds} seeds: the change statistic (mean of '
+              f"e' Lambda^-1 e over 20 samples) peaks at "
+              f'{", ".join(f"{largest:.2f}" for largest, _ in runs)}; '
+              f'{sum(restarts for _, restarts in runs)} restart(s)', flush=True)
+    for variant in ('nonminimum_phase', 'unstable'):
+        radius = old_gains_on_new_plant(variant, 0)
+        print(f'{variant}@{JUMP}: old model and gains on the new plant (seed 0): loop '
+              f'spectral radius {radius:.4f}')
+        for limit in sorted(set(options.limits) | {1000.0}):
+            peak, typical, peak_y, gain = true_model_design(variant, 0, limit)
+            print(f'  true-model design (seed 0; |K_FB| {gain:.3g} after the jump), limits '
+                  f'+-{limit:g} N m, over the last third: max |u| {peak:.1f} N m, median '
+                  f'|u| {typical:.1f} N m, max |y| {peak_y:.3g} rad')
+        for limit in options.limits:
+            for seed in range(options.seeds):
+                row = self_tuning(variant, seed, limit)
+                print(f'  self-tuning, limits +-{limit:g} N m, seed {seed}: '
+                      f'{"bounded" if row["bounded"] else "diverges"}, max |y| over the last '
+                      f'500 samples {row["late"]:.3g} rad, worst steady-state error after 2400 '
+                      f'{row["steady"]:.3g}, xi(3000) {row["xi"]:.3g}, '
+                      f'{row["restarts"]} restart(s)', flush=True)
+
+
+if __name__ == '__main__':
+    main()
