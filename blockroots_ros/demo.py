@@ -153,7 +153,8 @@ class LoopMonitor:
                 latest = self.gains[max(self.gains)] if self.gains else {}
                 closed = latest.get('status/closed_loop', 0.0)
                 print(f'  step {done:>6}/{self.steps}  ({100 * done // self.steps:3d} %)  loop '
-                      f'{"closed" if closed else "open  "}  xi {self._xi(step):.2e}', flush=True)
+                      f'{"closed" if closed else "open  "}  xi {self._latest_xi(step):.2e}',
+                      flush=True)
 
     def _on_parameters(self, message) -> None:
         step = self._step(message)
@@ -180,6 +181,11 @@ class LoopMonitor:
             if start <= step:
                 current = theta
         return current
+
+    def _latest_xi(self, step: int) -> float:
+        """The xi of the newest estimate up to ``step`` (``parameters(k)`` can follow ``u(k)``)."""
+        known = [key for key in self.theta if key <= step]
+        return self._xi(max(known)) if known else float('nan')
 
     def _xi(self, step: int) -> float:
         from .core.armax import relative_parameter_error, theta_size
