@@ -110,6 +110,7 @@ class PlantSimulatorNode(Node):
         self.stale_inputs = 0
         self._drop = DropCounter(self)
         self.missed_deadlines = 0
+        self._publish_ms = (0.0, 0.0)
         #: wall-clock (start, end) of the latest missed-deadline events, for matching them
         #: against other records of the machine's time (``missed_deadline_windows``)
         self.miss_windows = collections.deque(maxlen=MISS_WINDOWS_KEPT)
@@ -191,12 +192,16 @@ class PlantSimulatorNode(Node):
                 self.k, self.dt, theta_names(self.plant.p, self.plant.m, self.plant.order),
                 model.theta))
         # y first: it starts the loop's critical path; the nodes take time from the stamps
+        start = time.monotonic()
         self.y_publisher.publish(self.k, self.plant.output())
+        y_out = time.monotonic()
         if self.clock_publisher is not None:
             self.clock_publisher.publish(Clock(clock=step_stamp(self.k, self.dt)))
         if self.r_publisher is not None:
             self.r_publisher.publish(self.k, self.reference(self.k))
         self._waiting_since = time.monotonic()  # y(k) is out: the wait for u(k) starts
+        # how long publishing took, for the report of a step that overran its deadline
+        self._publish_ms = ((y_out - start) * 1e3, (self._waiting_since - y_out) * 1e3)
         self._sample_times.append(self._waiting_since)
 
     def _advance(self, u: np.ndarray) -> None:
@@ -287,8 +292,9 @@ class PlantSimulatorNode(Node):
         finished = time.monotonic()
         overrun = finished - (self._grid_start + (slot + 1) * self.dt)
         if overrun >= 0:  # y(k) went out after the next release
-            self._miss(1, f'the step finished {overrun * 1e3:.1f} ms after its deadline', now,
-                       finished)
+            self._miss(1, f'the step finished {overrun * 1e3:.1f} ms after its deadline '
+                       f'(publishing y took {self._publish_ms[0]:.1f} ms, then r '
+                       f'{self._publish_ms[1]:.1f} ms)', now, finished)
 
     def _miss(self, count: int, why: str, start: float, end: float) -> None:
         """Count ``count`` missed deadlines in the monotonic interval ``[start, end]``."""
