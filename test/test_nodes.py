@@ -330,6 +330,12 @@ def test_real_time_plant_keeps_its_period_and_reports_it(ros_node):
     # are allowed, a lost phase (every step counted late) is not
     np.testing.assert_allclose(float(final['period_ms_median']), 10.0, atol=0.5)
     assert float(final['missed_deadlines']) <= 0.05 * samples
+    # each missed-deadline event has its wall-clock window; an event counts 1 or more
+    windows = [tuple(map(float, item.split(':')))
+               for item in final['missed_deadline_windows'].split()]
+    assert len(windows) <= float(final['missed_deadlines'])
+    assert (len(windows) == 0) == (float(final['missed_deadlines']) == 0)
+    assert all(start <= end for start, end in windows)
     assert 'round_trip_ms_p50' not in final  # no controller: u never came
 
 
