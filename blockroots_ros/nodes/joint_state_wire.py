@@ -82,7 +82,9 @@ class _Layout:
         self.head_end = offset
         # the values (8-aligned, when there are any) start after the count
         self.value_padding = _padding(offset + _COUNT.size - 4, 8)
-        self.tail_fields = len(FIELDS) - 1 - position
+        # the fields after ``field``: empty counts, which need no padding, since the
+        # field ends 4-aligned (a 4-aligned count, then 8-aligned doubles)
+        self.tail = _COUNT.pack(0) * (len(FIELDS) - 1 - position)
 
     def matches(self, data: bytes) -> bool:
         """Whether ``data`` starts like this layout (the stamp aside)."""
@@ -127,14 +129,9 @@ class JointStateWire:
         seconds, nanoseconds = divmod(int(stamp_ns), _BILLION)
         parts = [_LITTLE_ENDIAN, _STAMP.pack(seconds, nanoseconds), layout.head,
                  _COUNT.pack(data.size)]
-        offset = layout.head_end + _COUNT.size
         if data.size:
             parts += [layout.value_padding, data.tobytes()]
-            offset += len(layout.value_padding) + 8 * data.size
-        for _ in range(layout.tail_fields):  # empty counts after the field, 4-aligned
-            pad = _padding(offset - 4, 4)
-            parts += [pad, _COUNT.pack(0)]
-            offset += len(pad) + _COUNT.size
+        parts.append(layout.tail)
         return b''.join(parts)
 
     def decode(self, data: bytes) -> Optional[WireSample]:
@@ -156,15 +153,15 @@ class JointStateWire:
         except Exception:  # noqa: BLE001 - rclpy raises several types for garbled bytes
             return None
         self.rclpy_decodes += 1
+        names = tuple(message.name)
         if not message.header.frame_id and all(
                 len(getattr(message, other)) == 0 for other in FIELDS if other != self.field):
-            names = tuple(message.name)
             candidate = layout if layout is not None and layout.names == names else \
                 _Layout(names, self.field)
             if candidate.matches(data):
                 self._read_layout = candidate  # the next ones take the fast path
         stamp = message.header.stamp
-        return WireSample(stamp.sec * _BILLION + stamp.nanosec, tuple(message.name),
+        return WireSample(stamp.sec * _BILLION + stamp.nanosec, names,
                           np.array(getattr(message, self.field), dtype=np.float64))
 
     @staticmethod
@@ -175,14 +172,9 @@ class JointStateWire:
         count = _COUNT.unpack_from(data, layout.head_end)[0]
         start = count_end + (len(layout.value_padding) if count else 0)
         end = start + 8 * count
-        if len(data) < end:
-            return None
-        offset = end
-        for _ in range(layout.tail_fields):  # the fields after ``field`` must be empty
-            offset += -(offset - 4) % 4
-            if len(data) < offset + _COUNT.size or _COUNT.unpack_from(data, offset)[0] != 0:
-                return None
-            offset += _COUNT.size
+        tail_end = end + len(layout.tail)
+        if len(data) < tail_end or data[end:tail_end] != layout.tail:
+            return None  # truncated, or a later field is not empty
         seconds, nanoseconds = _STAMP.unpack_from(data, 4)
         values = np.frombuffer(data, dtype='<f8', count=count, offset=start)
         return WireSample(seconds * _BILLION + nanoseconds, layout.names,
