@@ -65,9 +65,11 @@ def step_stamp(step: int, sample_time: float) -> Time:
 
 def stamp_step(stamp: Time, sample_time: float) -> Optional[int]:
     """The sample index of a stamp, or ``None`` if the stamp is not a multiple of ``T``."""
-    total = stamp.sec * 1_000_000_000 + stamp.nanosec
-    period = nanoseconds(sample_time)
-    step, remainder = divmod(total, period)
+    return _step_of(stamp.sec * 1_000_000_000 + stamp.nanosec, sample_time)
+
+
+def _step_of(stamp_ns: int, sample_time: float) -> Optional[int]:
+    step, remainder = divmod(stamp_ns, nanoseconds(sample_time))
     return int(step) if remainder == 0 else None
 
 
@@ -213,10 +215,7 @@ def loop_subscription(node: Node, topic: str, callback: Callable[[Optional[WireS
 
 def sample_step(sample: Optional[WireSample], sample_time: float) -> Optional[int]:
     """The sample index of a decoded message, or ``None`` (no message, or off the grid)."""
-    if sample is None:
-        return None
-    step, remainder = divmod(sample.stamp_ns, nanoseconds(sample_time))
-    return int(step) if remainder == 0 else None
+    return None if sample is None else _step_of(sample.stamp_ns, sample_time)
 
 
 def take_vector(sample: Optional[WireSample], count: int, sample_time: float,
