@@ -103,7 +103,7 @@ def plant_diagnostics(namespace: str, start, timeout: float,
 
     from blockroots_ros.demo import stop_processes
     from blockroots_ros.nodes.common import make_executor
-    from blockroots_ros.nodes.plant_simulator import loop_report
+    from blockroots_ros.nodes.plant_simulator import loop_report, parse_windows
     rclpy.init()
     node = rclpy.create_node('bench_diagnostics')
     executor = make_executor()
@@ -139,9 +139,7 @@ def plant_diagnostics(namespace: str, start, timeout: float,
         raise RuntimeError(f'no final diagnostics from {namespace}/plant_simulator')
     report = {key: float(value) for key, value in final.items()
               if key not in ('mode', 'done', 'missed_deadline_windows')}
-    report['missed_deadline_windows'] = [
-        tuple(float(time_) for time_ in window.split(':'))
-        for window in final.get('missed_deadline_windows', '').split()]
+    report['missed_deadline_windows'] = parse_windows(final.get('missed_deadline_windows', ''))
     return report
 
 
@@ -185,7 +183,8 @@ def stall_windows(watcher: subprocess.Popen) -> list:
     """Stop the watcher; the ``(start, end)`` wall-clock windows it slept too long in."""
     watcher.kill()
     output, _ = watcher.communicate(timeout=60)
-    return [tuple(float(time_) for time_ in window.split(':')) for window in output.split()]
+    from blockroots_ros.nodes.plant_simulator import parse_windows
+    return parse_windows(output)
 
 
 def overlapping(windows: list, others: list, slack: float = 0.005) -> int:

@@ -16,7 +16,7 @@ jitter, ``y -> u`` round trips, timeouts, missed deadlines) on ``/diagnostics``.
 import collections
 import os
 import time
-from typing import Dict, Optional
+from typing import Dict, Iterable, List, Optional, Tuple
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -45,7 +45,7 @@ from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 
 __all__ = ['PlantSimulatorNode', 'STATISTICS_WINDOW', 'loop_status_name', 'loop_report',
-           'main']
+           'format_windows', 'parse_windows', 'main']
 
 #: Samples kept for the loop statistics on ``/diagnostics``.
 STATISTICS_WINDOW = 10000
@@ -345,8 +345,8 @@ class PlantSimulatorNode(Node):
             hardware_id=self.plant.name,
             values=[KeyValue(key='mode', value=self.mode),
                     KeyValue(key='done', value=str(self.done)),
-                    KeyValue(key='missed_deadline_windows', value=' '.join(
-                        f'{start:.3f}:{end:.3f}' for start, end in self.miss_windows))]
+                    KeyValue(key='missed_deadline_windows',
+                             value=format_windows(self.miss_windows))]
             + [KeyValue(key=key, value=f'{value:.6g}') for key, value in values.items()])
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
@@ -371,6 +371,16 @@ def set_nice(node: Node, value: int) -> None:
             os.setpriority(os.PRIO_PROCESS, thread, value)
     except (PermissionError, ProcessLookupError) as error:
         node.get_logger().warning(f'could not set nice {value}: {error}')
+
+
+def format_windows(windows: Iterable[Tuple[float, float]]) -> str:
+    """``(start, end)`` time windows as ``'start:end start:end'`` (seconds, ms resolution)."""
+    return ' '.join(f'{start:.3f}:{end:.3f}' for start, end in windows)
+
+
+def parse_windows(text: str) -> List[Tuple[float, float]]:
+    """The windows of :func:`format_windows` text."""
+    return [tuple(float(time_) for time_ in window.split(':')) for window in text.split()]
 
 
 def loop_status_name(plant_node: str) -> str:
