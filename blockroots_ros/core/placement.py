@@ -168,6 +168,9 @@ def _controllable_gain(state_matrix: NDArray, transform: NDArray,
     ``transform`` is ``T`` of block controllable form (``inverse`` its inverse,
     if known) and ``desired_coefficients`` is ``(l, m, m)``; a caller that keeps
     them can re-design on a new model without recomputing the desired coefficients.
+    With ``inverse`` the two solves become products: faster, for the self-tuning
+    re-design at every sample, but in ``bench_placement.py``'s worst case (n = 8,
+    m = 4) 2-3 times less accurate, so :func:`feedback_gain` keeps the solves.
     """
     degree, inputs, _ = desired_coefficients.shape
     if inverse is None:
