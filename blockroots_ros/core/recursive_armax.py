@@ -204,8 +204,16 @@ class RecursiveArmax:
                 raise ShapeError(f'initial must have p = {self.p}, m = {self.m}, '
                                  f'l = {self.order}')
             self._initial_theta = initial.theta
-        self.theta = self._initial_theta.copy()
-        self.P = np.eye(self.dimension) * self.initial_covariance
+        self._start(self._initial_theta, self.initial_covariance)
+        self.skipped_samples = 0
+        self.halved_updates = 0
+        self.warmup_retries = 0
+        self.restarts = 0
+
+    def _start(self, theta: NDArray, covariance: float) -> None:
+        """Begin a recursion at ``theta`` with ``P = covariance I`` and no history."""
+        self.theta = theta.copy()
+        self.P = np.eye(self.dimension) * covariance
         self.innovation_covariance = np.eye(self.p)
         self._y_history = np.zeros((self.order, self.p))
         self._u_history = np.zeros((self.order, self.m))
@@ -213,16 +221,12 @@ class RecursiveArmax:
         self._psi_history = np.zeros((self.order, self.p, self.dimension))
         self._regressor = np.zeros((self.p, self.dimension))
         self.samples = 0
-        self.skipped_samples = 0
-        self.halved_updates = 0
         self.last_prediction_error = np.zeros(self.p)
         self.warm_started = False
-        self.warmup_retries = 0
         self._warmup_due = self.warmup
         self._record_y = []
         self._record_u = []
         self._model = None
-        self.restarts = 0
         self._clear_change_window()
 
     def _clear_change_window(self) -> None:
@@ -237,12 +241,8 @@ class RecursiveArmax:
 
     def _restart(self) -> None:
         """Start again from the current estimate after a detected change."""
-        kept = (self._initial_theta, self.restarts + 1, self.skipped_samples,
-                self.halved_updates, self.warmup_retries)
-        self.reset(initial=self.model)
-        (self._initial_theta, self.restarts, self.skipped_samples, self.halved_updates,
-         self.warmup_retries) = kept
-        self.P = np.eye(self.dimension) * self.restart_covariance
+        self._start(self.theta, self.restart_covariance)
+        self.restarts += 1
 
     @property
     def covariance(self) -> NDArray[np.float64]:
