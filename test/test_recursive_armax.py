@@ -38,6 +38,33 @@ def test_warm_start_equals_the_batch_fit_of_the_same_samples(rng):
     np.testing.assert_allclose(estimator.covariance, batch.covariance, rtol=1e-9, atol=1e-12)
 
 
+def test_warm_start_takes_a_fit_that_is_still_creeping():
+    """A batch fit that runs out of iterations in a flat valley still beats the recursion.
+
+    The jet at 60 dB with a PRBS of 5: the likelihood is nearly flat along its weakly
+    reached modes, and the warm-start fit of 480 samples is still creeping when its
+    iterations run out. Refusing it, as before, left the recursion on its own (the
+    ``warmup=0`` run here) until the last try, at ten times the warm-up length.
+    """
+    from blockroots_ros.core.plants import jet
+    plant = jet(seed=0, snr_db=60.0)
+    u = 5.0 * prbs(480, 2, np.random.default_rng(10))
+    y = np.empty((480, 2))
+    for k in range(480):
+        y[k] = plant.output()
+        plant.step(u[k])
+    true_theta = plant.innovations_model().theta
+    warm = RecursiveArmax(2, 2, 2, dt=plant.dt)
+    warm.run(y, u)
+    alone = RecursiveArmax(2, 2, 2, dt=plant.dt, warmup=0)
+    alone.run(y, u)
+    warm_xi = relative_parameter_error(true_theta, warm.theta)
+    alone_xi = relative_parameter_error(true_theta, alone.theta)
+    print(f'xi after 480 samples: warm-started {warm_xi:.3g}, recursion alone {alone_xi:.3g}')
+    assert warm.warm_started
+    assert warm_xi < 0.05 and alone_xi > 10 * warm_xi
+
+
 def test_rml_recovers_from_a_parameter_jump():
     base = example2_model()
     A = base.A.copy()

@@ -14,6 +14,7 @@ from blockroots_ros.core.plants import two_link_robot
 from blockroots_ros.sim import run
 
 ROBOT = config_path('two_link_robot')
+JET = config_path('jet')
 
 
 @pytest.fixture(scope='module')
@@ -55,6 +56,54 @@ def test_poles_approach_the_design_once_xi_is_small(seed, snr_db, bound):
     assert summary['stable']
     assert summary['xi_final'] < 2e-4
     assert summary['pole_error'] < bound
+
+
+def test_jet_loop_is_stable_tracks_and_places_its_poles():
+    """The jet with its config (80 dB; at 30 dB the data cannot determine it, see
+    test_identifiability): stable, xi below 1 % by k = 1000, steady-state error below
+    2 % and the true closed-loop poles within 1e-3 of the desired ones.
+    """
+    summary = run(load_parameters(JET, {'seed': 1}), 1800)
+    print({key: summary[key] for key in ('xi_1000', 'steady_state_error', 'pole_error',
+                                         'closed_at', 'gain_norm')})
+    assert summary['stable'] and summary['closed_at'] is not None
+    assert summary['xi_1000'] < 0.01
+    assert max(summary['steady_state_error']) < 0.02
+    assert summary['pole_error'] < 1e-3
+
+
+def test_loop_closes_once_solvents_chosen_on_the_ready_estimate_pass():
+    """The jet, seed 2: the unit-vector solvents need |K_FB| = 3.3e4 on the ready
+    estimate at step 479 (over max_gain_norm), the chosen ones 2.2. The loop closes at the first
+    step the estimate is ready, where it used to stay open for the whole run.
+    """
+    parameters = load_parameters(JET, {'seed': 2})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import closed_loop_matrix, simulate
+    simulate(plant, controller, build_reference(parameters, 700, 2))
+    assert controller.closed_at is not None and controller.closed_at < 600
+    assert controller.counters.solvent_choices >= 1
+    assert np.abs(np.linalg.eigvals(closed_loop_matrix(plant, controller))).max() < 1.0
+
+
+def test_loop_stays_open_when_no_design_on_the_ready_estimate_passes():
+    """The jet at 30 dB, whose data cannot determine it: the estimator calls itself
+    ready (xi_hat below 1 % while xi is about 5), but every design on that estimate
+    needs |K_FB| above max_gain_norm. The loop stays open on its PRBS rather than
+    closing on the last good gains, which came from a model of the first samples.
+    """
+    parameters = load_parameters(JET, {'seed': 0, 'snr_db': 30.0})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate
+    record = simulate(plant, controller, build_reference(parameters, 1500, 2))
+    assert controller.status.ready and controller.xi_estimate < 0.01 and record.xi[-1] > 1.0
+    assert controller.design is not None and controller.design.step < 500
+    assert controller.closed_at is None and not record.closed.any()
+    assert np.abs(record.y).max() < 5.0  # open loop on the amplitude-5 PRBS: bounded
 
 
 @pytest.mark.parametrize('seed', [0, 3])

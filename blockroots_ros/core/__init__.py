@@ -32,6 +32,7 @@ from .exceptions import (
     SingularVandermondeError,
     UnstableRootsError,
 )
+from .identifiability import ParameterErrorBound, parameter_error_bound
 from .kalman import KalmanFilter, KalmanGain, kalman_gain
 from .polynomial_filter import (
     inverse_polynomial_filter,
@@ -99,6 +100,8 @@ __all__ = [
     'ShapeError',
     'SingularVandermondeError',
     'UnstableRootsError',
+    'ParameterErrorBound',
+    'parameter_error_bound',
     'KalmanFilter',
     'KalmanGain',
     'kalman_gain',

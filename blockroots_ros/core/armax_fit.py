@@ -136,6 +136,41 @@ def _jacobian(D: NDArray, y: NDArray, u: NDArray, e: NDArray, order: int) -> NDA
     return inverse_polynomial_filter(D, regressor)
 
 
+class _Covariance(NamedTuple):
+    information: NDArray  # F = sum_k J_k^T Lambda^-1 J_k
+    covariance: NDArray  # F^-1 on the directions the data determine
+    variances: NDArray  # trace(F^-1) split by direction
+    condition: float  # cond(S F S), S = diag(F)^-1/2
+    determined: bool  # every direction is
+
+
+def _parameter_covariance(jacobian: NDArray, innovation_covariance: NDArray) -> _Covariance:
+    """``F^-1`` for ``J = de/dtheta`` of shape (N, p, d) and innovations ``Lambda``.
+
+    Computed from the singular values of the weighted Jacobian, not from ``F``
+    (whose condition is their ratio squared: the jet's passes ``1 / eps``, and
+    a pseudo-inverse of ``F`` then drops its worst directions and reports far
+    too small a covariance), with every parameter's column scaled to unit norm
+    (the y, u and e lags differ in scale by orders of magnitude). Directions
+    below the rank tolerance get no variance, as a pseudo-inverse gives them.
+    """
+    root = np.linalg.cholesky(np.linalg.inv(innovation_covariance))  # Lambda^-1 = R R^T
+    size = jacobian.shape[-1]
+    weighted = np.einsum('qp,nqj->npj', root, jacobian).reshape(-1, size)
+    information = weighted.T @ weighted
+    norms = np.linalg.norm(weighted, axis=0)
+    safe = np.where(norms > 0, norms, 1.0)
+    _, singular_values, right = np.linalg.svd(weighted / safe, full_matrices=False)
+    kept = singular_values > np.finfo(float).eps * max(weighted.shape) * singular_values[0]
+    directions = right.T[:, kept] / safe[:, None]
+    variances = np.sum(directions ** 2, axis=0) / singular_values[kept] ** 2
+    covariance = (directions / singular_values[kept] ** 2) @ directions.T
+    return _Covariance(information, covariance, variances,
+                       float((singular_values[0] / singular_values[-1]) ** 2)
+                       if singular_values[-1] > 0 else float('inf'),
+                       bool(kept.all() and np.all(norms > 0)))
+
+
 def _loss(e: NDArray, start: int) -> tuple:
     used = e[start:]
     covariance = used.T @ used / used.shape[0]
@@ -296,9 +331,7 @@ def fit_armax(
     A, B, D = _split(theta, p, m, order)
     _, residual_covariance = _loss(e, order)
     jacobian = _jacobian(D, outputs, inputs, e, order)[order:]
-    weight = np.linalg.inv(residual_covariance)
-    information = np.einsum('npi,pq,nqj->ij', jacobian, weight, jacobian)
-    covariance = np.linalg.pinv(information, hermitian=True)
+    covariance = _parameter_covariance(jacobian, residual_covariance).covariance
     model = ArmaxModel(A, B, D, noise_cov=residual_covariance, dt=dt)
     return ArmaxFitResult(model, covariance, loss, iterations, converged, e)
 

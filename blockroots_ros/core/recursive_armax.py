@@ -39,7 +39,7 @@ __all__ = ['RecursiveArmax']
 _MINIMUM_PHASE_RADIUS = 0.995
 #: A warm-start fit is retried with more data while its D has a root beyond this radius
 #: (the optimum on the stability boundary means the data do not determine the model yet),
-#: or while it has not converged, up to this many times the warm-up length.
+#: up to this many times the warm-up length.
 _WARMUP_MAX_D_RADIUS = 0.98
 _WARMUP_TRIES = 10
 #: Random restarts of the warm-start fit (see fit_armax), against local minima.
@@ -73,10 +73,14 @@ class RecursiveArmax:
         batch ML fit (:func:`fit_armax`) of the samples seen so far; if those
         do not excite the system enough, try again after as many more. That
         update takes a batch fit's time (tens of ms), the others do not. A fit
-        that has not converged, or whose ``D`` has a root of modulus 0.98 or
-        more, is not taken either; it is tried again after ``warmup`` more
-        samples, up to ten times the warm-up length. The fit uses eight random
-        restarts against local minima of the likelihood.
+        whose ``D`` has a root of modulus 0.98 or more is not taken either; it
+        is tried again after ``warmup`` more samples, up to ten times the
+        warm-up length. A fit still creeping along a flat valley of the
+        likelihood when its iterations run out is taken: it is far closer than
+        the recursion, which starts from it with the fit's covariance (the jet
+        of Example 1 at 60 dB: xi 1.3 % after 480 samples against the
+        recursion's 72 %). The fit uses eight random restarts against local
+        minima of the likelihood.
         ``None`` (default) picks ``20 d / p`` samples (240 for Example 2),
         at least what :func:`fit_armax` needs; ``0`` disables the warm start.
     dt : float
@@ -401,7 +405,7 @@ class RecursiveArmax:
             self._warmup_due += self.warmup
             return
         boundary = spectral_radius(result.model.D) >= _WARMUP_MAX_D_RADIUS
-        if (not result.converged or boundary) and not last_try:
+        if boundary and not last_try:
             # too few samples to pin the model down: try again with more data
             self._warmup_due += self.warmup
             self.warmup_retries += 1

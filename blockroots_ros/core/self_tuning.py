@@ -21,12 +21,15 @@ Start-up rule: the loop stays open, driven by a PRBS of amplitude
   estimator's warm-start length, so that its batch re-initialisation is done);
 * the estimator's own estimate of its relative error,
   ``xi_hat = trace(P) / |theta|^2``, is at most ``close_loop_xi``;
-* a design on the current estimate passes every check.
+* a design on the current estimate (within the last ``design_interval``
+  steps) passes every check; solvents still to be
+  chosen (see below) are chosen on that estimate first, and while no design
+  passes the choice is tried again every ``rechoose_interval`` steps.
 
 Solvents: given solvents (or eigenvalues with latent vectors) are used as
 they are. Given only eigenvalues, the controller uses the unit-vector
-solvents until the loop closes, then chooses the latent vectors on the model
-it has (the freedom Section 4.2 describes): by default from the robust
+solvents until the estimate is ready to close the loop, then chooses the
+latent vectors on the model it has (the freedom Section 4.2 describes): by default from the robust
 eigenstructure (:func:`robust_solvents`), or for the smallest gain
 (``solvent_objective='gain'`` or ``'balanced'``). It chooses again when the
 model has moved by more than ``rechoose_change`` (10 %) of ``|theta|`` or
@@ -456,9 +459,28 @@ class BlockRootController:
         grown = self.design is not None and np.linalg.norm(self.design.K) > 3 * self._chosen_norm
         return bool(grown or change > self.rechoose_change * np.linalg.norm(theta))
 
-    def _may_close(self, status: EstimatorStatus) -> bool:
+    def _estimate_ready(self, status: EstimatorStatus) -> bool:
+        """The start-up rule's conditions on the data and the estimate."""
         return (self.k >= self.min_open_loop_steps and status.ready
-                and status.xi_estimate <= self.close_loop_xi and self.design is not None)
+                and status.xi_estimate <= self.close_loop_xi)
+
+    def _close_if_designed(self, model: ArmaxModel, form: InnovationsForm) -> None:
+        """Close the loop once the estimate is ready and a design on it passes.
+
+        Solvents still to be chosen are chosen first, on this model (again at most
+        every ``rechoose_interval`` steps while no design passes): the unit-vector
+        solvents used before can need far more gain than the chosen ones.
+        """
+        if self._needs_choice and self.k - self._chosen_at >= self.rechoose_interval:
+            if self.choose_solvents(model):
+                self.redesign(model, form)
+            else:
+                self._chosen_at = self.k  # a failed choice is retried later
+        # gains designed on a recent estimate only: the last good ones may date from a
+        # model long since refuted
+        if self.design is not None and self.k - self.design.step < self.design_interval:
+            self.closed_loop = True
+            self.closed_at = self.k
 
     # ---------------------------------------------------------------- control
     def adapt(self, model: ArmaxModel, status: EstimatorStatus,
@@ -485,11 +507,8 @@ class BlockRootController:
         if self._redesign_now or self.k % self.design_interval == 0:
             if self.redesign(model, form) is not None:
                 self._redesign_now = False
-        if not self.closed_loop and self._may_close(status):
-            if self._needs_choice and self.choose_solvents(model):
-                self.redesign(model, form)
-            self.closed_loop = True
-            self.closed_at = self.k
+        if not self.closed_loop and self._estimate_ready(status):
+            self._close_if_designed(model, form)
         elif (self.closed_loop and self._needs_choice
               and self.k - self._chosen_at >= self.rechoose_interval
               and self._model_moved(model)):

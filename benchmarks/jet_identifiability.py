@@ -1,0 +1,129 @@
+"""Why the jet (Example 1) is hard to self-tune: what its data can determine.
+
+Prints, for the jet and (for scale) the two-link robot:
+
+1. the modes of the jet's true innovations model and how strongly the inputs reach
+   them (``|w_i' B|`` for the left eigenvectors ``w_i``);
+2. the Cramer-Rao bound on ``E[xi]`` after ``--samples`` open-loop samples of PRBS,
+   over the sample time, the SNR and the PRBS amplitude
+   (:func:`blockroots_ros.core.parameter_error_bound`): no unbiased identifier does
+   better on such data;
+3. for two desired pole sets and two solvent choices: ``|K_FB|`` of the design with
+   the true model, and how far the true closed-loop poles land from the desired ones
+   when the design uses a model drawn from the bound's covariance (``--draws`` draws).
+
+Run: ``python benchmarks/jet_identifiability.py`` (about two minutes).
+"""
+
+import argparse
+import os
+import sys
+import warnings
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+
+from blockroots_ros.core import ArmaxModel, parameter_error_bound, prbs  # noqa: E402
+from blockroots_ros.core.plants import jet, two_link_robot  # noqa: E402
+from blockroots_ros.core.self_tuning import BlockRootController, DesiredRoots  # noqa: E402
+from blockroots_ros.core.self_tuning import _spectrum_distance  # noqa: E402
+
+POLE_SETS = {'[0.9, 0.85, 0.8, 0.75]': [0.9, 0.85, 0.8, 0.75],
+             '[0.95, 0.9, 0.86, 0.82] (config)': [0.95, 0.9, 0.86, 0.82]}
+
+
+def open_loop_data(plant, samples: int, amplitude: float, seed: int):
+    """``samples`` of PRBS at ``amplitude`` through ``plant``; ``(y, u)``."""
+    u = amplitude * prbs(samples, plant.m, np.random.default_rng(seed))
+    y = np.empty((samples, plant.p))
+    for k in range(samples):
+        y[k] = plant.output()
+        plant.step(u[k])
+    return y, u
+
+
+def bound(plant, samples: int, amplitude: float, seed: int):
+    y, u = open_loop_data(plant, samples, amplitude, seed)
+    return parameter_error_bound(plant.innovations_model(), y, u)
+
+
+def gain_and_pole_error(model: ArmaxModel, covariance, poles, objective: str, draws: int,
+                        rng):
+    """``|K_FB|`` on ``model`` and the median, worst pole error of designs on draws."""
+    def design(on):
+        controller = BlockRootController(2, 2, model.order,
+                                         DesiredRoots.from_eigenvalues(poles, 2),
+                                         max_gain_norm=np.inf, solvent_objective=objective)
+        if not controller.choose_solvents(on):
+            return None
+        result = controller.redesign(on)
+        return None if result is None else result.K
+
+    form = model.innovations_form()
+    K = design(model)
+    values, vectors = np.linalg.eigh(covariance)
+    root = vectors * np.sqrt(np.clip(values, 0.0, None))
+    errors = []
+    for _ in range(draws):
+        theta = model.theta + root @ rng.standard_normal(model.theta.size)
+        drawn = ArmaxModel.from_theta(theta, 2, 2, model.order, noise_cov=model.noise_cov)
+        K_drawn = design(drawn)
+        if K_drawn is None:
+            errors.append(np.inf)
+            continue
+        placed = np.linalg.eigvals(form.A_o - form.B_o @ K_drawn)
+        errors.append(_spectrum_distance(placed, np.asarray(poles)))
+    return float(np.linalg.norm(K)), float(np.median(errors)), float(np.max(errors))
+
+
+def main(args=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--samples', type=int, default=1000)
+    parser.add_argument('--draws', type=int, default=10)
+    parser.add_argument('--seed', type=int, default=0)
+    options = parser.parse_args(args)
+    warnings.simplefilter('ignore')
+
+    model = jet(seed=options.seed).innovations_model()
+    form = model.innovations_form()
+    modes, right = np.linalg.eig(form.A_o)
+    reach = np.linalg.norm(np.linalg.solve(right, form.B_o), axis=1)
+    order = np.argsort(-modes.real)
+    print("jet modes at T = 0.05 s and |w' B|:")
+    for index in order:
+        print(f'  {modes[index].real:.3f}  {reach[index]:.4f}')
+
+    print(f'\nCramer-Rao bound on E[xi] after {options.samples} open-loop samples of PRBS')
+    amplitudes = (1.0, 5.0, 20.0)
+    print(f'{"plant":>10} {"T s":>5} {"SNR dB":>6} ' +
+          ' '.join(f'{"amp " + format(a, "g"):>9}' for a in amplitudes) + '   cond(F)')
+    rows = [('robot', 0.05, snr) for snr in (30.0, 20.0)]
+    rows += [('jet', dt, snr) for dt in (0.05, 0.1, 0.2) for snr in (30.0, 60.0, 80.0)]
+    for name, dt, snr in rows:
+        results = []
+        for amplitude in amplitudes:
+            plant = (two_link_robot(seed=options.seed, snr_db=snr) if name == 'robot'
+                     else jet(seed=options.seed, snr_db=snr, dt=dt))
+            results.append(bound(plant, options.samples, amplitude, options.seed + 10))
+        print(f'{name:>10} {dt:>5} {snr:>6g} ' + ' '.join(f'{r.xi:>9.3g}' for r in results) +
+              f'   {results[0].condition:.2g}')
+
+    snr, amplitude = 80.0, 5.0
+    covariance = bound(jet(seed=options.seed, snr_db=snr), options.samples, amplitude,
+                       options.seed + 10).covariance
+    print(f'\ndesigns on the jet at T = 0.05 s; model errors drawn from the bound at {snr:g} dB, '
+          f'PRBS {amplitude:g}, {options.samples} samples')
+    print(f'{"desired poles":>34} {"solvents":>8} {"|K_FB| true":>11} {"pole err median":>15}'
+          f' {"worst":>8}')
+    rng = np.random.default_rng(options.seed)
+    for label, poles in POLE_SETS.items():
+        for objective in ('robust', 'gain'):
+            norm, median, worst = gain_and_pole_error(model, covariance, poles, objective,
+                                                      options.draws, rng)
+            print(f'{label:>34} {objective:>8} {norm:>11.3g} {median:>15.3g} {worst:>8.3g}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
