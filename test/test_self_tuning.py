@@ -88,10 +88,10 @@ def test_loop_closes_once_solvents_chosen_on_the_ready_estimate_pass():
     assert np.abs(np.linalg.eigvals(closed_loop_matrix(plant, controller))).max() < 1.0
 
 
-def test_loop_stays_open_when_no_design_on_the_ready_estimate_passes():
-    """The jet at 30 dB, whose data cannot determine it: the estimator calls itself
-    ready (xi_hat below 1 % while xi is about 5), but every design on that estimate
-    needs |K_FB| above max_gain_norm. The loop stays open on its PRBS rather than
+def test_jet_loop_stays_open_where_its_data_cannot_determine_it():
+    """The jet at 30 dB (Cramer-Rao bound on xi about 43 after 1000 samples): the
+    warm-start fits run out of iterations with loose error bars and are retried, no
+    design on the estimate passes, and the loop stays open on its PRBS rather than
     closing on the last good gains, which came from a model of the first samples.
     """
     parameters = load_parameters(JET, {'seed': 0, 'snr_db': 30.0})
@@ -100,7 +100,7 @@ def test_loop_stays_open_when_no_design_on_the_ready_estimate_passes():
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate
     record = simulate(plant, controller, build_reference(parameters, 1500, 2))
-    assert controller.status.ready and controller.xi_estimate < 0.01 and record.xi[-1] > 1.0
+    assert record.xi[-1] > 0.5 and controller.estimator.warmup_retries >= 3
     assert controller.design is not None and controller.design.step < 500
     assert controller.closed_at is None and not record.closed.any()
     assert np.abs(record.y).max() < 5.0  # open loop on the amplitude-5 PRBS: bounded

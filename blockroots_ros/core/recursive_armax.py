@@ -41,6 +41,9 @@ _MINIMUM_PHASE_RADIUS = 0.995
 #: (the optimum on the stability boundary means the data do not determine the model yet),
 #: up to this many times the warm-up length.
 _WARMUP_MAX_D_RADIUS = 0.98
+#: A warm-start fit that ran out of iterations is taken only if its own error bars are
+#: this tight, trace(covariance) / |theta|^2; otherwise it is retried with more data.
+_WARMUP_CREEP_XI = 0.01
 _WARMUP_TRIES = 10
 #: Random restarts of the warm-start fit (see fit_armax), against local minima.
 _WARMUP_RESTARTS = 8
@@ -75,12 +78,15 @@ class RecursiveArmax:
         update takes a batch fit's time (tens of ms), the others do not. A fit
         whose ``D`` has a root of modulus 0.98 or more is not taken either; it
         is tried again after ``warmup`` more samples, up to ten times the
-        warm-up length. A fit still creeping along a flat valley of the
-        likelihood when its iterations run out is taken: it is far closer than
-        the recursion, which starts from it with the fit's covariance (the jet
-        of Example 1 at 60 dB: xi 1.3 % after 480 samples against the
-        recursion's 72 %). The fit uses eight random restarts against local
-        minima of the likelihood.
+        warm-up length. A fit that has not converged is tried again the same
+        way, unless its own error bars are tight (``trace(covariance) /
+        |theta|^2`` at most 1 %): then it is still creeping along a flat valley
+        of the likelihood, far closer than the recursion, which starts from it
+        with the fit's covariance (the jet of Example 1 at 60 dB: xi 1.3 % after
+        480 samples against the recursion's 72 %). The robot, seed 3, shows why
+        the test is needed: its first fit, of 240 samples, stops short with
+        error bars of 15 % at xi 62 %. The fit uses eight random restarts
+        against local minima of the likelihood.
         ``None`` (default) picks ``20 d / p`` samples (240 for Example 2),
         at least what :func:`fit_armax` needs; ``0`` disables the warm start.
     dt : float
@@ -405,7 +411,10 @@ class RecursiveArmax:
             self._warmup_due += self.warmup
             return
         boundary = spectral_radius(result.model.D) >= _WARMUP_MAX_D_RADIUS
-        if boundary and not last_try:
+        theta = result.model.theta
+        loose = not result.converged and \
+            np.trace(result.covariance) > _WARMUP_CREEP_XI * (theta @ theta)
+        if (boundary or loose) and not last_try:
             # too few samples to pin the model down: try again with more data
             self._warmup_due += self.warmup
             self.warmup_retries += 1
