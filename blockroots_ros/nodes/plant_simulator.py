@@ -72,7 +72,9 @@ class PlantSimulatorNode(Node):
         declare(self, 'mode', 'lockstep', "'lockstep' (simulated time) or 'realtime'", True)
         declare(self, 'steps', 0, 'stop after this many samples; 0 runs forever', True, 0,
                 10 ** 9)
-        declare(self, 'lockstep_timeout', 1.0, 'seconds to wait for u(k) in lockstep', False,
+        # longer than a step that carries the identifier's warm-start fit (about 1 s here
+        # on the robot), so that the fit never costs the loop a sample
+        declare(self, 'lockstep_timeout', 5.0, 'seconds to wait for u(k) in lockstep', False,
                 0.001, 60.0)
         declare(self, 'startup_timeout', 10.0, 'seconds to wait for u(0) in lockstep, while '
                 'the nodes still discover each other', False, 0.001, 600.0)
