@@ -12,7 +12,7 @@ Prints, for the jet and (for scale) the two-link robot:
    the true model, and how far the true closed-loop poles land from the desired ones
    when the design uses a model drawn from the bound's covariance (``--draws`` draws).
 
-Run: ``python benchmarks/jet_identifiability.py`` (about two minutes).
+Run: ``python benchmarks/jet_identifiability.py`` (about 80 s here).
 """
 
 import argparse
