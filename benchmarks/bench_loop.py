@@ -119,8 +119,8 @@ def plant_diagnostics(namespace: str, start, timeout: float,
                             cpu=[cpu_seconds(process.pid) for process in processes])
         if values.get('done') == 'True':
             final.update(values)
-            if baseline:
-                steps = float(values['step']) - baseline['step']
+            steps = float(values['step']) - baseline.get('step', values['step'])
+            if steps > 0:  # none when the run ends at cpu_from_step (a short --steps)
                 for process, before in zip(processes, baseline['cpu']):
                     name = os.path.basename(process.args[0])
                     final[f'cpu_ms_per_step/{name}'] = \
@@ -202,6 +202,9 @@ def realtime(seconds: float, nice: int = 0) -> dict:
                                  f'nice:={nice}']}
     extra.update({name: ['-p', 'sample_time:=0.01', '-p', 'use_sim_time:=false']
                   for name in ('ml_identifier', 'block_observer', 'block_root_controller')})
+    # the config's smallest-gain solvents take seconds of CPU per choice, on one of the two
+    # cores the plant needs: this benchmark times the loop, with the fast robust choice
+    extra['block_root_controller'] += ['-p', 'solvent_choice:=robust']
     return plant_diagnostics(namespace, lambda: start_nodes(
         config_path('jet'), namespace, int(seconds * 100), extra, y_subscribers=2),
         seconds + 30)
