@@ -36,11 +36,7 @@ POLE_SETS = {'[0.9, 0.85, 0.8, 0.75]': [0.9, 0.85, 0.8, 0.75],
 def open_loop_data(plant, samples: int, amplitude: float, seed: int):
     """``samples`` of PRBS at ``amplitude`` through ``plant``; ``(y, u)``."""
     u = amplitude * prbs(samples, plant.m, np.random.default_rng(seed))
-    y = np.empty((samples, plant.p))
-    for k in range(samples):
-        y[k] = plant.output()
-        plant.step(u[k])
-    return y, u
+    return plant.run(u), u
 
 
 def bound(plant, samples: int, amplitude: float, seed: int):

@@ -70,10 +70,7 @@ def test_jet_at_30_db_cannot_reach_one_percent():
     from blockroots_ros.core.plants import jet
     plant = jet(seed=0, snr_db=30.0)
     u = prbs(1000, 2, np.random.default_rng(10))
-    y = np.empty((1000, 2))
-    for k in range(1000):
-        y[k] = plant.output()
-        plant.step(u[k])
+    y = plant.run(u)
     assert parameter_error_bound(plant.innovations_model(), y, u).xi > 10.0
 
 

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from blockroots_ros.core import example2_model, relative_parameter_error, spectral_radius
+from blockroots_ros.core import ShapeError, example2_model, relative_parameter_error
+from blockroots_ros.core import spectral_radius
 from blockroots_ros.core.paper_examples import example1_jet, example3_robot
 from blockroots_ros.core.plants import (
     PlantSwitch,
@@ -60,16 +61,26 @@ def test_innovations_model_whitens_the_plant(make):
     model = plant.innovations_model()
     rng = np.random.default_rng(0)
     u = rng.standard_normal((4000, plant.m))
-    y = np.zeros((4000, plant.p))
-    for k in range(4000):
-        y[k] = plant.output()
-        plant.step(u[k])
+    y = plant.run(u)
     residuals = model.residuals(y, u)[200:]
     np.testing.assert_allclose(np.cov(residuals.T), model.noise_cov, rtol=0.1,
                                atol=0.1 * np.abs(model.noise_cov).max())
     lag_one = residuals[1:].T @ residuals[:-1] / residuals.shape[0]
     assert np.abs(lag_one).max() < 0.1 * np.abs(model.noise_cov).max()
     assert model.is_minimum_phase()
+
+
+def test_run_is_the_open_loop_of_output_and_step():
+    u = np.random.default_rng(3).standard_normal((50, 2))
+    plant, twin = jet(seed=4), jet(seed=4)
+    expected = []
+    for control in u:
+        expected.append(twin.output())
+        twin.step(control)
+    np.testing.assert_array_equal(plant.run(u), np.array(expected))
+    assert plant.k == 50
+    with pytest.raises(ShapeError, match=r'u must have shape \(N, 2\)'):
+        plant.run(np.zeros((5, 3)))
 
 
 def test_armax_example_is_example2():

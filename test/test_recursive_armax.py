@@ -49,10 +49,7 @@ def test_warm_start_takes_a_fit_that_is_still_creeping():
     from blockroots_ros.core.plants import jet
     plant = jet(seed=0, snr_db=60.0)
     u = 5.0 * prbs(480, 2, np.random.default_rng(10))
-    y = np.empty((480, 2))
-    for k in range(480):
-        y[k] = plant.output()
-        plant.step(u[k])
+    y = plant.run(u)
     true_theta = plant.innovations_model().theta
     warm = RecursiveArmax(2, 2, 2, dt=plant.dt)
     warm.run(y, u)

@@ -168,7 +168,7 @@ def _parameter_covariance(jacobian: NDArray, innovation_covariance: NDArray) -> 
     return _Covariance(information, covariance, variances,
                        float((singular_values[0] / singular_values[-1]) ** 2)
                        if singular_values[-1] > 0 else float('inf'),
-                       bool(kept.all() and np.all(norms > 0)))
+                       bool(kept.all()))  # a zero column has a zero singular value
 
 
 def _loss(e: NDArray, start: int) -> tuple:

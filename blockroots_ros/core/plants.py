@@ -186,6 +186,25 @@ class StateSpacePlant:
         self._noise = self._rng.standard_normal(self.G.shape[1])
         self.k += 1
 
+    def run(self, u: ArrayLike) -> NDArray[np.float64]:
+        """Drive the plant open loop with ``u``; return ``y``, shape (N, p).
+
+        ``y[k]`` is read before ``u[k]`` is applied, the pairing of
+        :func:`fit_armax`.
+
+        Parameters
+        ----------
+        u : (N, m) array_like
+        """
+        inputs = np.asarray(u, dtype=np.float64)
+        if inputs.ndim != 2 or inputs.shape[1] != self.m:
+            raise ShapeError(f'u must have shape (N, {self.m}), got {inputs.shape}')
+        y = np.empty((inputs.shape[0], self.p))
+        for k, control in enumerate(inputs):
+            y[k] = self.output()
+            self.step(control)
+        return y
+
     # ---------------------------------------------------------------- models
     @property
     def noise_covariances(self):

@@ -22,18 +22,19 @@ Start-up rule: the loop stays open, driven by a PRBS of amplitude
 * the estimator's own estimate of its relative error,
   ``xi_hat = trace(P) / |theta|^2``, is at most ``close_loop_xi``;
 * a design on the current estimate (within the last ``design_interval``
-  steps) passes every check; solvents still to be
-  chosen (see below) are chosen on that estimate first, and while no design
-  passes the choice is tried again every ``rechoose_interval`` steps.
+  steps) passes every check; solvents still to be chosen (see below) are
+  chosen on that estimate first, and while no design passes the choice is
+  tried again every ``rechoose_interval`` steps.
 
 Solvents: given solvents (or eigenvalues with latent vectors) are used as
 they are. Given only eigenvalues, the controller uses the unit-vector
 solvents until the estimate is ready to close the loop, then chooses the
-latent vectors on the model it has (the freedom Section 4.2 describes): by default from the robust
-eigenstructure (:func:`robust_solvents`), or for the smallest gain
-(``solvent_objective='gain'`` or ``'balanced'``). It chooses again when the
-model has moved by more than ``rechoose_change`` (10 %) of ``|theta|`` or
-``|K_FB|`` has tripled, at most every ``rechoose_interval`` steps.
+latent vectors on the model it has (the freedom Section 4.2 describes): by
+default from the robust eigenstructure (:func:`robust_solvents`), or for the
+smallest gain (``solvent_objective='gain'`` or ``'balanced'``). It chooses
+again when the model has moved by more than ``rechoose_change`` (10 %) of
+``|theta|`` or ``|K_FB|`` has tripled, at most every ``rechoose_interval``
+steps.
 """
 
 from dataclasses import dataclass, field
