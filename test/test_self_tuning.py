@@ -76,16 +76,22 @@ def test_loop_closes_once_solvents_chosen_on_the_ready_estimate_pass():
     """The jet, seed 2: the unit-vector solvents need |K_FB| = 3.3e4 on the ready
     estimate at step 479 (over max_gain_norm), the chosen ones 2.2. The loop closes at the first
     step the estimate is ready, where it used to stay open for the whole run.
+
+    The smallest-gain solvents are chosen again as the estimate moves. A new choice
+    starts from the solvents in use too: without that, the choice at step 1098 needed
+    |K_FB| 51 where keeping the solvents needed 18, and at step 1200 the poles missed
+    the desired ones by 0.022 (now 3.3e-4).
     """
     parameters = load_parameters(JET, {'seed': 2})
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     from blockroots_ros.config import build_reference
-    from blockroots_ros.core.simulation import closed_loop_matrix, simulate
-    simulate(plant, controller, build_reference(parameters, 700, 2))
-    assert controller.closed_at is not None and controller.closed_at < 600
-    assert controller.counters.solvent_choices >= 1
-    assert np.abs(np.linalg.eigvals(closed_loop_matrix(plant, controller))).max() < 1.0
+    from blockroots_ros.core.simulation import simulate, summarize
+    summary = summarize(simulate(plant, controller, build_reference(parameters, 1200, 2)))
+    assert summary['closed_at'] is not None and summary['closed_at'] < 600
+    assert controller.counters.solvent_choices >= 2
+    assert summary['stable']
+    assert summary['pole_error'] < 1e-3
 
 
 def test_jet_loop_stays_open_where_its_data_cannot_determine_it():

@@ -34,7 +34,8 @@ default from the robust eigenstructure (:func:`robust_solvents`), or for the
 smallest gain (``solvent_objective='gain'`` or ``'balanced'``). It chooses
 again when the model has moved by more than ``rechoose_change`` (10 %) of
 ``|theta|`` or ``|K_FB|`` has tripled, at most every ``rechoose_interval``
-steps.
+steps; a smallest-gain choice then also starts from the solvents in use, so it
+never needs more gain than keeping them.
 """
 
 from dataclasses import dataclass, field
@@ -391,11 +392,16 @@ class BlockRootController:
 
     # ---------------------------------------------------------------- design
     def choose_solvents(self, model: ArmaxModel) -> bool:
-        """Choose solvents for the desired eigenvalues on ``model``; ``False`` on failure."""
+        """Choose solvents for the desired eigenvalues on ``model``; ``False`` on failure.
+
+        A smallest-gain choice also starts from the solvents in use, so that it never
+        needs more gain on ``model`` than keeping them would.
+        """
         form = model.innovations_form()
         try:
             choice = choose_solvents(form.A_o, form.B_o, self._desired.eigenvalues,
-                                     objective=self.solvent_objective, seed=self.seed)
+                                     objective=self.solvent_objective, seed=self.seed,
+                                     initial=self._solvents)
         except (NotBlockControllableError, DesignError, ValueError) as error:
             self._reject('design_failed', f'choosing solvents: {error}')
             return False

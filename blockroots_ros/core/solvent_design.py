@@ -5,8 +5,9 @@ latent vectors (and the grouping of eigenvalues into solvents) decide the
 feedback gain. :func:`minimum_gain_solvents` picks them to minimise
 ``|K_FB|_F`` for a given model, which keeps the control effort and the noise
 fed back small. It starts from the plant's own latent vectors
-(Theorem 1: ``v_i = T_c1 V_i``) and from unit vectors, and refines with
-L-BFGS over the real parameters of the latent vectors.
+(Theorem 1: ``v_i = T_c1 V_i``), from unit vectors and, if given, from the
+solvents in use, and refines with L-BFGS over the real parameters of the
+latent vectors.
 """
 
 import itertools
@@ -18,7 +19,7 @@ import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from .canonical_forms import _controllability_transform
-from .exceptions import ConjugatePairError, DesignError
+from .exceptions import ConjugatePairError, DesignError, ShapeError
 from .matrix_polynomial import VANDERMONDE_CONDITION_LIMIT, _vandermonde
 from .solvents import _PAIR_TOLERANCE, check_conjugate_closed, group_eigenvalues
 from .validation import as_real_array, as_square_matrix
@@ -159,6 +160,45 @@ def _solvents_for(groups: Sequence[NDArray], parameters: NDArray) -> NDArray:
     return solvents.real
 
 
+def _start_from_solvents(solvents: NDArray, eigenvalues: NDArray):
+    """``(groups, parameters)`` that rebuild ``solvents`` in :func:`_solvents_for`, or ``None``.
+
+    ``None`` if their eigenvalues are not ``eigenvalues`` (the desired roots have
+    changed since they were chosen) or a solvent is defective.
+    """
+    available = list(range(eigenvalues.size))
+    scale = max(1.0, float(np.abs(eigenvalues).max()))
+    groups, parameters = [], []
+    for solvent in solvents:
+        values, vectors = np.linalg.eig(solvent)
+        group = []
+        for value in values:
+            pick = min(available, key=lambda j: abs(eigenvalues[j] - value))
+            if abs(eigenvalues[pick] - value) > 1e-6 * scale:
+                return None
+            available.remove(pick)
+            group.append(eigenvalues[pick])
+        group = _canonical_group(np.array(group))
+        columns = np.zeros((group.size, group.size))
+        taken = list(range(values.size))
+        k = 0
+        while k < group.size:
+            index = min(taken, key=lambda j: abs(values[j] - group[k]))
+            taken.remove(index)
+            if _is_complex(group[k]):  # the upper root's vector a + i b gives (a, b)
+                taken.remove(min(taken, key=lambda j: abs(values[j] - group[k + 1])))
+                columns[:, k], columns[:, k + 1] = vectors[:, index].real, vectors[:, index].imag
+                k += 2
+            else:
+                columns[:, k] = vectors[:, index].real
+                k += 1
+        if np.linalg.cond(_vectors_from_parameters(group, columns.ravel())) > 1e8:
+            return None  # no basis of latent vectors
+        groups.append(group)
+        parameters.append(columns.ravel())
+    return groups, np.concatenate(parameters)
+
+
 def _plant_start(evaluator_A: NDArray, evaluator: _GainEvaluator, groups) -> NDArray:
     """Parameters from the plant's latent vectors ``v_i = T_c1 V_i`` (Theorem 1)."""
     values, vectors = np.linalg.eig(evaluator_A)
@@ -203,7 +243,8 @@ def _plant_start(evaluator_A: NDArray, evaluator: _GainEvaluator, groups) -> NDA
 
 def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
                           starts: int = 1, seed: int = 0, max_groupings: int = 6,
-                          objective: str = 'balanced') -> SolventChoice:
+                          objective: str = 'balanced',
+                          initial: Optional[ArrayLike] = None) -> SolventChoice:
     """Solvents with the given eigenvalues that minimise ``|K_FB|_F`` for ``(A, B)``.
 
     Parameters
@@ -224,6 +265,13 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
         ``|K_FB|_F cond(X)`` with ``X`` the closed-loop eigenvectors, which also
         keeps the placed poles insensitive to model errors and the transients
         free of peaking (the criterion of robust pole placement).
+    initial : (l, m, m) array_like, optional
+        Solvents to start from as well, typically the ones in use when the
+        model has moved: the choice then costs no more than keeping them. The
+        minimum-gain solvents of a model can need a hundred times its gain on
+        a model a little different, and the search from the other starts does
+        not always find as good a minimum again. Ignored if their eigenvalues
+        are not ``eigenvalues``.
 
     Returns
     -------
@@ -244,10 +292,28 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
     if objective not in ('balanced', 'gain'):
         raise ValueError(f"objective must be 'balanced' or 'gain', got {objective!r}")
     rng = np.random.default_rng(seed)
-    best: Optional[SolventChoice] = None
-    best_cost = np.inf
+    searches = []  # (groups, starts)
     for raw_groups in itertools.islice(_groupings(values, order), max_groupings):
         groups = [_canonical_group(group) for group in raw_groups]
+        size = len(groups) * order * order
+        candidates = [np.tile(np.eye(order).ravel(), len(groups))]
+        try:
+            candidates.append(_plant_start(state, evaluator, groups))
+        except (ValueError, np.linalg.LinAlgError):
+            pass
+        candidates += [rng.normal(size=size) for _ in range(starts)]
+        searches.append((groups, candidates))
+    if initial is not None:
+        solvents_in_use = as_real_array('initial', initial, (None, order, order))
+        if solvents_in_use.shape[0] * order != state.shape[0]:
+            raise ShapeError(f'initial must have shape ({state.shape[0] // order}, {order}, '
+                             f'{order}), got {solvents_in_use.shape}')
+        start = _start_from_solvents(solvents_in_use, values)
+        if start is not None:
+            searches.append((start[0], [start[1]]))
+    best: Optional[SolventChoice] = None
+    best_cost = np.inf
+    for groups, candidates in searches:
 
         def cost(parameters, groups=groups):
             try:
@@ -263,13 +329,6 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
                 value += np.log(np.linalg.cond(vectors))
             return value if np.isfinite(value) else 1e12
 
-        size = len(groups) * order * order
-        candidates = [np.tile(np.eye(order).ravel(), len(groups))]
-        try:
-            candidates.append(_plant_start(state, evaluator, groups))
-        except (ValueError, np.linalg.LinAlgError):
-            pass
-        candidates += [rng.normal(size=size) for _ in range(starts)]
         for start in candidates:
             result = scipy.optimize.minimize(cost, start, method='L-BFGS-B',
                                              options={'maxiter': 200})
@@ -326,12 +385,15 @@ def robust_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike) -> Solve
 
 
 def choose_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
-                    objective: str = 'robust', seed: int = 0) -> SolventChoice:
+                    objective: str = 'robust', seed: int = 0,
+                    initial: Optional[ArrayLike] = None) -> SolventChoice:
     """Solvents for ``eigenvalues`` on ``(A, B)`` by ``objective``.
 
     ``'robust'`` -- :func:`robust_solvents` (fast, well-conditioned, the default);
-    ``'gain'`` and ``'balanced'`` -- :func:`minimum_gain_solvents` (seconds).
+    ``'gain'`` and ``'balanced'`` -- :func:`minimum_gain_solvents` (seconds), which
+    also starts from ``initial``, the solvents in use.
     """
     if objective == 'robust':
         return robust_solvents(A, B, eigenvalues)
-    return minimum_gain_solvents(A, B, eigenvalues, seed=seed, objective=objective)
+    return minimum_gain_solvents(A, B, eigenvalues, seed=seed, objective=objective,
+                                 initial=initial)

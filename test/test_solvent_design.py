@@ -1,0 +1,72 @@
+"""Choosing solvents: the start from the solvents in use (``initial``)."""
+
+import numpy as np
+import pytest
+
+from blockroots_ros.core import feedback_gain
+from blockroots_ros.core.exceptions import ShapeError
+from blockroots_ros.core.plants import jet
+from blockroots_ros.core.solvent_design import choose_solvents, minimum_gain_solvents
+
+JET_POLES = [0.95, 0.9, 0.86, 0.82]
+
+
+@pytest.fixture(scope='module')
+def jet_form():
+    return jet(snr_db=80.0).innovations_model().innovations_form()
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(11)
+
+
+def _gain_norm(A, B, solvents):
+    return float(np.linalg.norm(feedback_gain(A, B, solvents)))
+
+
+def test_a_start_from_the_solvents_in_use_keeps_their_gain(jet_form):
+    A, B = jet_form.A_o, jet_form.B_o
+    best = minimum_gain_solvents(A, B, JET_POLES, objective='gain')
+    # one grouping and no random start: the search alone misses the jet's best grouping
+    narrow = minimum_gain_solvents(A, B, JET_POLES, objective='gain', max_groupings=1, starts=0)
+    assert narrow.gain_norm > 10 * best.gain_norm
+    started = minimum_gain_solvents(A, B, JET_POLES, objective='gain', max_groupings=1,
+                                    starts=0, initial=best.solvents)
+    assert started.gain_norm <= best.gain_norm * (1 + 1e-6)
+    placed = np.linalg.eigvals(A - B @ feedback_gain(A, B, started.solvents))
+    np.testing.assert_allclose(np.sort(placed.real), sorted(JET_POLES), atol=1e-8)
+    np.testing.assert_allclose(placed.imag, 0.0, atol=1e-8)
+
+
+@pytest.mark.parametrize('relative_change', [1e-4, 1e-3, 1e-2])
+def test_a_new_choice_on_a_moved_model_needs_no_more_gain_than_keeping_the_solvents(
+        jet_form, rng, relative_change):
+    A, B = jet_form.A_o, jet_form.B_o
+    chosen = minimum_gain_solvents(A, B, JET_POLES, objective='gain')
+    moved_A = A * (1 + relative_change * rng.standard_normal(A.shape))
+    moved_B = B * (1 + relative_change * rng.standard_normal(B.shape))
+    kept = _gain_norm(moved_A, moved_B, chosen.solvents)
+    again = choose_solvents(moved_A, moved_B, JET_POLES, objective='gain',
+                            initial=chosen.solvents)
+    assert again.gain_norm <= kept * (1 + 1e-6)
+    np.testing.assert_allclose(again.gain_norm, _gain_norm(moved_A, moved_B, again.solvents),
+                               rtol=1e-6)
+
+
+def test_solvents_with_other_eigenvalues_are_ignored(jet_form):
+    A, B = jet_form.A_o, jet_form.B_o
+    other = minimum_gain_solvents(A, B, [0.9, 0.8, 0.7, 0.6], objective='gain')
+    without = minimum_gain_solvents(A, B, JET_POLES, objective='gain')
+    with_other = minimum_gain_solvents(A, B, JET_POLES, objective='gain',
+                                       initial=other.solvents)
+    np.testing.assert_allclose(with_other.solvents, without.solvents, rtol=0, atol=0)
+
+
+def test_initial_solvents_of_the_wrong_shape_are_refused(jet_form):
+    with pytest.raises(ShapeError, match=r'initial must have shape \(2, 2, 2\)'):
+        minimum_gain_solvents(jet_form.A_o, jet_form.B_o, JET_POLES,
+                              initial=np.zeros((3, 2, 2)))
+    with pytest.raises(ShapeError, match='initial'):
+        minimum_gain_solvents(jet_form.A_o, jet_form.B_o, JET_POLES,
+                              initial=np.zeros((2, 3, 3)))
