@@ -77,10 +77,10 @@ def test_loop_closes_once_solvents_chosen_on_the_ready_estimate_pass():
     estimate at step 479 (over max_gain_norm), the chosen ones 2.2. The loop closes at the first
     step the estimate is ready, where it used to stay open for the whole run.
 
-    The smallest-gain solvents are chosen again as the estimate moves. A new choice
-    starts from the solvents in use too: without that, the choice at step 1098 needed
-    |K_FB| 51 where keeping the solvents needed 18, and at step 1200 the poles missed
-    the desired ones by 0.022 (now 3.3e-4).
+    The smallest-gain solvents are chosen again as the estimate moves, by refining the
+    solvents in use after the first full search. When every choice was a fresh search,
+    the one at step 1098 needed |K_FB| 51 where keeping the solvents needed 18, and at
+    step 1200 the poles missed the desired ones by 0.022 (now 3.3e-4).
     """
     parameters = load_parameters(JET, {'seed': 2})
     plant = build_plant(parameters)
@@ -90,6 +90,7 @@ def test_loop_closes_once_solvents_chosen_on_the_ready_estimate_pass():
     summary = summarize(simulate(plant, controller, build_reference(parameters, 1200, 2)))
     assert summary['closed_at'] is not None and summary['closed_at'] < 600
     assert controller.counters.solvent_choices >= 2
+    assert controller.counters.solvent_searches == 1
     assert summary['stable']
     assert summary['pole_error'] < 1e-3
 
@@ -155,6 +156,38 @@ def test_minimum_gain_solvents_beat_unit_vectors():
                                                                   chosen.solvents))
     np.testing.assert_allclose(np.sort(placed.real), sorted(poles), atol=1e-8)
     assert chosen.gain_norm < 0.1 * unit
+
+
+def test_a_new_choice_refines_the_solvents_in_use_and_searches_when_that_fails():
+    """After a full search, choices for the same objective refine the solvents in use;
+    one whose refinement needs over three times the searched gain searches again, and so
+    does the first choice for new desired roots."""
+    from blockroots_ros.core import feedback_gain
+    from blockroots_ros.core.plants import jet
+    from blockroots_ros.core.self_tuning import BlockRootController
+
+    def gain_on(model):
+        form = model.innovations_form()
+        return np.linalg.norm(feedback_gain(form.A_o, form.B_o, controller.solvents))
+    jet_model = jet(snr_db=80.0).innovations_model()
+    robot_model = two_link_robot().innovations_model()
+    controller = BlockRootController(
+        2, 2, 2, DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2),
+        solvent_objective='gain', max_gain_norm=np.inf)
+    counters = controller.counters
+    assert controller.choose_solvents(jet_model)
+    searched = gain_on(jet_model)
+    assert (counters.solvent_choices, counters.solvent_searches) == (1, 1)
+    assert controller.choose_solvents(robot_model)  # far off: the refinement is not enough
+    assert (counters.solvent_choices, counters.solvent_searches) == (2, 2)
+    on_robot = gain_on(robot_model)
+    assert on_robot < 3 * searched
+    assert controller.choose_solvents(robot_model)  # the same model: the refinement keeps them
+    assert (counters.solvent_choices, counters.solvent_searches) == (3, 2)
+    np.testing.assert_allclose(gain_on(robot_model), on_robot, rtol=1e-6)
+    controller.desired = DesiredRoots.from_eigenvalues([0.9, 0.85, 0.8, 0.75], 2)
+    assert controller.choose_solvents(jet_model)
+    assert (counters.solvent_choices, counters.solvent_searches) == (4, 3)
 
 
 def test_rejected_designs_keep_the_last_good_gains():

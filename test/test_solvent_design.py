@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from blockroots_ros.core import feedback_gain
-from blockroots_ros.core.exceptions import ShapeError
+from blockroots_ros.core.exceptions import DesignError, ShapeError
 from blockroots_ros.core.plants import jet
 from blockroots_ros.core.solvent_design import choose_solvents, minimum_gain_solvents
 
@@ -70,3 +70,25 @@ def test_initial_solvents_of_the_wrong_shape_are_refused(jet_form):
     with pytest.raises(ShapeError, match='initial'):
         minimum_gain_solvents(jet_form.A_o, jet_form.B_o, JET_POLES,
                               initial=np.zeros((2, 3, 3)))
+
+
+def test_refine_only_follows_a_moved_model_from_the_solvents_in_use(jet_form, rng):
+    A, B = jet_form.A_o, jet_form.B_o
+    chosen = minimum_gain_solvents(A, B, JET_POLES, objective='gain')
+    moved_A = A * (1 + 1e-3 * rng.standard_normal(A.shape))
+    kept = _gain_norm(moved_A, B, chosen.solvents)
+    refined = minimum_gain_solvents(moved_A, B, JET_POLES, objective='gain',
+                                    initial=chosen.solvents, refine_only=True)
+    assert refined.gain_norm <= kept * (1 + 1e-6)
+    assert refined.gain_norm < 0.1 * kept  # the solvents in use needed far more on it
+    placed = np.linalg.eigvals(moved_A - B @ feedback_gain(moved_A, B, refined.solvents))
+    np.testing.assert_allclose(np.sort(placed.real), sorted(JET_POLES), atol=1e-8)
+
+
+def test_refine_only_needs_solvents_of_the_requested_eigenvalues(jet_form):
+    A, B = jet_form.A_o, jet_form.B_o
+    with pytest.raises(DesignError, match='refine_only needs initial solvents'):
+        minimum_gain_solvents(A, B, JET_POLES, refine_only=True)
+    other = minimum_gain_solvents(A, B, [0.9, 0.8, 0.7, 0.6], objective='gain')
+    with pytest.raises(DesignError, match='requested eigenvalues'):
+        minimum_gain_solvents(A, B, JET_POLES, initial=other.solvents, refine_only=True)

@@ -59,7 +59,7 @@ from .placement import _controllable_gain, _feedforward_gain, feedback_gain
 from .anfis_identifier import AnfisArmax
 from .recursive_armax import RecursiveArmax
 from .signals import prbs
-from .solvent_design import choose_solvents
+from .solvent_design import choose_solvents, minimum_gain_solvents
 from .solvents import check_conjugate_closed, check_stable, group_eigenvalues
 from .solvents import solvent_eigenvalues, solvents_from_eigenvalues
 from .validation import as_real_array
@@ -165,6 +165,7 @@ class _Counters:
     last_rejection: str = ''
     saturated_steps: int = 0
     solvent_choices: int = 0
+    solvent_searches: int = 0  # the full searches among them (the others refine)
 
 
 @dataclass(frozen=True)
@@ -345,6 +346,7 @@ class BlockRootController:
         self._chosen_at = -10 ** 9
         self._chosen_theta = np.zeros(0)
         self._needs_choice = value.solvents is None
+        self._searched = None  # (objective, |K_FB|) of the last full search
         self._redesign_now = True
 
     def _set_solvents(self, solvents: NDArray) -> None:
@@ -395,16 +397,35 @@ class BlockRootController:
         """Choose solvents for the desired eigenvalues on ``model``; ``False`` on failure.
 
         A smallest-gain choice also starts from the solvents in use, so that it never
-        needs more gain on ``model`` than keeping them would.
+        needs more gain on ``model`` than keeping them would. Once a full search
+        has chosen them, a new choice for the same objective only refines the
+        solvents in use (milliseconds, against seconds for the search); it
+        searches again if the refined ones need more than three times the gain
+        the last search found.
         """
         form = model.innovations_form()
-        try:
-            choice = choose_solvents(form.A_o, form.B_o, self._desired.eigenvalues,
-                                     objective=self.solvent_objective, seed=self.seed,
-                                     initial=self._solvents)
-        except (NotBlockControllableError, DesignError, ValueError) as error:
-            self._reject('design_failed', f'choosing solvents: {error}')
-            return False
+        objective = self.solvent_objective
+        eigenvalues = self._desired.eigenvalues
+        choice = None
+        if objective != 'robust' and self._searched is not None \
+                and self._searched[0] == objective:
+            try:
+                choice = minimum_gain_solvents(form.A_o, form.B_o, eigenvalues,
+                                               objective=objective, initial=self._solvents,
+                                               refine_only=True)
+            except (NotBlockControllableError, DesignError, ValueError):
+                choice = None
+            if choice is not None and choice.gain_norm > 3 * self._searched[1]:
+                choice = None  # the minimum the search found has moved away: search again
+        if choice is None:
+            try:
+                choice = choose_solvents(form.A_o, form.B_o, eigenvalues, objective=objective,
+                                         seed=self.seed, initial=self._solvents)
+            except (NotBlockControllableError, DesignError, ValueError) as error:
+                self._reject('design_failed', f'choosing solvents: {error}')
+                return False
+            self._searched = (objective, choice.gain_norm)
+            self.counters.solvent_searches += 1
         self._set_solvents(choice.solvents)
         self._chosen_norm = choice.gain_norm
         self._chosen_at = self.k

@@ -142,6 +142,8 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
             'gain_norm': float(np.linalg.norm(controller.design.K)),
         }
     record.final['saturated_steps'] = controller.counters.saturated_steps
+    record.final['solvent_choices'] = controller.counters.solvent_choices
+    record.final['solvent_searches'] = controller.counters.solvent_searches
     record.final['identifier_restarts'] = controller.estimator.restarts
     return record
 
@@ -188,7 +190,9 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     third, as fractions of the step size), ``desired_poles, achieved_poles``
     (true plant with the final gains), ``pole_error``, ``stable``,
     ``gain_updates, rejected_designs, closed_at, switch_steps``, ``identifier_restarts``
-    (the change detector's; ``None`` when the record does not say).
+    (the change detector's), ``saturated_steps``, ``solvent_choices`` and
+    ``solvent_searches`` (the full searches among the choices); these four are ``None``
+    when the record does not say (the ROS demo's).
     """
     steps = record.y.shape[0]
     third = steps - steps // 3
@@ -216,7 +220,9 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'last_rejection': record.last_rejection,
         'closed_at': record.closed_at,
         'switch_steps': list(record.switch_steps),
-        'saturated_steps': record.final.get('saturated_steps', 0),
+        'saturated_steps': record.final.get('saturated_steps'),
+        'solvent_choices': record.final.get('solvent_choices'),
+        'solvent_searches': record.final.get('solvent_searches'),
         'identifier_restarts': record.final.get('identifier_restarts'),
     }
     if record.prediction_error is not None and np.any(np.isfinite(record.prediction_error)):

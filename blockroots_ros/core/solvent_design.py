@@ -243,8 +243,8 @@ def _plant_start(evaluator_A: NDArray, evaluator: _GainEvaluator, groups) -> NDA
 
 def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
                           starts: int = 1, seed: int = 0, max_groupings: int = 6,
-                          objective: str = 'balanced',
-                          initial: Optional[ArrayLike] = None) -> SolventChoice:
+                          objective: str = 'balanced', initial: Optional[ArrayLike] = None,
+                          refine_only: bool = False) -> SolventChoice:
     """Solvents with the given eigenvalues that minimise ``|K_FB|_F`` for ``(A, B)``.
 
     Parameters
@@ -271,7 +271,11 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
         minimum-gain solvents of a model can need a hundred times its gain on
         a model a little different, and the search from the other starts does
         not always find as good a minimum again. Ignored if their eigenvalues
-        are not ``eigenvalues``.
+        are not ``eigenvalues`` (unless ``refine_only``).
+    refine_only : bool
+        Only refine ``initial``, with no other grouping or start: one local
+        search, a few milliseconds instead of seconds, for following a model
+        that moves a little.
 
     Returns
     -------
@@ -282,7 +286,8 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
     NotBlockControllableError
         If ``(A, B)`` is not block controllable.
     DesignError
-        If no start gives a valid design.
+        If no start gives a valid design, or ``refine_only`` is asked for without
+        ``initial`` solvents of these eigenvalues.
     """
     state = as_square_matrix('A', A)
     inputs = as_real_array('B', B, (state.shape[0], None))
@@ -293,7 +298,8 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
         raise ValueError(f"objective must be 'balanced' or 'gain', got {objective!r}")
     rng = np.random.default_rng(seed)
     searches = []  # (groups, starts)
-    for raw_groups in itertools.islice(_groupings(values, order), max_groupings):
+    for raw_groups in itertools.islice(_groupings(values, order),
+                                       0 if refine_only else max_groupings):
         groups = [_canonical_group(group) for group in raw_groups]
         size = len(groups) * order * order
         candidates = [np.tile(np.eye(order).ravel(), len(groups))]
@@ -311,6 +317,8 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
         start = _start_from_solvents(solvents_in_use, values)
         if start is not None:
             searches.append((start[0], [start[1]]))
+    if refine_only and not searches:
+        raise DesignError('refine_only needs initial solvents with the requested eigenvalues')
     best: Optional[SolventChoice] = None
     best_cost = np.inf
     for groups, candidates in searches:
