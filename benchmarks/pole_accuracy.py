@@ -1,0 +1,99 @@
+"""How close to the desired poles the robot's loop can get at a given noise level.
+
+For each SNR it runs the robot's self-tuning loop (``config/two_link_robot.yaml``,
+``--steps`` samples) and prints
+
+* what the run reached: ``xi`` at the end, the part of it in ``A`` and ``B`` (the
+  design uses only those; ``D`` sets the observer gain), and the pole error (the
+  largest distance of the true closed-loop poles, with the final gains, from the
+  desired ones);
+* the Cramer-Rao bound on ``E[xi]`` and on its ``A, B`` part for the data that run
+  produced (its own ``y`` and ``u``, closed loop included;
+  :func:`blockroots_ros.core.parameter_error_bound`): no unbiased identifier does
+  better on them. The information on ``D`` comes from the innovations themselves and
+  does not grow with the SNR, so at high SNR ``D`` dominates the whole bound;
+* the pole error of the design (the config's poles and solvent choice) on models
+  drawn from that bound, ``theta ~ N(theta_true, F^-1)``: median and 90th percentile
+  over ``--draws`` draws. This is what "once xi is small, the poles are within 1e-3"
+  asks of the data.
+
+Run: ``python benchmarks/pole_accuracy.py [--steps 3000] [--snr 20 30 60 80]`` (about
+a minute here).
+"""
+
+import argparse
+import os
+import sys
+import warnings
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+
+from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
+from blockroots_ros.config import config_path, load_parameters  # noqa: E402
+from blockroots_ros.core import ArmaxModel, parameter_error_bound  # noqa: E402
+from blockroots_ros.core.self_tuning import _spectrum_distance  # noqa: E402
+from blockroots_ros.core.simulation import simulate, summarize  # noqa: E402
+
+
+def drawn_pole_errors(controller, model: ArmaxModel, covariance, draws: int, rng):
+    """Pole errors of the true loop with gains designed on models drawn from the bound."""
+    form = model.innovations_form()
+    desired = controller.desired.eigenvalues
+    values, vectors = np.linalg.eigh(covariance)
+    root = vectors * np.sqrt(np.clip(values, 0.0, None))
+    errors = []
+    for _ in range(draws):
+        theta = model.theta + root @ rng.standard_normal(model.theta.size)
+        drawn = ArmaxModel.from_theta(theta, model.outputs, model.inputs, model.order,
+                                      noise_cov=model.noise_cov)
+        design = None
+        if controller.choose_solvents(drawn):
+            design = controller.redesign(drawn)
+        if design is None:
+            errors.append(np.inf)
+            continue
+        placed = np.linalg.eigvals(form.A_o - form.B_o @ design.K)
+        errors.append(_spectrum_distance(placed, desired))
+    return np.array(errors)
+
+
+def main(args=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--steps', type=int, default=3000)
+    parser.add_argument('--snr', type=float, nargs='+', default=[20.0, 30.0, 60.0, 80.0])
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--draws', type=int, default=40)
+    options = parser.parse_args(args)
+    warnings.simplefilter('ignore')
+    rng = np.random.default_rng(options.seed)
+    print(f'two-link robot, seed {options.seed}, {options.steps} steps; pole errors are the '
+          'largest distance from the desired poles')
+    print(f'{"SNR dB":>6} {"run: xi end":>11} {"A, B part":>9} {"pole err":>9} '
+          f'{"bound: xi":>9} {"A, B part":>9} {"drawn: median":>13} {"90 %":>8}')
+    for snr_db in options.snr:
+        parameters = load_parameters(config_path('two_link_robot'),
+                                     {'seed': options.seed, 'snr_db': snr_db})
+        plant = build_plant(parameters)
+        controller = build_controller(parameters, plant)
+        record = simulate(plant, controller,
+                          build_reference(parameters, options.steps, plant.p))
+        summary = summarize(record)
+        truth = plant.innovations_model(options.steps - 1)
+        bound = parameter_error_bound(truth, record.y, record.u)
+        errors = drawn_pole_errors(controller.controller, truth, bound.covariance,
+                                   options.draws, rng)
+        pole_error = summary['pole_error']
+        norm = float(truth.theta @ truth.theta)
+        a_b = slice(0, truth.theta.size - truth.D.size)  # theta = (A, B, D)
+        error = controller.model.theta[a_b] - truth.theta[a_b]
+        print(f'{snr_db:>6g} {summary["xi_final"]:>11.2g} {error @ error / norm:>9.2g} '
+              f'{pole_error if pole_error is not None else float("nan"):>9.2g} '
+              f'{bound.xi:>9.2g} {np.trace(bound.covariance[a_b, a_b]) / norm:>9.2g} '
+              f'{np.median(errors):>13.2g} {np.percentile(errors, 90):>8.2g}', flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
