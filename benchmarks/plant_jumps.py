@@ -1,6 +1,7 @@
-"""The robot jumping at mid-run to an unstable and to a non-minimum-phase variant.
+"""The robot jumping at mid-run to unstable variants and to a non-minimum-phase one.
 
-Run with ``python benchmarks/plant_jumps.py [--seeds 4] [--limits 20 60]``. It prints
+Run with ``python benchmarks/plant_jumps.py [--seeds 4] [--limits 20 60] [--variants ...]
+[--refit-samples N]``. It prints
 the change detector's statistic on runs without a jump (at 30 and 20 dB: how far
 below the robot config's threshold of 8 it stays), then for each variant
 
@@ -12,10 +13,12 @@ below the robot config's threshold of 8 it stays), then for each variant
   with the given limits and with practically none (1000 N m), which says what
   torque tracking the references needs;
 * the self-tuning loop with a jump at step 1500 (the robot config, with its
-  change detector), per input limit and seed: bounded or not (the largest
-  ``|y|`` over the last 500 samples below 1000 rad), that largest ``|y|``, the
-  worst steady-state error of the steps after sample 2400, xi at the end, and
-  the identifier's restarts.
+  change detector), per input limit and seed: whether it tracks again (the
+  largest ``|y|`` over the last 500 samples below 1 rad, twice the larger
+  reference), is only bounded (below 1000 rad: saturated far from the
+  references) or diverges; that largest ``|y|``, the worst steady-state error of
+  the steps after sample 2400, xi at the end, and the identifier's restarts and
+  least-squares re-fits. A count per variant and limit closes each block.
 """
 
 import argparse
@@ -27,12 +30,15 @@ from blockroots_ros.config import load_parameters
 from blockroots_ros.core.simulation import loop_matrix, simulate, step_metrics
 
 STEPS, JUMP = 3000, 1500
+VARIANTS = ('nonminimum_phase', 'unstable_real', 'unstable')
+#: Further parameter overrides for every run (``--refit-samples``).
+OVERRIDES = {}
 
 
 def parameters_for(variant: str, at: int, seed: int, limit: float) -> dict:
     return load_parameters(config_path('two_link_robot'), {
         'seed': seed, 'schedule': [f'{variant}@{at}'], 'u_min': [-limit, -limit],
-        'u_max': [limit, limit]})
+        'u_max': [limit, limit], **OVERRIDES})
 
 
 def old_gains_on_new_plant(variant: str, seed: int) -> float:
@@ -78,7 +84,9 @@ def self_tuning(variant: str, seed: int, limit: float) -> dict:
         record = simulate(plant, controller, build_reference(parameters, STEPS, plant.p))
         late = np.abs(record.y[-500:]).max()
         steady, _ = step_metrics(record.y, record.r, 2400)
-    return {'bounded': bool(np.isfinite(late) and late < 1e3), 'late': float(late),
+    outcome = ('tracks' if late < 1.0 else 'bounded' if late < 1e3 else 'diverges') \
+        if np.isfinite(late) else 'diverges'
+    return {'outcome': outcome, 'late': float(late), 'refits': controller.estimator.refits,
             'steady': float(np.nanmax(steady)), 'xi': float(record.xi[-1]),
             'restarts': controller.estimator.restarts}
 
@@ -104,14 +112,21 @@ def main():
     parser.add_argument('--seeds', type=int, default=4)
     parser.add_argument('--limits', type=float, nargs='+', default=[20.0, 60.0],
                         help='input limits +-L in N m')
+    parser.add_argument('--variants', nargs='+', choices=VARIANTS, default=list(VARIANTS))
+    parser.add_argument('--refit-samples', type=int, default=None,
+                        help="the identifier's refit_samples (0: no re-fit after a restart)")
+    parser.add_argument('--no-detector-check', action='store_true',
+                        help='skip the runs without a jump')
     options = parser.parse_args()
-    for snr_db in (30.0, 20.0):
+    if options.refit_samples is not None:
+        OVERRIDES['refit_samples'] = options.refit_samples
+    for snr_db in () if options.no_detector_check else (30.0, 20.0):
         runs = [detector_without_a_jump(seed, snr_db) for seed in range(options.seeds)]
         print(f'no jump, {snr_db:g} dB, {options.seeds} seeds: the change statistic (mean of '
               f"e' Lambda^-1 e over 20 samples) peaks at "
               f'{", ".join(f"{largest:.2f}" for largest, _ in runs)}; '
               f'{sum(restarts for _, restarts in runs)} restart(s)', flush=True)
-    for variant in ('nonminimum_phase', 'unstable'):
+    for variant in options.variants:
         radius = old_gains_on_new_plant(variant, 0)
         print(f'{variant}@{JUMP}: old model and gains on the new plant (seed 0): loop '
               f'spectral radius {radius:.4f}')
@@ -121,13 +136,18 @@ def main():
                   f'+-{limit:g} N m, over the last third: max |u| {peak:.1f} N m, median '
                   f'|u| {typical:.1f} N m, max |y| {peak_y:.3g} rad')
         for limit in options.limits:
+            outcomes = []
             for seed in range(options.seeds):
                 row = self_tuning(variant, seed, limit)
-                print(f'  self-tuning, limits +-{limit:g} N m, seed {seed}: '
-                      f'{"bounded" if row["bounded"] else "diverges"}, max |y| over the last '
-                      f'500 samples {row["late"]:.3g} rad, worst steady-state error after 2400 '
-                      f'{row["steady"]:.3g}, xi(3000) {row["xi"]:.3g}, '
-                      f'{row["restarts"]} restart(s)', flush=True)
+                outcomes.append(row['outcome'])
+                print(f'  self-tuning, limits +-{limit:g} N m, seed {seed}: {row["outcome"]}, '
+                      f'max |y| over the last 500 samples {row["late"]:.3g} rad, worst '
+                      f'steady-state error after 2400 {row["steady"]:.3g}, xi(3000) '
+                      f'{row["xi"]:.3g}, {row["restarts"]} restart(s), {row["refits"]} '
+                      're-fit(s)', flush=True)
+            print(f'  {variant}, +-{limit:g} N m: ' + ', '.join(
+                f'{outcomes.count(name)} {name}' for name in ('tracks', 'bounded', 'diverges'))
+                + f' of {options.seeds}', flush=True)
 
 
 if __name__ == '__main__':

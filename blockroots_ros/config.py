@@ -45,6 +45,7 @@ DEFAULTS: Dict[str, Any] = {
     'estimate_delay': 0,
     'change_threshold': 0.0,
     'restart_covariance': 1.0,
+    'refit_samples': -1,
     'reference_amplitude': [0.5, 0.25],
     'reference_period': 600,
     'reference_start': 0,
@@ -189,7 +190,8 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             anfis=bool(parameters.get('anfis', False)),
             estimate_delay=int(parameters.get('estimate_delay', 0)),
             change_threshold=change_threshold or None,
-            restart_covariance=float(parameters.get('restart_covariance', 1.0)))
+            restart_covariance=float(parameters.get('restart_covariance', 1.0)),
+            refit_samples=_refit_samples(parameters))
     except ValueError as error:
         raise ConfigError(str(error)) from error
 
@@ -202,3 +204,12 @@ def build_reference(parameters: Mapping, steps: int, outputs: int) -> np.ndarray
         raise ConfigError(f'reference_period must be at least 2 steps, got {period}')
     return square_wave(steps, amplitude, [period] * outputs,
                        start=int(parameters['reference_start']))
+
+
+def _refit_samples(parameters: Mapping[str, Any]) -> Optional[int]:
+    """``refit_samples`` of the identifier: ``None`` (automatic) for a negative value."""
+    value = parameters.get('refit_samples', -1)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f'refit_samples must be an integer (-1 automatic, 0 off), got '
+                          f'{value!r}')
+    return None if value < 0 else value

@@ -55,7 +55,8 @@ def main(args: Optional[List[str]] = None) -> int:
     parser.add_argument('--estimate-delay', type=int, choices=(0, 1), default=None,
                         help='control sample k with the estimate after y(k) (0) or y(k-1) (1)')
     parser.add_argument('--schedule', nargs='*', default=None,
-                        help='plant switches such as unstable@1500 nonminimum_phase@1500')
+                        help='plant switches such as unstable@1500, unstable_real@1500 or '
+                             'nonminimum_phase@1500')
     options = parser.parse_args(args)
     if options.steps < 1:
         parser.error('--steps must be positive')

@@ -26,6 +26,10 @@
     # and a new warm start on the samples after the change. 0 is off.
     change_threshold: 8.0
     restart_covariance: 1.0
+    # After a restart, A and B are re-fitted by least squares on the samples since the
+    # change, first after this many (-1: 2.5 l (p + m) = 20), then as they double; the
+    # recursion alone is too slow for a jump to an unstable plant. 0 is off.
+    refit_samples: -1
     dither: 0.1                   # closed-loop PRBS amplitude, N m
     excitation: 1.0               # open-loop start-up PRBS amplitude, N m
     u_min: [-20.0, -20.0]

@@ -112,8 +112,26 @@ def test_schedule_switches_to_the_variants():
 
 def test_variant_rejects_unknown_kind():
     plant = two_link_robot()
-    with pytest.raises(ValueError, match="'unstable' or 'nonminimum_phase'"):
+    with pytest.raises(ValueError, match="'unstable', 'unstable_real' or 'nonminimum_phase'"):
         robot_variant(plant.A, plant.B, plant.C, 'faster')
+
+
+def test_unstable_real_variant_moves_only_the_largest_real_pole():
+    plant = two_link_robot()
+    A, B, C = robot_variant(plant.A, plant.B, plant.C, 'unstable_real')
+    before = np.linalg.eigvals(plant.A)
+    real = before[np.abs(before.imag) < 1e-12].real
+    expected = np.concatenate([before[before != real.max()], [1.02]])
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(A)), np.sort_complex(expected),
+                               atol=1e-10)
+    np.testing.assert_array_equal(B, plant.B)
+    np.testing.assert_array_equal(C, plant.C)
+    # the references of Fig. 5 stay within the robot's 20 N m: u = G(1)^-1 r
+    dc_gain = C @ np.linalg.solve(np.eye(4) - A, B)
+    assert np.abs(np.linalg.solve(dc_gain, [0.5, 0.25])).max() < 1.0
+    rotation = np.array([[0.9, -0.3], [0.3, 0.9]])
+    with pytest.raises(ValueError, match='needs a plant with a real pole'):
+        robot_variant(rotation, np.eye(2), np.eye(2), 'unstable_real')
 
 
 def test_user_plant_from_yaml(tmp_path):

@@ -118,8 +118,9 @@ def test_loop_readapts_after_a_jump_to_a_nonminimum_phase_robot(seed):
     """The change detector restarts the identifier a few samples after the jump.
 
     The old gains do not stabilise the new plant (loop spectral radius 1.07), so the
-    loop swings, saturated, for 300-700 samples until the restarted identifier's
-    warm start; then it tracks again.
+    loop swings, saturated, while the restarted identifier re-fits and warms up again
+    (the last saturated sample 662 and 174 samples after the jump, the largest |y| 21
+    and 21 rad); then it tracks again.
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate, step_metrics
@@ -128,6 +129,30 @@ def test_loop_readapts_after_a_jump_to_a_nonminimum_phase_robot(seed):
     controller = build_controller(parameters, plant)
     record = simulate(plant, controller, build_reference(parameters, 3000, 2))
     assert controller.estimator.restarts == 1
+    assert controller.estimator.warm_started
+    assert record.final['loop_spectral_radius'] < 1.0
+    assert np.abs(record.y[2500:]).max() < 1.0  # the references are 0.5 and 0.25 rad
+    steady, _ = step_metrics(record.y, record.r, 2400)
+    assert max(steady) < 0.03
+
+
+@pytest.mark.parametrize('seed', [0, 2])
+def test_loop_readapts_after_a_jump_to_an_unstable_robot(seed):
+    """The robot's real pole 0.876 turns unstable (1.02) at step 1500.
+
+    The jump moves A by about its own size in the identifier's coordinates, and the
+    recursion restarted from P = I does not get there before the loop has left the
+    region the 20 N m can pull back from: both seeds diverged. The least-squares re-fit
+    20 samples after the restart gets there (benchmarks/plant_jumps.py: bounded on 8 of
+    10 seeds, against 4 of 10 without it).
+    """
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate, step_metrics
+    parameters = load_parameters(ROBOT, {'seed': seed, 'schedule': ['unstable_real@1500']})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    record = simulate(plant, controller, build_reference(parameters, 3000, 2))
+    assert controller.estimator.restarts == 1 and controller.estimator.refits >= 1
     assert controller.estimator.warm_started
     assert record.final['loop_spectral_radius'] < 1.0
     assert np.abs(record.y[2500:]).max() < 1.0  # the references are 0.5 and 0.25 rad
@@ -223,6 +248,8 @@ def test_paper_method_runs_and_is_reported():
     ({'estimate_delay': 1, 'anfis': True}, 'estimate_delay 1 needs anfis off'),
     ({'change_threshold': -1.0}, 'change_threshold must be 0 .off. or positive'),
     ({'restart_covariance': 0.0}, 'restart_covariance must be positive'),
+    ({'refit_samples': 5}, 'refit_samples must be 0 .off. or an integer above'),
+    ({'refit_samples': 2.5}, 'refit_samples must be an integer'),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):
     parameters = load_parameters(ROBOT, overrides)

@@ -381,10 +381,22 @@ def robot_variant(A: NDArray, B: NDArray, C: NDArray, kind: str):
     """An unstable or a non-minimum-phase variant of a block observable 2x2 plant.
 
     ``'unstable'`` moves the dominant (largest-modulus) pole pair radially to
-    modulus 1.03. ``'nonminimum_phase'`` moves the largest transmission zero,
-    an eigenvalue of ``-B_1^-1 B_2``, to 1.3 by changing ``B_2``; a complex
-    pair of zeros ``z, conj(z)`` becomes the real zeros ``{1.3, |z|}``.
+    modulus 1.03. On the robot that also makes the DC gain nearly singular:
+    holding the Fig. 5 references then needs about 36 N m, beyond its 20 N m
+    limits. ``'unstable_real'`` moves the largest real pole to 1.02 instead (on
+    the robot 0.876, a mode that turns unstable at +0.4 /s; the references need
+    0.3 N m). ``'nonminimum_phase'`` moves the largest transmission zero, an
+    eigenvalue of ``-B_1^-1 B_2``, to 1.3 by changing ``B_2``; a complex pair of
+    zeros ``z, conj(z)`` becomes the real zeros ``{1.3, |z|}``.
     """
+    if kind == 'unstable_real':
+        values, vectors = np.linalg.eig(A)
+        real = np.flatnonzero(np.abs(values.imag) <= 1e-12 * max(1.0, np.abs(values).max()))
+        if real.size == 0:
+            raise ValueError("variant 'unstable_real' needs a plant with a real pole")
+        moved = values.copy()
+        moved[real[np.argmax(values[real].real)]] = 1.02
+        return (vectors @ np.diag(moved) @ np.linalg.inv(vectors)).real, B, C
     if kind == 'unstable':
         values, vectors = np.linalg.eig(A)
         order = np.argsort(-np.abs(values))
@@ -411,7 +423,8 @@ def robot_variant(A: NDArray, B: NDArray, C: NDArray, kind: str):
         new_second = -blocks[0] @ moved
         new_blocks = np.array([blocks[0], new_second])
         return A, np.concatenate(list(new_blocks[::-1]), axis=0), C
-    raise ValueError(f"variant must be 'unstable' or 'nonminimum_phase', got {kind!r}")
+    raise ValueError("variant must be 'unstable', 'unstable_real' or 'nonminimum_phase', got "
+                     f'{kind!r}')
 
 
 def _parse_switch(item, A, B, C) -> PlantSwitch:

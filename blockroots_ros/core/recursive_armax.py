@@ -102,6 +102,21 @@ class RecursiveArmax:
         Samples in that mean.
     restart_covariance : float
         ``P`` after a restart.
+    refit_samples : int, optional
+        After a restart, re-fit ``A`` and ``B`` by least squares on the samples
+        since the change once there are this many, and again each time their
+        number doubles, until the new warm start takes over. The recursion from
+        ``P = restart_covariance I`` has to travel far when the change moves
+        ``theta`` a lot (the robot's real pole 0.876 moving to 1.02 changes
+        ``A`` by 98 % of ``|theta|``), and a loop on an unstable plant cannot
+        wait for it. The fit treats the model as ARX on those samples (the noise
+        is small beside the transient a change sets off) and keeps the Kalman
+        gain ``L_o = D - A`` (eq. 39) of the estimate before the change, so
+        ``D = A_new + L_o``; if that ``D`` is not minimum phase, ``D`` is kept.
+        ``P`` becomes the fit's covariance for ``A`` and ``B`` (``D`` moving
+        with ``A``). ``None`` (default) picks ``2.5 l (p + m)`` samples, 20 for
+        the robot (two and a half times the coefficients per output); ``0``
+        turns the re-fit off.
 
     Attributes
     ----------
@@ -118,6 +133,8 @@ class RecursiveArmax:
         Warm-start fits put off for lack of data.
     restarts : int
         Restarts after a detected change (see ``change_threshold``).
+    refits : int
+        Least-squares re-fits after restarts (see ``refit_samples``).
     change_statistic : float
         The current mean of ``e' Lambda^-1 e`` over ``change_window`` (NaN
         while the window fills or detection is off).
@@ -128,7 +145,8 @@ class RecursiveArmax:
                  forgetting_rate: Optional[float] = None, initial_covariance: float = 100.0,
                  initial: Optional[ArmaxModel] = None, warmup: Optional[int] = None,
                  dt: float = 1.0, change_threshold: Optional[float] = None,
-                 change_window: int = 20, restart_covariance: float = 1.0):
+                 change_window: int = 20, restart_covariance: float = 1.0,
+                 refit_samples: Optional[int] = None):
         for name, value in (('p', p), ('m', m), ('order', order)):
             if not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f'{name} must be a positive integer, got {value!r}')
@@ -158,6 +176,14 @@ class RecursiveArmax:
         if not (restart_covariance > 0 and np.isfinite(restart_covariance)):
             raise ValueError(f'restart_covariance must be positive, got {restart_covariance!r}')
         self.restart_covariance = float(restart_covariance)
+        if refit_samples is None:
+            refit_samples = -(-5 * self.order * (self.p + self.m) // 2)
+        if not isinstance(refit_samples, (int, np.integer)) or refit_samples < 0 or (
+                0 < refit_samples <= self.order * (self.p + self.m) + self.order):
+            raise ValueError(f'refit_samples must be 0 (off) or an integer above l (p + m) + l'
+                             f' = {self.order * (self.p + self.m) + self.order}, got '
+                             f'{refit_samples!r}')
+        self.refit_samples = int(refit_samples)
         self._build_index()
         self.reset()
 
@@ -219,6 +245,7 @@ class RecursiveArmax:
         self.halved_updates = 0
         self.warmup_retries = 0
         self.restarts = 0
+        self.refits = 0
 
     def _start(self, theta: NDArray, covariance: float) -> None:
         """Begin a recursion at ``theta`` with ``P = covariance I`` and no history."""
@@ -237,6 +264,7 @@ class RecursiveArmax:
         self._record_y = []
         self._record_u = []
         self._model = None
+        self._refit_due = 0  # samples since a change at which to re-fit; 0: none due
         self._clear_change_window()
 
     def _clear_change_window(self) -> None:
@@ -251,8 +279,17 @@ class RecursiveArmax:
 
     def _restart(self) -> None:
         """Start again from the current estimate after a detected change."""
+        gain = self._kalman_gain_coefficients(self.theta)
         self._start(self.theta, self.restart_covariance)
         self.restarts += 1
+        self._gain_before_change = gain
+        self._refit_due = self.refit_samples
+
+    def _kalman_gain_coefficients(self, theta: NDArray) -> NDArray:
+        """``D_i - A_i`` of ``theta``, shape (l, p, p): ``L_o`` of eq. 39 by blocks."""
+        p, order = self.p, self.order
+        size = order * p * p
+        return theta[-size:].reshape(order, p, p) - theta[:size].reshape(order, p, p)
 
     @property
     def covariance(self) -> NDArray[np.float64]:
@@ -371,6 +408,9 @@ class RecursiveArmax:
             self._record_u.append(control)
             if len(self._record_y) >= self._warmup_due:
                 self._warm_start()
+        if self._refit_due and not self.warm_started and len(self._record_y) >= self._refit_due:
+            self._refit_due *= 2
+            self._refit_after_change()
         return self.model
 
     def _detect_change(self, error: NDArray) -> bool:
@@ -433,6 +473,62 @@ class RecursiveArmax:
         self._clear_change_window()  # judge the warm-started model on its own errors
         self._record_y, self._record_u = [], []
         self._model = None
+
+    def _refit_after_change(self) -> None:
+        """Least-squares ``A, B`` on the samples since the change (see ``refit_samples``)."""
+        p, m, order = self.p, self.m, self.order
+        y = np.array(self._record_y)
+        u_prev = np.array(self._record_u)  # u_prev[j] = u(k - 1) for y[j] = y(k)
+        # y(k) = -sum A_i y(k-i) + sum B_i u(k-i) + noise, for the samples with all lags
+        regressors = np.hstack([-y[order - i:y.shape[0] - i] for i in range(1, order + 1)]
+                               + [u_prev[order - i + 1:y.shape[0] - i + 1]
+                                  for i in range(1, order + 1)])
+        targets = y[order:]
+        try:
+            coefficients, _, rank, _ = np.linalg.lstsq(regressors, targets, rcond=None)
+            unscaled = np.linalg.pinv(regressors.T @ regressors)
+        except np.linalg.LinAlgError:
+            return
+        if rank < regressors.shape[1]:
+            return  # the samples do not excite every lag yet: wait for more
+        residuals = targets - regressors @ coefficients
+        A = np.stack([coefficients[i * p:(i + 1) * p].T for i in range(order)])
+        B = np.stack([coefficients[order * p + i * m:order * p + (i + 1) * m].T
+                      for i in range(order)])
+        D = A + self._gain_before_change  # keep L_o = D - A (eq. 39)
+        theta = np.concatenate([A.ravel(), B.ravel(), D.ravel()])
+        keep_d = self._d_radius(theta) >= _MINIMUM_PHASE_RADIUS
+        if keep_d:
+            theta[-order * p * p:] = self.theta[-order * p * p:]
+        # P: the fit's covariance, by output row; D's entries move with A's
+        a_size, b_size = order * p * p, order * p * m
+        covariance = np.zeros((self.dimension, self.dimension))
+        variances = np.mean(residuals ** 2, axis=0) * targets.shape[0] / max(
+            targets.shape[0] - regressors.shape[1], 1)
+        for row in range(p):
+            a_index = [lag * p * p + row * p + column for lag in range(order)
+                       for column in range(p)]
+            b_index = [a_size + lag * p * m + row * m + column for lag in range(order)
+                       for column in range(m)]
+            index = np.array(a_index + b_index)
+            block = variances[row] * unscaled
+            covariance[np.ix_(index, index)] = block
+            if not keep_d:
+                d_index = np.array(a_index) + a_size + b_size
+                a_part = block[:len(a_index), :len(a_index)]
+                covariance[np.ix_(d_index, d_index)] = a_part
+                covariance[np.ix_(d_index, index)] = block[:len(a_index)]
+                covariance[np.ix_(index, d_index)] = block[:, :len(a_index)]
+        self.theta = theta
+        self.P = covariance + 1e-12 * np.eye(self.dimension)
+        if residuals.shape[0] > p:
+            self.innovation_covariance = np.cov(residuals.T) + 1e-12 * np.eye(p)
+        self._y_history[:] = y[::-1][:order]
+        self._u_history[:] = u_prev[::-1][:order]
+        self._e_history[:] = residuals[::-1][:order]
+        self._psi_history[:] = 0.0
+        self._model = None
+        self.refits += 1
 
     def _d_radius(self, theta: NDArray) -> float:
         p, order = self.p, self.order

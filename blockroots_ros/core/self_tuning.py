@@ -630,6 +630,9 @@ class SelfTuningController:
     change_threshold, restart_covariance : float
         The identifier's change detector (off with ``change_threshold=None``);
         see :class:`RecursiveArmax`.
+    refit_samples : int, optional
+        When the identifier re-fits ``A`` and ``B`` after such a restart; see
+        :class:`RecursiveArmax`.
     dither : float or (m,) array_like
         Amplitude of the PRBS added to ``u`` once the loop is closed.
     excitation : float or (m,) array_like
@@ -690,7 +693,8 @@ class SelfTuningController:
                  warmup: Optional[int] = None, solvent_objective: str = 'robust',
                  rechoose_change: float = 0.1, rechoose_interval: int = 50,
                  anfis: bool = False, estimate_delay: int = 0,
-                 change_threshold: Optional[float] = None, restart_covariance: float = 1.0):
+                 change_threshold: Optional[float] = None, restart_covariance: float = 1.0,
+                 refit_samples: Optional[int] = None):
         if estimate_delay not in (0, 1):
             raise ValueError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
         if estimate_delay and anfis:
@@ -707,7 +711,8 @@ class SelfTuningController:
                                         forgetting=forgetting, forgetting_rate=forgetting_rate,
                                         initial=model, warmup=warmup, dt=dt,
                                         change_threshold=change_threshold,
-                                        restart_covariance=restart_covariance)
+                                        restart_covariance=restart_covariance,
+                                        refit_samples=refit_samples)
         self.identifier = AnfisArmax(self.estimator, enabled=anfis)
         if min_open_loop_steps is None:
             min_open_loop_steps = 0 if method == 'fixed' else self.estimator.warmup

@@ -81,13 +81,18 @@ class MlIdentifierNode(Node):
                 'the model fits); 0 is off', False, 0.0, 1e6)
         declare(self, 'restart_covariance', DEFAULTS['restart_covariance'],
                 'P = restart_covariance I after such a restart', True, 1e-9, 1e9)
+        declare(self, 'refit_samples', DEFAULTS['refit_samples'], 'after a restart, re-fit A '
+                'and B by least squares on this many samples since the change (and again as '
+                'they double); -1 automatic, 0 off', True, -1, 10 ** 7)
         warmup = self.get_parameter('warmup').value
+        refit_samples = self.get_parameter('refit_samples').value
         self.estimator = RecursiveArmax(
             self.p, self.m, self.order, method=self.get_parameter('identifier_method').value,
             forgetting=self.get_parameter('forgetting').value,
             warmup=None if warmup < 0 else warmup, dt=self.dt,
             change_threshold=self.get_parameter('change_threshold').value or None,
-            restart_covariance=self.get_parameter('restart_covariance').value)
+            restart_covariance=self.get_parameter('restart_covariance').value,
+            refit_samples=None if refit_samples < 0 else refit_samples)
         self._restarts_reported = 0
         self.identifier = AnfisArmax(self.estimator, enabled=self.get_parameter('anfis').value)
         self.names = parameter_names(self.p, self.m, self.order)
