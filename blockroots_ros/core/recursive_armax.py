@@ -18,7 +18,9 @@ has roots near the unit circle (Example 2's reach 0.91). ``warmup`` gives it
 the off-line start that Ljung and Soderstrom recommend: after ``warmup``
 samples the state is replaced once by the batch ML fit of those samples
 (``theta``, ``P`` = its covariance, ``Lambda`` = its residual covariance) and
-the recursion continues from there.
+the recursion continues from there. A change detector (``change_threshold``)
+restarts it when the plant jumps; ``A`` and ``B`` are then re-fitted by least
+squares on the samples since the change until a new warm start takes over.
 """
 
 import collections
@@ -96,8 +98,9 @@ class RecursiveArmax:
         ``change_window`` samples of the normalised prediction error
         ``e' Lambda^-1 e`` (``p`` on average while the model fits) above this
         restarts the estimator from its current estimate, with ``P =
-        restart_covariance I``, a new innovation covariance and a new warm start
-        on the samples after the change. ``None`` (default) never restarts.
+        restart_covariance I``, a new innovation covariance, the re-fits of
+        ``refit_samples`` and a new warm start on the samples after the change.
+        ``None`` (default) never restarts.
     change_window : int
         Samples in that mean.
     restart_covariance : float
