@@ -143,8 +143,8 @@ def test_loop_readapts_after_a_jump_to_an_unstable_robot(seed):
     The jump moves A by about its own size in the identifier's coordinates, and the
     recursion restarted from P = I does not get there before the loop has left the
     region the 20 N m can pull back from: both seeds diverged. The least-squares re-fit
-    20 samples after the restart gets there (benchmarks/plant_jumps.py: bounded on 8 of
-    10 seeds, against 4 of 10 without it).
+    20 samples after the restart gets there (benchmarks/plant_jumps.py --seeds 10: the
+    loop tracks again on 8 of 10 seeds, against 4 of 10 without the re-fit).
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate, step_metrics
