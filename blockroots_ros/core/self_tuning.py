@@ -399,7 +399,7 @@ class BlockRootController:
         A smallest-gain choice also starts from the solvents in use, so that it never
         needs more gain on ``model`` than keeping them would. Once a full search
         has chosen them, a new choice for the same objective only refines the
-        solvents in use (milliseconds, against seconds for the search); it
+        solvents in use (one local search instead of one per grouping and start); it
         searches again if the refined ones need more than three times the gain
         the last search found.
         """

@@ -268,13 +268,14 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
     initial : (l, m, m) array_like, optional
         Solvents to start from as well, typically the ones in use when the
         model has moved: the choice then costs no more than keeping them. The
-        minimum-gain solvents of a model can need a hundred times its gain on
-        a model a little different, and the search from the other starts does
-        not always find as good a minimum again. Ignored if their eigenvalues
-        are not ``eigenvalues`` (unless ``refine_only``).
+        minimum-gain solvents of a model can need far more gain on a model a
+        little different (over ten times for a relative change of 1e-3 in the
+        jet's ``A_o``), and the search from the other starts does not always
+        find as good a minimum again. Ignored if their eigenvalues are not
+        ``eigenvalues`` (unless ``refine_only``).
     refine_only : bool
         Only refine ``initial``, with no other grouping or start: one local
-        search, a few milliseconds instead of seconds, for following a model
+        search instead of one per grouping and start, for following a model
         that moves a little.
 
     Returns
