@@ -193,7 +193,7 @@ def overlapping(windows: list, others: list, slack: float = 0.005) -> int:
                    for other_start, other_end in others) for start, end in windows)
 
 
-def realtime(seconds: float, nice: int = 0) -> dict:
+def realtime(seconds: float, nice: int = 0, solvent_choice: str = 'robust') -> dict:
     """The jet in real time at 100 Hz; the plant's /diagnostics report its deadlines."""
     from blockroots_ros.config import config_path
     from blockroots_ros.demo import start_nodes
@@ -202,9 +202,10 @@ def realtime(seconds: float, nice: int = 0) -> dict:
                                  f'nice:={nice}']}
     extra.update({name: ['-p', 'sample_time:=0.01', '-p', 'use_sim_time:=false']
                   for name in ('ml_identifier', 'block_observer', 'block_root_controller')})
-    # the config's smallest-gain solvents take seconds of CPU per choice, on one of the two
-    # cores the plant needs: this benchmark times the loop, with the fast robust choice
-    extra['block_root_controller'] += ['-p', 'solvent_choice:=robust']
+    # the config's smallest-gain solvents take seconds of CPU per choice (on a worker
+    # thread), on one of the two cores the plant needs: by default this times the loop
+    # with the fast robust choice
+    extra['block_root_controller'] += ['-p', f'solvent_choice:={solvent_choice}']
     return plant_diagnostics(namespace, lambda: start_nodes(
         config_path('jet'), namespace, int(seconds * 100), extra, y_subscribers=2),
         seconds + 30)
@@ -227,21 +228,8 @@ def steal_ticks() -> int:
         return 0
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--samples', type=int, default=2000,
-                        help='echo round trips per chain and round')
-    parser.add_argument('--steps', type=int, default=3000, help='loop steps per run')
-    parser.add_argument('--rounds', type=int, default=3,
-                        help='interleaved rounds of the two echo chains and the bare loop; '
-                        'the ratio is of the medians over the rounds')
-    parser.add_argument('--realtime-seconds', type=float, default=60.0)
-    parser.add_argument('--realtime-nice', type=int, default=-10,
-                        help="the plant's nice value in real time (negative: needs "
-                        'CAP_SYS_NICE; the plant warns and runs at 0 without it)')
-    options = parser.parse_args()
-    from blockroots_ros.ros_env import ensure_local_ros_env
-    ensure_local_ros_env()
+def lockstep_against_echo_chains(options) -> None:
+    """The echo chains, the bare lockstep loop and the demo loop, and their ratios."""
     kinds = {'single': 'SingleThreadedExecutor, plain rclpy',
              'events': 'EventsExecutor, as our nodes'}
     chains = {kind: [] for kind in kinds}
@@ -292,11 +280,37 @@ def main():
         print(f'ratio to the {kind} echo chain (target <= 1.5): bare step median {step / echo:.2f}'
               f' (rounds {", ".join(f"{value:.2f}" for value in per_round)}), demo step mean '
               f'{demo_step / echo:.2f}')
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--samples', type=int, default=2000,
+                        help='echo round trips per chain and round')
+    parser.add_argument('--steps', type=int, default=3000, help='loop steps per run')
+    parser.add_argument('--rounds', type=int, default=3,
+                        help='interleaved rounds of the two echo chains and the bare loop; '
+                        'the ratio is of the medians over the rounds')
+    parser.add_argument('--realtime-seconds', type=float, default=60.0)
+    parser.add_argument('--realtime-solvents', default='robust',
+                        choices=('robust', 'gain', 'balanced', 'unit'),
+                        help="the controller's solvent_choice in real time (the jet config "
+                        "asks for 'gain')")
+    parser.add_argument('--realtime-only', action='store_true',
+                        help='skip the echo chains and the lockstep loop')
+    parser.add_argument('--realtime-nice', type=int, default=-10,
+                        help="the plant's nice value in real time (negative: needs "
+                        'CAP_SYS_NICE; the plant warns and runs at 0 without it)')
+    options = parser.parse_args()
+    from blockroots_ros.ros_env import ensure_local_ros_env
+    ensure_local_ros_env()
+    if not options.realtime_only:
+        lockstep_against_echo_chains(options)
     if options.realtime_seconds > 0:
         steal_before = steal_ticks()
         watcher = start_stall_watcher(options.realtime_seconds + 60, options.realtime_nice,
                                       0.01)
-        timing = realtime(options.realtime_seconds, options.realtime_nice)
+        timing = realtime(options.realtime_seconds, options.realtime_nice,
+                          options.realtime_solvents)
         stalls = stall_windows(watcher)
         steal = (steal_ticks() - steal_before) / os.sysconf('SC_CLK_TCK')
         misses = timing['missed_deadline_windows']
@@ -308,7 +322,8 @@ def main():
               f'y went out after the next release) in {len(misses)} events, '
               f'{timing["late_steps"]:.0f} steps more than T/2 into their period; plant at '
               f'nice {options.realtime_nice}; CPU time stolen by the hypervisor meanwhile: '
-              f'{steal:.2f} s')
+              f'{steal:.2f} s; {timing["held_inputs"]:.0f} steps held the last input for want '
+              f'of u(k) (controller solvent_choice {options.realtime_solvents})')
         print(f'  a process that only sleeps 1 ms at a time, at the same nice, woke more than '
               f'10 ms late {len(stalls)} times meanwhile; {overlapping(misses, stalls)} of the '
               f'{len(misses)} missed-deadline events fell in one of those machine stalls')

@@ -337,6 +337,7 @@ def test_real_time_plant_keeps_its_period_and_reports_it(ros_node):
     assert (len(windows) == 0) == (float(final['missed_deadlines']) == 0)
     assert all(start <= end for start, end in windows)
     assert 'round_trip_ms_p50' not in final  # no controller: u never came
+    assert float(final['held_inputs']) == samples  # so every step held the last input
 
 
 def test_real_time_starts_once_the_loop_is_connected(ros_node):
@@ -410,3 +411,42 @@ def test_lockstep_waits_longer_for_the_first_input(ros_node):
     # nobody sends u: u(0) is awaited startup_timeout, later inputs lockstep_timeout
     assert arrivals[1] - arrivals[0] >= 1.4
     assert max(np.diff(arrivals[1:4])) < 1.0
+
+
+@pytest.mark.parametrize('sim_time', [True, False])
+def test_controller_chooses_solvents_off_the_loop_only_in_real_time(ros_node, sim_time):
+    from rclpy.parameter import Parameter
+
+    from blockroots_ros.nodes.block_root_controller import (
+        BlockRootControllerNode,
+        DaemonExecutor,
+    )
+    node = BlockRootControllerNode(
+        namespace=unique_namespace(),
+        parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
+    try:
+        executor = node.controller.solvent_executor
+        if sim_time:
+            assert executor is None  # lockstep: in line, deterministic
+        else:
+            assert isinstance(executor, DaemonExecutor)
+    finally:
+        node.destroy_node()
+
+
+def test_daemon_executor_hands_back_results_and_errors_without_holding_up_exit():
+    import threading
+
+    from blockroots_ros.nodes.block_root_controller import DaemonExecutor
+    executor = DaemonExecutor()
+    seen = []
+
+    def work(value):
+        seen.append(threading.current_thread().daemon)
+        return value * 2
+
+    assert executor.submit(work, 21).result(timeout=10) == 42
+    assert seen == [True]
+    failing = executor.submit(lambda: 1 / 0)
+    with pytest.raises(ZeroDivisionError):
+        failing.result(timeout=10)

@@ -215,6 +215,46 @@ def test_a_new_choice_refines_the_solvents_in_use_and_searches_when_that_fails()
     assert (counters.solvent_choices, counters.solvent_searches) == (4, 3)
 
 
+def test_solvents_chosen_on_an_executor_keep_the_loop_running_until_they_are_in():
+    """With a solvent_executor the choice runs off the control path: the loop stays open
+    (and keeps stepping) until it is done, then closes on the same solvents an in-line
+    choice finds; a choice made for desired roots since replaced is dropped."""
+    import concurrent.futures
+    from blockroots_ros.core.plants import jet
+    from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
+    model = jet(snr_db=80.0).innovations_model()
+    poles = DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2)
+    ready = EstimatorStatus(True, 0.0)
+    in_line = BlockRootController(2, 2, 2, poles, solvent_objective='gain')
+    in_line.control(np.zeros(4), model, np.zeros(2), ready)
+    assert in_line.closed_loop and in_line.counters.solvent_choices == 1
+    with concurrent.futures.ThreadPoolExecutor(max_workers=1) as executor:
+        background = BlockRootController(2, 2, 2, poles, solvent_objective='gain',
+                                         solvent_executor=executor)
+        background.control(np.zeros(4), model, np.zeros(2), ready)
+        assert not background.closed_loop and background.counters.solvent_choices == 0
+        background._pending_choice.result(timeout=60)  # the step does not wait for it
+        background.control(np.zeros(4), model, np.zeros(2), ready)
+        assert background.closed_loop and background.counters.solvent_choices == 1
+        np.testing.assert_allclose(background.solvents, in_line.solvents, rtol=1e-12)
+        np.testing.assert_allclose(background.design.K, in_line.design.K, rtol=1e-9)
+        # new desired roots while a choice runs: that choice is not taken
+        other = BlockRootController(2, 2, 2, poles, solvent_objective='gain',
+                                    solvent_executor=executor)
+        other.control(np.zeros(4), model, np.zeros(2), ready)
+        pending = other._pending_choice
+        other.desired = DesiredRoots.from_eigenvalues([0.9, 0.85, 0.8, 0.75], 2)
+        pending.result(timeout=60)
+        other.control(np.zeros(4), model, np.zeros(2), ready)
+        assert other.counters.solvent_choices == 0 and not other.closed_loop
+        other._pending_choice.result(timeout=60)  # the choice for the new roots
+        other.control(np.zeros(4), model, np.zeros(2), ready)
+        assert other.counters.solvent_choices == 1 and other.closed_loop
+        placed = np.sort(np.linalg.eigvals(model.innovations_form().A_o -
+                                           model.innovations_form().B_o @ other.design.K).real)
+        np.testing.assert_allclose(placed, [0.75, 0.8, 0.85, 0.9], atol=1e-8)
+
+
 def test_rejected_designs_keep_the_last_good_gains():
     plant = two_link_robot()
     desired = DesiredRoots.from_eigenvalues([0.85, 0.8, 0.75, 0.7], 2, latent='unit')

@@ -38,6 +38,7 @@ steps; a smallest-gain choice then also starts from the solvents in use, so it
 never needs more gain than keeping them.
 """
 
+import concurrent.futures
 from dataclasses import dataclass, field
 from typing import Dict, Literal, Optional, Sequence
 
@@ -258,7 +259,15 @@ class BlockRootController:
     :meth:`control` re-designs ``K_FB, K_FF`` on the model of step ``k`` and returns
     ``u(k) = -K_FB x_bar(k) + K_FF r(k)`` plus dither, clipped to the limits; before
     the loop closes it returns the open-loop excitation. Parameters as for
-    :class:`SelfTuningController`.
+    :class:`SelfTuningController`, and
+
+    solvent_executor : concurrent.futures.Executor, optional
+        Choose solvents there, off the control path: a smallest-gain choice takes
+        seconds, which a real-time loop cannot wait for. Until the choice is in,
+        the loop keeps the solvents it has (and stays open at start-up); the
+        choice is taken at the first step after it is done, unless the desired
+        roots changed meanwhile. ``None`` (default) chooses in line, which keeps
+        a run deterministic (the offline engine and lockstep mode).
     """
 
     def __init__(self, outputs: int, inputs: int, order: int, desired: DesiredRoots,
@@ -268,12 +277,17 @@ class BlockRootController:
                  design_interval: int = 1, close_loop_xi: float = 0.01,
                  min_open_loop_steps: int = 0, max_gain_norm: float = 1e4, seed: int = 0,
                  solvent_objective: str = 'robust', rechoose_change: float = 0.1,
-                 rechoose_interval: int = 50):
+                 rechoose_interval: int = 50,
+                 solvent_executor: Optional[concurrent.futures.Executor] = None):
         if outputs != inputs:
             raise ShapeError(f'the feedforward gain (eq. 48) needs as many outputs as inputs; '
                              f'got p = {outputs}, m = {inputs}')
         self.p, self.m, self.order = int(outputs), int(inputs), int(order)
         self.n = self.order * self.p
+        self.solvent_executor = solvent_executor
+        self._pending_choice: Optional[concurrent.futures.Future] = None
+        self._pending_model: Optional[ArmaxModel] = None
+        self._generation = 0  # counts changes of the desired roots
         self.desired = desired
         self.u_min = self._limits('u_min', u_min, -np.inf)
         self.u_max = self._limits('u_max', u_max, np.inf)
@@ -347,6 +361,8 @@ class BlockRootController:
         self._chosen_theta = np.zeros(0)
         self._needs_choice = value.solvents is None
         self._searched = None  # (objective, |K_FB|) of the last full search
+        self._generation += 1  # a choice still running for the old roots is dropped
+        self._pending_choice = None
         self._redesign_now = True
 
     def _set_solvents(self, solvents: NDArray) -> None:
@@ -401,30 +417,45 @@ class BlockRootController:
         has chosen them, a new choice for the same objective only refines the
         solvents in use (one local search instead of one per grouping and start); it
         searches again if the refined ones need more than three times the gain
-        the last search found.
+        the last search found. This always chooses in line; :meth:`adapt` uses
+        ``solvent_executor`` when there is one.
         """
+        return self._take_choice(self._propose_solvents(model), model)
+
+    def _propose_solvents(self, model: ArmaxModel):
+        """``(choice or None, searched, error, generation)``; changes nothing (thread-safe)."""
+        generation = self._generation
         form = model.innovations_form()
         objective = self.solvent_objective
         eigenvalues = self._desired.eigenvalues
-        choice = None
-        if objective != 'robust' and self._searched is not None \
-                and self._searched[0] == objective:
+        in_use, searched = self._solvents, self._searched
+        if objective != 'robust' and searched is not None and searched[0] == objective:
             try:
                 choice = minimum_gain_solvents(form.A_o, form.B_o, eigenvalues,
-                                               objective=objective, initial=self._solvents,
+                                               objective=objective, initial=in_use,
                                                refine_only=True)
             except (NotBlockControllableError, DesignError, ValueError):
                 choice = None
-            if choice is not None and choice.gain_norm > 3 * self._searched[1]:
-                choice = None  # the minimum the search found has moved away: search again
+            if choice is not None and choice.gain_norm <= 3 * searched[1]:
+                return choice, False, None, generation
+            # else the minimum the search found has moved away: search again
+        try:
+            choice = choose_solvents(form.A_o, form.B_o, eigenvalues, objective=objective,
+                                     seed=self.seed, initial=in_use)
+        except (NotBlockControllableError, DesignError, ValueError) as error:
+            return None, True, str(error), generation
+        return choice, True, None, generation
+
+    def _take_choice(self, proposal, model: ArmaxModel) -> bool:
+        """Put a proposal of :meth:`_propose_solvents` in force; ``False`` if it failed."""
+        choice, searched, error, generation = proposal
+        if generation != self._generation:
+            return False  # made for desired roots since replaced
         if choice is None:
-            try:
-                choice = choose_solvents(form.A_o, form.B_o, eigenvalues, objective=objective,
-                                         seed=self.seed, initial=self._solvents)
-            except (NotBlockControllableError, DesignError, ValueError) as error:
-                self._reject('design_failed', f'choosing solvents: {error}')
-                return False
-            self._searched = (objective, choice.gain_norm)
+            self._reject('design_failed', f'choosing solvents: {error}')
+            return False
+        if searched:
+            self._searched = (self.solvent_objective, choice.gain_norm)
             self.counters.solvent_searches += 1
         self._set_solvents(choice.solvents)
         self._chosen_norm = choice.gain_norm
@@ -432,6 +463,27 @@ class BlockRootController:
         self._chosen_theta = model.theta
         self.counters.solvent_choices += 1
         return True
+
+    def _choose(self, model: ArmaxModel) -> Optional[bool]:
+        """Choose in line, or start a choice on ``solvent_executor``: ``None`` while it runs."""
+        if self.solvent_executor is None:
+            return self.choose_solvents(model)
+        if self._pending_choice is None:
+            self._pending_choice = self.solvent_executor.submit(self._propose_solvents, model)
+            self._pending_model = model
+        return None
+
+    def _collect_choice(self, model: ArmaxModel, form: InnovationsForm) -> None:
+        """Take a background choice that is done (see ``solvent_executor``)."""
+        pending = self._pending_choice
+        if pending is None or not pending.done():
+            return
+        self._pending_choice = None
+        chosen = self._take_choice(pending.result(), self._pending_model)
+        if chosen:
+            self.redesign(model, form)
+        elif pending.result()[3] == self._generation:
+            self._chosen_at = self.k  # a failed choice is retried later
 
     def redesign(self, model: ArmaxModel, form: Optional[InnovationsForm] = None
                  ) -> Optional[Design]:
@@ -499,10 +551,12 @@ class BlockRootController:
         every ``rechoose_interval`` steps while no design passes): the unit-vector
         solvents used before can need far more gain than the chosen ones.
         """
-        if self._needs_choice and self.k - self._chosen_at >= self.rechoose_interval:
-            if self.choose_solvents(model):
+        if self._needs_choice and self.k - self._chosen_at >= self.rechoose_interval \
+                and self._pending_choice is None:
+            chosen = self._choose(model)
+            if chosen:
                 self.redesign(model, form)
-            else:
+            elif chosen is not None:
                 self._chosen_at = self.k  # a failed choice is retried later
         # gains designed on a recent estimate only: the last good ones may date from a
         # model long since refuted
@@ -532,15 +586,16 @@ class BlockRootController:
             raise StepOrderError(f'adapt() was already called for step {self.k}; call '
                                  'output() to finish the step')
         form = model.innovations_form() if form is None else form
+        self._collect_choice(model, form)
         if self._redesign_now or self.k % self.design_interval == 0:
             if self.redesign(model, form) is not None:
                 self._redesign_now = False
         if not self.closed_loop and self._estimate_ready(status):
             self._close_if_designed(model, form)
-        elif (self.closed_loop and self._needs_choice
+        elif (self.closed_loop and self._needs_choice and self._pending_choice is None
               and self.k - self._chosen_at >= self.rechoose_interval
               and self._model_moved(model)):
-            if self.choose_solvents(model):  # the model moved far from the one they fit
+            if self._choose(model):  # the model moved far from the one they fit
                 self.redesign(model, form)
         self._adapted_step = self.k
 

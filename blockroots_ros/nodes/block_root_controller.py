@@ -3,8 +3,15 @@
 Takes ``state(k)``, ``parameters(k)`` and ``r(k)``; publishes ``u(k)`` (efforts)
 and ``gains`` (``K_FB[i,j]``, ``K_FF[i,j]``, ``status/closed_loop``,
 ``status/gain_updates`` and the rejected-design counts ``rejected/<reason>``).
+
+In real time (``use_sim_time`` false) solvents are chosen on a worker thread, so
+that a smallest-gain choice (seconds) does not hold up ``u``; the loop keeps its
+solvents, or stays open, until the choice is in. In simulation mode they are
+chosen in line, which keeps a lockstep run identical to the offline engine.
 """
 
+import concurrent.futures
+import threading
 from typing import Dict, Optional, Tuple
 
 import numpy as np
@@ -32,6 +39,30 @@ __all__ = ['BlockRootControllerNode', 'main']
 
 DESIGN_PARAMETERS = ('desired_poles_real', 'desired_poles_imag', 'desired_solvents',
                      'solvent_choice')
+
+
+class DaemonExecutor(concurrent.futures.Executor):
+    """Runs each call on its own daemon thread.
+
+    A ``ThreadPoolExecutor``'s threads are joined when the interpreter exits, so a
+    node interrupted during a solvent choice would wait seconds for it to finish; a
+    daemon thread does not hold up the exit.
+    """
+
+    def submit(self, fn, /, *args, **kwargs) -> concurrent.futures.Future:
+        """Start ``fn(*args, **kwargs)``; its future."""
+        future: concurrent.futures.Future = concurrent.futures.Future()
+
+        def call():
+            if not future.set_running_or_notify_cancel():
+                return
+            try:
+                future.set_result(fn(*args, **kwargs))
+            except BaseException as error:  # handed to whoever reads the future
+                future.set_exception(error)
+
+        threading.Thread(target=call, name='solvent_choice', daemon=True).start()
+        return future
 
 
 class BlockRootControllerNode(Node):
@@ -71,6 +102,8 @@ class BlockRootControllerNode(Node):
         minimum = RecursiveArmax(self.p, self.m, self.order,
                                  warmup=None if warmup < 0 else warmup).warmup
         choice = self.get_parameter('solvent_choice').value
+        self._solvent_worker = None if self.get_parameter('use_sim_time').value else \
+            DaemonExecutor()
         self.controller = BlockRootController(
             self.p, self.m, self.order, desired, dither=self.get_parameter('dither').value,
             excitation=self.get_parameter('excitation').value,
@@ -79,7 +112,8 @@ class BlockRootControllerNode(Node):
             design_method=self.get_parameter('design_method').value,
             close_loop_xi=self.get_parameter('close_loop_xi').value,
             min_open_loop_steps=minimum, seed=self.get_parameter('seed').value,
-            solvent_objective='robust' if choice == 'unit' else choice)
+            solvent_objective='robust' if choice == 'unit' else choice,
+            solvent_executor=self._solvent_worker)
         self.gain_names = matrix_names('K_FB', self.m, self.order * self.p) + \
             matrix_names('K_FF', self.m, self.p) + ['status/closed_loop', 'status/gain_updates'] \
             + [f'rejected/{reason}' for reason in REJECTION_REASONS]
@@ -118,7 +152,8 @@ class BlockRootControllerNode(Node):
             self.controller.solvent_objective = 'robust' if choice == 'unit' else choice
             self.controller.desired = desired_roots(proposed, self.m, self.order)
             if self.controller.closed_loop and self.controller.desired.solvents is None and \
-                    self.controller.design is not None:
+                    self.controller.design is not None and self._solvent_worker is None:
+                # in real time the next step starts the choice on the worker instead
                 self.controller.choose_solvents(self.controller.design.model)
         if 'design_method' in changed:
             self.controller.design_method = changed['design_method']

@@ -110,6 +110,8 @@ class PlantSimulatorNode(Node):
         self._reference = None
         self.timeouts = 0
         self.stale_inputs = 0
+        self.held_inputs = 0  # real time: ticks that applied an input older than u(k)
+        self._input_step = -1
         self._drop = DropCounter(self)
         self.missed_deadlines = 0
         self._publish_ms = (0.0, 0.0)
@@ -243,7 +245,8 @@ class PlantSimulatorNode(Node):
         step = sample_step(message, self.dt)
         u = message.values
         if self.mode == 'realtime':
-            self.u = u
+            if step >= self._input_step:
+                self.u, self._input_step = u, step
             return
         if self.done or step != self.k:
             self.stale_inputs += 1
@@ -290,6 +293,8 @@ class PlantSimulatorNode(Node):
                        'step', self._previous_tick, now)
         self._last_slot = max(self._last_slot, slot)
         self._previous_tick = now
+        if self._input_step != self.k:  # u(k) has not come: the last input is held
+            self.held_inputs += 1
         self._advance(self.u)
         finished = time.monotonic()
         overrun = finished - (self._grid_start + (slot + 1) * self.dt)
@@ -319,6 +324,7 @@ class PlantSimulatorNode(Node):
                   'missed_deadlines': float(self.missed_deadlines),
                   'late_steps': float(self.late_steps),
                   'stale_inputs': float(self.stale_inputs),
+                  'held_inputs': float(self.held_inputs),
                   'dropped_messages': float(self._drop.total)}
         times = np.array(self._sample_times)
         if times.size > 1:
