@@ -1,7 +1,7 @@
 """The robot jumping at mid-run to unstable variants and to a non-minimum-phase one.
 
 Run with ``python benchmarks/plant_jumps.py [--seeds 4] [--limits 20 60] [--variants ...]
-[--refit-samples N]``. It prints
+[--refit-samples N] [--saturation clip|scale]``. It prints
 the change detector's statistic on runs without a jump (at 30 and 20 dB: how far
 below the robot config's threshold of 8 it stays), then for each variant
 
@@ -115,11 +115,15 @@ def main():
     parser.add_argument('--variants', nargs='+', choices=VARIANTS, default=list(VARIANTS))
     parser.add_argument('--refit-samples', type=int, default=None,
                         help="the identifier's refit_samples (0: no re-fit after a restart)")
+    parser.add_argument('--saturation', choices=('clip', 'scale'), default=None,
+                        help="the controller's saturation (the config's: 'clip')")
     parser.add_argument('--no-detector-check', action='store_true',
                         help='skip the runs without a jump')
     options = parser.parse_args()
     if options.refit_samples is not None:
         OVERRIDES['refit_samples'] = options.refit_samples
+    if options.saturation is not None:
+        OVERRIDES['saturation'] = options.saturation
     for snr_db in () if options.no_detector_check else (30.0, 20.0):
         runs = [detector_without_a_jump(seed, snr_db) for seed in range(options.seeds)]
         print(f'no jump, {snr_db:g} dB, {options.seeds} seeds: the change statistic (mean of '

@@ -46,6 +46,7 @@ DEFAULTS: Dict[str, Any] = {
     'change_threshold': 0.0,
     'restart_covariance': 1.0,
     'refit_samples': -1,
+    'saturation': 'clip',
     'reference_amplitude': [0.5, 0.25],
     'reference_period': 600,
     'reference_start': 0,
@@ -191,7 +192,8 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             estimate_delay=int(parameters.get('estimate_delay', 0)),
             change_threshold=change_threshold or None,
             restart_covariance=float(parameters.get('restart_covariance', 1.0)),
-            refit_samples=_refit_samples(parameters))
+            refit_samples=_refit_samples(parameters),
+            saturation=str(parameters.get('saturation', 'clip')))
     except ValueError as error:
         raise ConfigError(str(error)) from error
 

@@ -34,6 +34,9 @@
     excitation: 1.0               # open-loop start-up PRBS amplitude, N m
     u_min: [-20.0, -20.0]
     u_max: [20.0, 20.0]
+    # clip each input to its limits, or scale the whole u until it fits (keeps its
+    # direction; benchmarks/plant_jumps.py --saturation scale compares them)
+    saturation: clip
     design_method: controllable   # controllable | paper (eq. 45 literally; does not place)
     close_loop_xi: 0.01
     reference_amplitude: [0.5, 0.25]   # rad, square waves as in Fig. 5

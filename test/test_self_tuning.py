@@ -255,6 +255,31 @@ def test_solvents_chosen_on_an_executor_keep_the_loop_running_until_they_are_in(
         np.testing.assert_allclose(placed, [0.75, 0.8, 0.85, 0.9], atol=1e-8)
 
 
+@pytest.mark.parametrize('saturation', ['clip', 'scale'])
+def test_saturation_clips_each_input_or_scales_the_whole_vector(saturation):
+    from blockroots_ros.core.plants import jet
+    from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
+    model = jet(snr_db=80.0).innovations_model()
+    controller = BlockRootController(
+        2, 2, 2, DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2), dither=0.0,
+        u_min=[-1.0, -2.0], u_max=[1.0, 2.0], saturation=saturation)
+    x = np.array([30.0, -10.0, 5.0, 2.0])
+    controller.adapt(model, EstimatorStatus(True, 0.0))
+    assert controller.closed_loop
+    wanted = -controller.design.K @ x  # r = 0
+    u = controller.output(x, np.zeros(2))
+    assert np.all(u >= [-1.0, -2.0]) and np.all(u <= [1.0, 2.0])
+    assert np.abs(wanted).max() > 2.0 and controller.counters.saturated_steps == 1
+    if saturation == 'clip':
+        np.testing.assert_allclose(u, np.clip(wanted, [-1.0, -2.0], [1.0, 2.0]), atol=1e-12)
+    else:  # the same direction, as long as the limits allow
+        np.testing.assert_allclose(u / np.linalg.norm(u), wanted / np.linalg.norm(wanted),
+                                   atol=1e-12)
+        assert np.isclose(np.abs(u / [1.0, 2.0]).max(), 1.0)
+    with pytest.raises(ValueError, match="saturation must be 'clip' or 'scale'"):
+        controller.saturation = 'wrap'
+
+
 def test_rejected_designs_keep_the_last_good_gains():
     plant = two_link_robot()
     desired = DesiredRoots.from_eigenvalues([0.85, 0.8, 0.75, 0.7], 2, latent='unit')
@@ -290,6 +315,7 @@ def test_paper_method_runs_and_is_reported():
     ({'restart_covariance': 0.0}, 'restart_covariance must be positive'),
     ({'refit_samples': 5}, 'refit_samples must be 0 .off. or an integer above'),
     ({'refit_samples': 2.5}, 'refit_samples must be an integer'),
+    ({'saturation': 'wrap'}, "saturation must be 'clip' or 'scale'"),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):
     parameters = load_parameters(ROBOT, overrides)

@@ -278,7 +278,8 @@ class BlockRootController:
                  min_open_loop_steps: int = 0, max_gain_norm: float = 1e4, seed: int = 0,
                  solvent_objective: str = 'robust', rechoose_change: float = 0.1,
                  rechoose_interval: int = 50,
-                 solvent_executor: Optional[concurrent.futures.Executor] = None):
+                 solvent_executor: Optional[concurrent.futures.Executor] = None,
+                 saturation: Literal['clip', 'scale'] = 'clip'):
         if outputs != inputs:
             raise ShapeError(f'the feedforward gain (eq. 48) needs as many outputs as inputs; '
                              f'got p = {outputs}, m = {inputs}')
@@ -309,6 +310,7 @@ class BlockRootController:
         self.solvent_objective = solvent_objective
         self.rechoose_change = float(rechoose_change)
         self.rechoose_interval = int(rechoose_interval)
+        self.saturation = saturation
         self.reset()
 
     # ---------------------------------------------------------------- settings
@@ -330,6 +332,17 @@ class BlockRootController:
                 amplitude < 0):
             raise ValueError(f'{name} must be {self.m} non-negative numbers, got {value!r}')
         return amplitude
+
+    @property
+    def saturation(self) -> str:
+        """``'clip'`` or ``'scale'``: how a closed-loop ``u`` beyond the limits is limited."""
+        return self._saturation
+
+    @saturation.setter
+    def saturation(self, value: str) -> None:
+        if value not in ('clip', 'scale'):
+            raise ValueError(f"saturation must be 'clip' or 'scale', got {value!r}")
+        self._saturation = value
 
     @property
     def design_method(self) -> str:
@@ -634,8 +647,20 @@ class BlockRootController:
         clipped = np.clip(u, self.u_min, self.u_max)
         if np.any(clipped != u):
             self.counters.saturated_steps += 1
+            if self.closed_loop and self._saturation == 'scale':
+                clipped = np.clip(u * self._scale_into_limits(u), self.u_min, self.u_max)
         self.k += 1
         return clipped
+
+    def _scale_into_limits(self, u: NDArray) -> float:
+        """The largest ``s`` in [0, 1] with ``s u`` within the limits that contain 0."""
+        scale = 1.0
+        for value, low, high in zip(u, self.u_min, self.u_max):
+            if value > high and high >= 0:
+                scale = min(scale, high / value)
+            elif value < low and low <= 0:
+                scale = min(scale, low / value)
+        return scale
 
     def control(self, x: ArrayLike, model: ArmaxModel, r: ArrayLike,
                 status: EstimatorStatus, form: Optional[InnovationsForm] = None
@@ -694,6 +719,14 @@ class SelfTuningController:
         Amplitude of the PRBS that drives the open-loop start-up.
     u_min, u_max : (m,) array_like
         Input limits; ``u`` is clipped to them.
+    saturation : {'clip', 'scale'}
+        How a closed-loop ``u`` beyond the limits is limited: ``'clip'`` (default)
+        clips each input; ``'scale'`` shrinks the whole vector until it fits,
+        keeping its direction (then clips what limits that exclude 0 still
+        require). On the robot's non-minimum-phase jump ``'scale'`` brought the
+        two seeds of ten that came to rest saturated back to tracking, but on the
+        ``unstable_real`` jump it tracked on 6 seeds of ten against 8
+        (``benchmarks/plant_jumps.py --seeds 10 --saturation scale``, 20 N m).
     design_method : {'controllable', 'paper'}
         Passed to :func:`feedback_gain`; ``'paper'`` is eq. 45 literally and
         does not place the roots.
@@ -749,7 +782,8 @@ class SelfTuningController:
                  rechoose_change: float = 0.1, rechoose_interval: int = 50,
                  anfis: bool = False, estimate_delay: int = 0,
                  change_threshold: Optional[float] = None, restart_covariance: float = 1.0,
-                 refit_samples: Optional[int] = None):
+                 refit_samples: Optional[int] = None,
+                 saturation: Literal['clip', 'scale'] = 'clip'):
         if estimate_delay not in (0, 1):
             raise ValueError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
         if estimate_delay and anfis:
@@ -776,7 +810,8 @@ class SelfTuningController:
             u_max=u_max, design_method=design_method, design_interval=design_interval,
             close_loop_xi=close_loop_xi, min_open_loop_steps=min_open_loop_steps,
             max_gain_norm=max_gain_norm, seed=seed, solvent_objective=solvent_objective,
-            rechoose_change=rechoose_change, rechoose_interval=rechoose_interval)
+            rechoose_change=rechoose_change, rechoose_interval=rechoose_interval,
+            saturation=saturation)
         self.observer = AdaptiveBlockObserver(outputs, order)
         self.p, self.m, self.order = self.controller.p, self.controller.m, self.controller.order
         self.n = self.controller.n

@@ -90,6 +90,8 @@ class BlockRootControllerNode(Node):
                 "'controllable' or 'paper' (eq. 45 literally; does not place the roots)")
         declare(self, 'close_loop_xi', DEFAULTS['close_loop_xi'],
                 'close the loop once the estimator reports xi_hat below this', False, 0.0, 10.0)
+        declare(self, 'saturation', DEFAULTS['saturation'], "a closed-loop u beyond the "
+                "limits: 'clip' each input, or 'scale' the whole vector (keeps its direction)")
         declare(self, 'seed', DEFAULTS['seed'], 'PRBS seed', True, 0, 2 ** 31)
         declare(self, 'warmup', -1, 'the identifier warm-up (start-up rule minimum); -1 auto',
                 True, -1, 10 ** 7)
@@ -113,7 +115,8 @@ class BlockRootControllerNode(Node):
             close_loop_xi=self.get_parameter('close_loop_xi').value,
             min_open_loop_steps=minimum, seed=self.get_parameter('seed').value,
             solvent_objective='robust' if choice == 'unit' else choice,
-            solvent_executor=self._solvent_worker)
+            solvent_executor=self._solvent_worker,
+            saturation=self.get_parameter('saturation').value)
         self.gain_names = matrix_names('K_FB', self.m, self.order * self.p) + \
             matrix_names('K_FF', self.m, self.p) + ['status/closed_loop', 'status/gain_updates'] \
             + [f'rejected/{reason}' for reason in REJECTION_REASONS]
@@ -141,8 +144,14 @@ class BlockRootControllerNode(Node):
                 raise ValueError(f"design_method must be 'controllable' or 'paper', got "
                                  f"{values['design_method']!r}")
 
+        def check_saturation(values):
+            if values['saturation'] not in ('clip', 'scale'):
+                raise ValueError(f"saturation must be 'clip' or 'scale', got "
+                                 f"{values['saturation']!r}")
+
         checks = {name: check_design for name in DESIGN_PARAMETERS}
-        checks.update(design_method=check_method, dither=lambda v: None,
+        checks.update(design_method=check_method, saturation=check_saturation,
+                      dither=lambda v: None,
                       excitation=lambda v: None, close_loop_xi=lambda v: None)
         ParameterGuard(self, checks, self._apply)
 
@@ -157,6 +166,8 @@ class BlockRootControllerNode(Node):
                 self.controller.choose_solvents(self.controller.design.model)
         if 'design_method' in changed:
             self.controller.design_method = changed['design_method']
+        if 'saturation' in changed:
+            self.controller.saturation = changed['saturation']
         if 'dither' in changed:
             self.controller.dither = changed['dither']
         if 'excitation' in changed:
