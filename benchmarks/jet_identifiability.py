@@ -28,6 +28,7 @@ from blockroots_ros.core import ArmaxModel, parameter_error_bound, prbs  # noqa:
 from blockroots_ros.core.plants import jet, two_link_robot  # noqa: E402
 from blockroots_ros.core.self_tuning import BlockRootController, DesiredRoots  # noqa: E402
 from blockroots_ros.core.self_tuning import _spectrum_distance  # noqa: E402
+from blockroots_ros.core.simulation import state_feedback_poles  # noqa: E402
 
 POLE_SETS = {'[0.9, 0.85, 0.8, 0.75]': [0.9, 0.85, 0.8, 0.75],
              '[0.95, 0.9, 0.86, 0.82] (config)': [0.95, 0.9, 0.86, 0.82]}
@@ -44,6 +45,25 @@ def bound(plant, samples: int, amplitude: float, seed: int):
     return parameter_error_bound(plant.innovations_model(), y, u)
 
 
+def drawn_pole_errors(model: ArmaxModel, covariance, poles, design, draws: int, rng):
+    """Pole errors of the true loop with gains designed on models drawn from the bound.
+
+    ``theta ~ N(model.theta, covariance)``; ``design(drawn)`` returns ``K_FB`` or
+    ``None`` (a failed design counts as an infinite error). Shape (draws,).
+    """
+    values, vectors = np.linalg.eigh(covariance)
+    root = vectors * np.sqrt(np.clip(values, 0.0, None))
+    errors = []
+    for _ in range(draws):
+        theta = model.theta + root @ rng.standard_normal(model.theta.size)
+        drawn = ArmaxModel.from_theta(theta, model.outputs, model.inputs, model.order,
+                                      noise_cov=model.noise_cov)
+        K = design(drawn)
+        errors.append(np.inf if K is None else _spectrum_distance(
+            state_feedback_poles(model, K), np.asarray(poles)))
+    return np.array(errors)
+
+
 def gain_and_pole_error(model: ArmaxModel, covariance, poles, objective: str, draws: int,
                         rng):
     """``|K_FB|`` on ``model`` and the median, worst pole error of designs on draws."""
@@ -56,20 +76,8 @@ def gain_and_pole_error(model: ArmaxModel, covariance, poles, objective: str, dr
         result = controller.redesign(on)
         return None if result is None else result.K
 
-    form = model.innovations_form()
     K = design(model)
-    values, vectors = np.linalg.eigh(covariance)
-    root = vectors * np.sqrt(np.clip(values, 0.0, None))
-    errors = []
-    for _ in range(draws):
-        theta = model.theta + root @ rng.standard_normal(model.theta.size)
-        drawn = ArmaxModel.from_theta(theta, 2, 2, model.order, noise_cov=model.noise_cov)
-        K_drawn = design(drawn)
-        if K_drawn is None:
-            errors.append(np.inf)
-            continue
-        placed = np.linalg.eigvals(form.A_o - form.B_o @ K_drawn)
-        errors.append(_spectrum_distance(placed, np.asarray(poles)))
+    errors = drawn_pole_errors(model, covariance, poles, design, draws, rng)
     return float(np.linalg.norm(K)), float(np.median(errors)), float(np.max(errors))
 
 

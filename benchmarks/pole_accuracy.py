@@ -18,7 +18,7 @@ For each SNR it runs the robot's self-tuning loop (``config/two_link_robot.yaml`
   asks of the data.
 
 Run: ``python benchmarks/pole_accuracy.py [--steps 3000] [--snr 20 30 60 80]`` (about
-a minute here).
+15 s here).
 """
 
 import argparse
@@ -33,30 +33,17 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
 from blockroots_ros.config import config_path, load_parameters  # noqa: E402
 from blockroots_ros.core import ArmaxModel, parameter_error_bound  # noqa: E402
-from blockroots_ros.core.self_tuning import _spectrum_distance  # noqa: E402
 from blockroots_ros.core.simulation import simulate, summarize  # noqa: E402
 
+from jet_identifiability import drawn_pole_errors  # noqa: E402  (same folder)
 
-def drawn_pole_errors(controller, model: ArmaxModel, covariance, draws: int, rng):
-    """Pole errors of the true loop with gains designed on models drawn from the bound."""
-    form = model.innovations_form()
-    desired = controller.desired.eigenvalues
-    values, vectors = np.linalg.eigh(covariance)
-    root = vectors * np.sqrt(np.clip(values, 0.0, None))
-    errors = []
-    for _ in range(draws):
-        theta = model.theta + root @ rng.standard_normal(model.theta.size)
-        drawn = ArmaxModel.from_theta(theta, model.outputs, model.inputs, model.order,
-                                      noise_cov=model.noise_cov)
-        design = None
-        if controller.choose_solvents(drawn):
-            design = controller.redesign(drawn)
-        if design is None:
-            errors.append(np.inf)
-            continue
-        placed = np.linalg.eigvals(form.A_o - form.B_o @ design.K)
-        errors.append(_spectrum_distance(placed, desired))
-    return np.array(errors)
+
+def design_with(controller):
+    """``K_FB`` designed by ``controller`` (its config's poles and solvent choice), or None."""
+    def design(model: ArmaxModel):
+        result = controller.redesign(model) if controller.choose_solvents(model) else None
+        return None if result is None else result.K
+    return design
 
 
 def main(args=None) -> int:
@@ -82,8 +69,8 @@ def main(args=None) -> int:
         summary = summarize(record)
         truth = plant.innovations_model(options.steps - 1)
         bound = parameter_error_bound(truth, record.y, record.u)
-        errors = drawn_pole_errors(controller.controller, truth, bound.covariance,
-                                   options.draws, rng)
+        errors = drawn_pole_errors(truth, bound.covariance, controller.desired.eigenvalues,
+                                   design_with(controller.controller), options.draws, rng)
         pole_error = summary['pole_error']
         norm = float(truth.theta @ truth.theta)
         a_b = slice(0, truth.theta.size - truth.D.size)  # theta = (A, B, D)
