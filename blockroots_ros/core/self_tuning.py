@@ -40,7 +40,7 @@ never needs more gain than keeping them.
 
 import concurrent.futures
 from dataclasses import dataclass, field
-from typing import Dict, Literal, Optional, Sequence
+from typing import Dict, Literal, NamedTuple, Optional, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -60,7 +60,7 @@ from .placement import _controllable_gain, _feedforward_gain, feedback_gain
 from .anfis_identifier import AnfisArmax
 from .recursive_armax import RecursiveArmax
 from .signals import prbs
-from .solvent_design import choose_solvents, minimum_gain_solvents
+from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents
 from .solvents import check_conjugate_closed, check_stable, group_eigenvalues
 from .solvents import solvent_eigenvalues, solvents_from_eigenvalues
 from .validation import as_real_array
@@ -157,6 +157,21 @@ class Design:
     F: NDArray
     placed: NDArray
     model: ArmaxModel
+
+
+class _SolventProposal(NamedTuple):
+    """A solvent choice, as made on a worker or in line.
+
+    Made on ``theta`` for ``objective`` and the desired roots of ``generation``;
+    ``choice`` is ``None`` when it failed (``error`` says why).
+    """
+
+    choice: Optional[SolventChoice]
+    searched: bool  # a full search, not a refinement
+    error: Optional[str]
+    generation: int
+    objective: str
+    theta: NDArray
 
 
 @dataclass
@@ -287,7 +302,6 @@ class BlockRootController:
         self.n = self.order * self.p
         self.solvent_executor = solvent_executor
         self._pending_choice: Optional[concurrent.futures.Future] = None
-        self._pending_model: Optional[ArmaxModel] = None
         self._generation = 0  # counts changes of the desired roots
         self.desired = desired
         self.u_min = self._limits('u_min', u_min, -np.inf)
@@ -433,13 +447,12 @@ class BlockRootController:
         the last search found. This always chooses in line; :meth:`adapt` uses
         ``solvent_executor`` when there is one.
         """
-        return self._take_choice(self._propose_solvents(model), model)
+        return self._take_choice(self._propose_solvents(model))
 
-    def _propose_solvents(self, model: ArmaxModel):
-        """``(choice or None, searched, error, generation)``; changes nothing (thread-safe)."""
-        generation = self._generation
+    def _propose_solvents(self, model: ArmaxModel) -> _SolventProposal:
+        """A choice on ``model`` that changes nothing here (so it may run on a worker)."""
+        generation, objective = self._generation, self.solvent_objective
         form = model.innovations_form()
-        objective = self.solvent_objective
         eigenvalues = self._desired.eigenvalues
         in_use, searched = self._solvents, self._searched
         if objective != 'robust' and searched is not None and searched[0] == objective:
@@ -450,40 +463,39 @@ class BlockRootController:
             except (NotBlockControllableError, DesignError, ValueError):
                 choice = None
             if choice is not None and choice.gain_norm <= 3 * searched[1]:
-                return choice, False, None, generation
+                return _SolventProposal(choice, False, None, generation, objective, model.theta)
             # else the minimum the search found has moved away: search again
         try:
             choice = choose_solvents(form.A_o, form.B_o, eigenvalues, objective=objective,
                                      seed=self.seed, initial=in_use)
         except (NotBlockControllableError, DesignError, ValueError) as error:
-            return None, True, str(error), generation
-        return choice, True, None, generation
+            return _SolventProposal(None, True, str(error), generation, objective, model.theta)
+        return _SolventProposal(choice, True, None, generation, objective, model.theta)
 
-    def _take_choice(self, proposal, model: ArmaxModel) -> bool:
+    def _take_choice(self, proposal: _SolventProposal) -> bool:
         """Put a proposal of :meth:`_propose_solvents` in force; ``False`` if it failed."""
-        choice, searched, error, generation = proposal
-        if generation != self._generation:
+        if proposal.generation != self._generation:
             return False  # made for desired roots since replaced
+        choice = proposal.choice
         if choice is None:
-            self._reject('design_failed', f'choosing solvents: {error}')
+            self._reject('design_failed', f'choosing solvents: {proposal.error}')
             return False
-        if searched:
-            self._searched = (self.solvent_objective, choice.gain_norm)
+        if proposal.searched:
+            self._searched = (proposal.objective, choice.gain_norm)
             self.counters.solvent_searches += 1
         self._set_solvents(choice.solvents)
         self._chosen_norm = choice.gain_norm
         self._chosen_at = self.k
-        self._chosen_theta = model.theta
+        self._chosen_theta = proposal.theta
         self.counters.solvent_choices += 1
         return True
 
     def _choose(self, model: ArmaxModel) -> Optional[bool]:
-        """Choose in line, or start a choice on ``solvent_executor``: ``None`` while it runs."""
+        """Choose in line, or start a choice on ``solvent_executor``: ``None`` while one runs."""
         if self.solvent_executor is None:
             return self.choose_solvents(model)
         if self._pending_choice is None:
             self._pending_choice = self.solvent_executor.submit(self._propose_solvents, model)
-            self._pending_model = model
         return None
 
     def _collect_choice(self, model: ArmaxModel, form: InnovationsForm) -> None:
@@ -492,10 +504,10 @@ class BlockRootController:
         if pending is None or not pending.done():
             return
         self._pending_choice = None
-        chosen = self._take_choice(pending.result(), self._pending_model)
-        if chosen:
+        proposal = pending.result()
+        if self._take_choice(proposal):
             self.redesign(model, form)
-        elif pending.result()[3] == self._generation:
+        elif proposal.generation == self._generation:
             self._chosen_at = self.k  # a failed choice is retried later
 
     def redesign(self, model: ArmaxModel, form: Optional[InnovationsForm] = None
@@ -564,8 +576,7 @@ class BlockRootController:
         every ``rechoose_interval`` steps while no design passes): the unit-vector
         solvents used before can need far more gain than the chosen ones.
         """
-        if self._needs_choice and self.k - self._chosen_at >= self.rechoose_interval \
-                and self._pending_choice is None:
+        if self._needs_choice and self.k - self._chosen_at >= self.rechoose_interval:
             chosen = self._choose(model)
             if chosen:
                 self.redesign(model, form)
@@ -605,7 +616,7 @@ class BlockRootController:
                 self._redesign_now = False
         if not self.closed_loop and self._estimate_ready(status):
             self._close_if_designed(model, form)
-        elif (self.closed_loop and self._needs_choice and self._pending_choice is None
+        elif (self.closed_loop and self._needs_choice
               and self.k - self._chosen_at >= self.rechoose_interval
               and self._model_moved(model)):
             if self._choose(model):  # the model moved far from the one they fit
