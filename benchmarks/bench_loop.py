@@ -14,9 +14,12 @@ Run with ``make bench`` or ``python benchmarks/bench_loop.py``. In one run it me
 3. the loop once as ``make demo`` runs it (with the full monitor and the MCAP
    logger in the demo process);
 4. real-time mode: the jet sampled at 100 Hz for ``--realtime-seconds`` (60 by
-   default), with the plant at ``--realtime-nice`` (-10): the plant's missed
+   default), with the plant at ``--realtime-nice`` (-10), or in the
+   ``SCHED_FIFO`` class at ``--realtime-priority`` (50; 0 for none; the other
+   three nodes at ``--realtime-loop-priority``, 0 by default), on a machine
+   that ``--realtime-load N`` fills with N processes that only spin: the plant's missed
    deadlines, late steps and the jitter of its sample period. Beside it a
-   process that only sleeps 1 ms at a time, at the same nice, records when it
+   process that only sleeps 1 ms at a time, at the same priority, records when it
    wakes more than 10 ms late; a missed deadline in one of those windows is a
    stall of the whole machine (the hypervisor or the host), which no scheduling
    inside this VM can prevent.
@@ -157,10 +160,13 @@ def bare_loop(steps: int) -> dict:
 #: stalled (the hypervisor or the host), not the loop.
 STALL_WATCHER = """
 import os, sys, time
-nice, threshold, seconds = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
+nice, priority = int(sys.argv[1]), int(sys.argv[4])
+threshold, seconds = float(sys.argv[2]), float(sys.argv[3])
 try:
     os.setpriority(os.PRIO_PROCESS, 0, nice)
-except PermissionError:
+    if priority:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+except OSError:
     pass
 last, end = time.monotonic(), time.monotonic() + seconds
 while last < end:
@@ -173,10 +179,11 @@ while last < end:
 """
 
 
-def start_stall_watcher(seconds: float, nice: int, threshold: float) -> subprocess.Popen:
-    """Start :data:`STALL_WATCHER` for ``seconds`` at ``nice``."""
+def start_stall_watcher(seconds: float, nice: int, threshold: float,
+                        priority: int = 0) -> subprocess.Popen:
+    """Start :data:`STALL_WATCHER` for ``seconds`` at ``nice`` (``SCHED_FIFO`` ``priority``)."""
     return subprocess.Popen([sys.executable, '-c', STALL_WATCHER, str(nice), str(threshold),
-                             str(seconds)], stdout=subprocess.PIPE, text=True)
+                             str(seconds), str(priority)], stdout=subprocess.PIPE, text=True)
 
 
 def stall_windows(watcher: subprocess.Popen) -> list:
@@ -193,14 +200,16 @@ def overlapping(windows: list, others: list, slack: float = 0.005) -> int:
                    for other_start, other_end in others) for start, end in windows)
 
 
-def realtime(seconds: float, nice: int = 0, solvent_choice: str = 'robust') -> dict:
+def realtime(seconds: float, nice: int = 0, solvent_choice: str = 'robust',
+             priority: int = 0, loop_priority: int = 0) -> dict:
     """The jet in real time at 100 Hz; the plant's /diagnostics report its deadlines."""
     from blockroots_ros.config import config_path
     from blockroots_ros.demo import start_nodes
     namespace = '/rt' + uuid.uuid4().hex[:6]
     extra = {'plant_simulator': ['-p', 'mode:=realtime', '-p', 'sample_time:=0.01', '-p',
-                                 f'nice:={nice}']}
-    extra.update({name: ['-p', 'sample_time:=0.01', '-p', 'use_sim_time:=false']
+                                 f'nice:={nice}', '-p', f'realtime_priority:={priority}']}
+    extra.update({name: ['-p', 'sample_time:=0.01', '-p', 'use_sim_time:=false', '-p',
+                         f'realtime_priority:={loop_priority}']
                   for name in ('ml_identifier', 'block_observer', 'block_root_controller')})
     # the config's smallest-gain solvents take seconds of CPU per choice (on a worker
     # thread), on one of the two cores the plant needs: by default this times the loop
@@ -300,6 +309,14 @@ def main():
     parser.add_argument('--realtime-nice', type=int, default=-10,
                         help="the plant's nice value in real time (negative: needs "
                         'CAP_SYS_NICE; the plant warns and runs at 0 without it)')
+    parser.add_argument('--realtime-priority', type=int, default=50,
+                        help="the plant's SCHED_FIFO priority in real time (1-99; 0: the "
+                        'normal scheduler; needs CAP_SYS_NICE)')
+    parser.add_argument('--realtime-loop-priority', type=int, default=0,
+                        help="the identifier's, observer's and controller's SCHED_FIFO "
+                        'priority in real time (0: the normal scheduler)')
+    parser.add_argument('--realtime-load', type=int, default=0,
+                        help='processes that only spin (at nice 0) during the real-time run')
     options = parser.parse_args()
     from blockroots_ros.ros_env import ensure_local_ros_env
     ensure_local_ros_env()
@@ -308,9 +325,17 @@ def main():
     if options.realtime_seconds > 0:
         steal_before = steal_ticks()
         watcher = start_stall_watcher(options.realtime_seconds + 60, options.realtime_nice,
-                                      0.01)
-        timing = realtime(options.realtime_seconds, options.realtime_nice,
-                          options.realtime_solvents)
+                                      0.01, options.realtime_priority)
+        spinners = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+                    for _ in range(options.realtime_load)]
+        try:
+            timing = realtime(options.realtime_seconds, options.realtime_nice,
+                              options.realtime_solvents, options.realtime_priority,
+                              options.realtime_loop_priority)
+        finally:
+            for spinner in spinners:
+                spinner.kill()
+                spinner.wait()
         stalls = stall_windows(watcher)
         steal = (steal_ticks() - steal_before) / os.sysconf('SC_CLK_TCK')
         misses = timing['missed_deadline_windows']
@@ -321,10 +346,13 @@ def main():
               f'{timing["missed_deadlines"]:.0f} missed deadlines (periods with no step, or whose '
               f'y went out after the next release) in {len(misses)} events, '
               f'{timing["late_steps"]:.0f} steps more than T/2 into their period; plant at '
-              f'nice {options.realtime_nice}; CPU time stolen by the hypervisor meanwhile: '
+              f'nice {options.realtime_nice}, SCHED_FIFO priority {options.realtime_priority}'
+              f' (0: none), the other nodes at {options.realtime_loop_priority}, '
+              f'{options.realtime_load} spinning processes beside it; CPU time '
+              f'stolen by the hypervisor meanwhile: '
               f'{steal:.2f} s; {timing["held_inputs"]:.0f} steps held the last input for want '
               f'of u(k) (controller solvent_choice {options.realtime_solvents})')
-        print(f'  a process that only sleeps 1 ms at a time, at the same nice, woke more than '
+        print(f'  a process that only sleeps 1 ms at a time, at the same priority, woke more than '
               f'10 ms late {len(stalls)} times meanwhile; {overlapping(misses, stalls)} of the '
               f'{len(misses)} missed-deadline events fell in one of those machine stalls')
 

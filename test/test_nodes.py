@@ -340,7 +340,16 @@ def test_real_time_plant_keeps_its_period_and_reports_it(ros_node):
     assert float(final['held_inputs']) == samples  # so every step held the last input
 
 
+def fifo_allowed() -> bool:
+    """Whether this process may put a thread in the ``SCHED_FIFO`` class."""
+    probe = subprocess.run([sys.executable, '-c', 'import os; os.sched_setscheduler('
+                            '0, os.SCHED_FIFO, os.sched_param(1))'], capture_output=True)
+    return probe.returncode == 0
+
+
 def test_real_time_starts_once_the_loop_is_connected(ros_node):
+    # the plant's threads take its nice and, where allowed, its SCHED_FIFO priority
+    fifo_priority = 5 if fifo_allowed() else 0
     from sensor_msgs.msg import JointState
 
     from blockroots_ros.demo import executable, stop_processes
@@ -349,7 +358,8 @@ def test_real_time_starts_once_the_loop_is_connected(ros_node):
     process = subprocess.Popen([executable('plant_simulator'), '--ros-args', '--params-file',
                                 config_path('jet'), '-r', f'__ns:={namespace}', '-p',
                                 'mode:=realtime', '-p', 'sample_time:=0.01', '-p',
-                                'wait_for_subscribers:=1', '-p', 'nice:=3'])
+                                'wait_for_subscribers:=1', '-p', 'nice:=3', '-p',
+                                f'realtime_priority:={fifo_priority}'])
     outputs = []
     ros_node.create_subscription(JointState, f'{namespace}/y', outputs.append, LOOP_QOS)
     try:
@@ -359,6 +369,10 @@ def test_real_time_starts_once_the_loop_is_connected(ros_node):
         assert spin_until(ros_node, lambda: len(outputs) >= 10, 30)
         threads = os.listdir(f'/proc/{process.pid}/task')
         assert {os.getpriority(os.PRIO_PROCESS, int(thread)) for thread in threads} == {3}
+        if fifo_priority:
+            assert {os.sched_getscheduler(int(thread)) for thread in threads} == {os.SCHED_FIFO}
+            assert {os.sched_getparam(int(thread)).sched_priority for thread in threads} == {
+                fifo_priority}
     finally:
         stop_processes([process])
     assert stamp_step(outputs[0].header.stamp, 0.01) == 0
@@ -434,10 +448,47 @@ def test_controller_chooses_solvents_off_the_loop_only_in_real_time(ros_node, si
         node.destroy_node()
 
 
+@pytest.mark.parametrize('sim_time', [True, False])
+def test_identifier_fits_its_warm_starts_off_the_loop_only_in_real_time(ros_node, sim_time):
+    from rclpy.parameter import Parameter
+
+    from blockroots_ros.nodes.common import DaemonExecutor
+    from blockroots_ros.nodes.ml_identifier import MlIdentifierNode
+    node = MlIdentifierNode(namespace=unique_namespace(),
+                            parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
+    try:
+        executor = node.estimator.fit_executor
+        if sim_time:
+            assert executor is None  # lockstep: in line, deterministic
+        else:
+            assert isinstance(executor, DaemonExecutor)
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.skipif(not fifo_allowed(), reason='SCHED_FIFO not permitted here')
+def test_daemon_executor_runs_its_work_in_the_normal_class_under_a_real_time_caller():
+    import threading
+
+    from blockroots_ros.nodes.common import DaemonExecutor
+    policies = {}
+
+    def real_time_caller():
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(5))
+        policies['caller'] = os.sched_getscheduler(0)
+        future = DaemonExecutor().submit(lambda: os.sched_getscheduler(0))
+        policies['worker'] = future.result(timeout=10)
+
+    thread = threading.Thread(target=real_time_caller)
+    thread.start()
+    thread.join(10)
+    assert policies == {'caller': os.SCHED_FIFO, 'worker': os.SCHED_OTHER}
+
+
 def test_daemon_executor_hands_back_results_and_errors_without_holding_up_exit():
     import threading
 
-    from blockroots_ros.nodes.block_root_controller import DaemonExecutor
+    from blockroots_ros.nodes.common import DaemonExecutor
     executor = DaemonExecutor()
     seen = []
 

@@ -1,3 +1,5 @@
+import concurrent.futures
+
 import numpy as np
 import pytest
 
@@ -230,3 +232,92 @@ def test_bad_arguments():
         RecursiveArmax(2, 2, 2, change_window=0)
     with pytest.raises(ValueError, match='restart_covariance must be positive'):
         RecursiveArmax(2, 2, 2, restart_covariance=0.0)
+
+
+class HeldExecutor(concurrent.futures.Executor):
+    """Runs each call at once but hands its result over only when ``release`` is called,
+    like a worker that takes ``release``'s caller as long as it likes."""
+
+    def __init__(self):
+        self.held = []
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.held.append((concurrent.futures.Future(), fn(*args, **kwargs)))
+        return self.held[-1][0]
+
+    def release(self):
+        for future, result in self.held:
+            future.set_result(result)
+        self.held = []
+
+
+def feed(estimator, y, u, start, stop):
+    for k in range(start, stop):
+        estimator.update(y[k], u[k - 1] if k else np.zeros(u.shape[1]))
+
+
+@pytest.mark.parametrize('seed', [0, 1])
+@pytest.mark.parametrize('delay', [1, 37])
+def test_a_fit_on_an_executor_gives_the_estimates_of_the_fit_in_line(seed, delay):
+    """The warm start, and after a jump the change detector's restart, re-fits and new
+    warm start, as in line: once a fit handed over ``delay`` samples late is in, every
+    later estimate is the in-line one; until then the recursion goes on without it."""
+    jumped = jumped_example2()
+    data = example2_data(np.random.default_rng(seed), samples=2600)
+    y = simulate_switched([data.model, jumped], [1200], data.u, data.e)
+    settings = dict(change_threshold=8.0, warmup=240)
+    in_line = RecursiveArmax(2, 2, 2, **settings)
+    executor = HeldExecutor()
+    deferred = RecursiveArmax(2, 2, 2, fit_executor=executor, **settings)
+    released = 0
+    for k in range(y.shape[0]):
+        feed(in_line, y, data.u, k, k + 1)
+        feed(deferred, y, data.u, k, k + 1)
+        if deferred.fit_pending:
+            assert not deferred.warm_started
+            if not executor.held:
+                continue
+            executor.held_since = getattr(executor, 'held_since', k)
+            if k - executor.held_since == delay:
+                executor.release()
+                del executor.held_since
+                released += 1
+        elif not executor.held:
+            np.testing.assert_allclose(deferred.theta, in_line.theta, rtol=1e-10, atol=1e-12)
+            np.testing.assert_allclose(deferred.P, in_line.P, rtol=1e-10, atol=1e-14)
+            assert deferred.warm_started == in_line.warm_started
+    print(f'seed {seed}, delay {delay}: {released} fits handed over late, restarts '
+          f'{deferred.restarts}, refits {deferred.refits}')
+    assert released >= 2 and deferred.restarts == in_line.restarts == 1
+    assert (deferred.skipped_samples, deferred.halved_updates, deferred.warmup_retries,
+            deferred.refits) == (in_line.skipped_samples, in_line.halved_updates,
+                                 in_line.warmup_retries, in_line.refits)
+
+
+def test_a_setting_changed_while_a_fit_is_pending_holds_from_the_fit_on(rng):
+    data = example2_data(rng, samples=400)
+    executor = HeldExecutor()
+    deferred = RecursiveArmax(2, 2, 2, warmup=240, fit_executor=executor)
+    in_line = RecursiveArmax(2, 2, 2, warmup=240)
+    feed(deferred, data.y, data.u, 0, 250)
+    feed(in_line, data.y, data.u, 0, 240)
+    assert deferred.fit_pending and not deferred.warm_started and in_line.warm_started
+    deferred.method, deferred.forgetting = 'rels', 0.99
+    in_line.method, in_line.forgetting = 'rels', 0.99
+    executor.release()
+    feed(deferred, data.y, data.u, 250, 400)
+    feed(in_line, data.y, data.u, 240, 400)
+    assert deferred.method == 'rels' and deferred.forgetting == 0.99
+    np.testing.assert_allclose(deferred.theta, in_line.theta, rtol=1e-10, atol=1e-12)
+
+
+def test_reset_forgets_a_pending_fit(rng):
+    data = example2_data(rng, samples=300)
+    executor = HeldExecutor()
+    estimator = RecursiveArmax(2, 2, 2, warmup=240, fit_executor=executor)
+    feed(estimator, data.y, data.u, 0, 250)
+    assert estimator.fit_pending
+    estimator.reset()
+    executor.release()
+    feed(estimator, data.y, data.u, 0, 10)
+    assert not estimator.fit_pending and not estimator.warm_started and estimator.samples == 10

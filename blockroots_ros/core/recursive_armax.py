@@ -21,11 +21,16 @@ samples the state is replaced once by the batch ML fit of those samples
 the recursion continues from there. A change detector (``change_threshold``)
 restarts it when the plant jumps; ``A`` and ``B`` are then re-fitted by least
 squares on the samples since the change until a new warm start takes over.
+With a ``fit_executor`` the warm-start fit runs there, off the caller's
+thread, and the samples that come meanwhile are replayed from it once it is
+in, so the estimates are the same as with the fit in line, only later.
 """
 
 import collections
+import concurrent.futures
+import copy
 import warnings
-from typing import Literal, Optional
+from typing import Any, Dict, List, Literal, NamedTuple, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -120,6 +125,15 @@ class RecursiveArmax:
         with ``A``). ``None`` (default) picks ``2.5 l (p + m)`` samples, 20 for
         the robot (two and a half times the coefficients per output); ``0``
         turns the re-fit off.
+    fit_executor : concurrent.futures.Executor, optional
+        Run the warm-start fits there (they take up to seconds, which a
+        real-time loop cannot wait for). Until a fit is in, the recursion goes
+        on from the samples as if there were no warm start (``warm_started``
+        stays false); the first update after it is done puts the state back to
+        where the fit began, takes the fit as it would have in line and replays
+        the samples since, so the estimates from then on are the ones of the fit
+        in line. A setting changed meanwhile (``method``, ``forgetting``, ...)
+        holds from the fit's sample on. ``None`` (default) fits in line.
 
     Attributes
     ----------
@@ -141,6 +155,8 @@ class RecursiveArmax:
     change_statistic : float
         The current mean of ``e' Lambda^-1 e`` over ``change_window`` (NaN
         while the window fills or detection is off).
+    fit_pending : bool
+        A warm-start fit is running on ``fit_executor``.
     """
 
     def __init__(self, p: int, m: int, order: int,
@@ -149,7 +165,10 @@ class RecursiveArmax:
                  initial: Optional[ArmaxModel] = None, warmup: Optional[int] = None,
                  dt: float = 1.0, change_threshold: Optional[float] = None,
                  change_window: int = 20, restart_covariance: float = 1.0,
-                 refit_samples: Optional[int] = None):
+                 refit_samples: Optional[int] = None,
+                 fit_executor: Optional[concurrent.futures.Executor] = None):
+        self.fit_executor = fit_executor
+        self._pending: Optional[_PendingFit] = None
         for name, value in (('p', p), ('m', m), ('order', order)):
             if not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f'{name} must be a positive integer, got {value!r}')
@@ -200,7 +219,7 @@ class RecursiveArmax:
     def method(self, value: str) -> None:
         if value not in ('rml', 'rels'):
             raise ValueError(f"method must be 'rml' or 'rels', got {value!r}")
-        self._method = value
+        self._set('_method', value)
 
     @property
     def forgetting(self) -> float:
@@ -211,7 +230,7 @@ class RecursiveArmax:
     def forgetting(self, value: float) -> None:
         if not (0.5 <= value <= 1.0):
             raise ValueError(f'forgetting must lie in [0.5, 1], got {value!r}')
-        self._forgetting = float(value)
+        self._set('_forgetting', float(value))
 
     @property
     def change_threshold(self) -> Optional[float]:
@@ -222,7 +241,7 @@ class RecursiveArmax:
     def change_threshold(self, value: Optional[float]) -> None:
         if value is not None and not (np.isfinite(value) and value > 0):
             raise ValueError(f'change_threshold must be positive (or None), got {value!r}')
-        self._change_threshold = None if value is None else float(value)
+        self._set('_change_threshold', None if value is None else float(value))
 
     @property
     def forgetting_rate(self) -> Optional[float]:
@@ -233,7 +252,13 @@ class RecursiveArmax:
     def forgetting_rate(self, value: Optional[float]) -> None:
         if value is not None and not (0.0 <= value < 1.0):
             raise ValueError(f'forgetting_rate must lie in [0, 1), got {value!r}')
-        self._forgetting_rate = None if value is None else float(value)
+        self._set('_forgetting_rate', None if value is None else float(value))
+
+    def _set(self, name: str, value: Any) -> None:
+        """Set a setting now and, while a fit is pending, from the fit's sample on."""
+        setattr(self, name, value)
+        if self._pending is not None:
+            self._pending.state[name] = value
 
     # ------------------------------------------------------------------ state
     def reset(self, initial: Optional[ArmaxModel] = None) -> None:
@@ -243,6 +268,7 @@ class RecursiveArmax:
                 raise ShapeError(f'initial must have p = {self.p}, m = {self.m}, '
                                  f'l = {self.order}')
             self._initial_theta = initial.theta
+        self._pending = None  # a fit still running is forgotten
         self._start(self._initial_theta, self.initial_covariance)
         self.skipped_samples = 0
         self.halved_updates = 0
@@ -348,6 +374,11 @@ class RecursiveArmax:
         if output.shape != (self.p,) or control.shape != (self.m,):
             raise ShapeError(f'update needs y of shape ({self.p},) and u_prev of shape '
                              f'({self.m},), got {output.shape} and {control.shape}')
+        if self._pending is not None:
+            self._pending.samples.append((output.copy(), control.copy()))
+            if self._pending.future.done():
+                self._take_pending_fit()
+                return self.model
         finite = bool(np.isfinite(output).all() and np.isfinite(control).all())
         if not np.isfinite(control).all():
             control = self._u_history[0].copy()
@@ -409,7 +440,7 @@ class RecursiveArmax:
         if self.warmup and not self.warm_started:
             self._record_y.append(output)
             self._record_u.append(control)
-            if len(self._record_y) >= self._warmup_due:
+            if len(self._record_y) >= self._warmup_due and self._pending is None:
                 self._warm_start()
         if self._refit_due and not self.warm_started and len(self._record_y) >= self._refit_due:
             self._refit_due *= 2
@@ -439,20 +470,39 @@ class RecursiveArmax:
         self._psi_history[0] = psi
         self._model = None
 
+    @property
+    def fit_pending(self) -> bool:
+        """Whether a warm-start fit is running on :attr:`fit_executor`."""
+        return self._pending is not None
+
     def _warm_start(self) -> None:
         """Replace the state by the batch ML fit of the recorded samples (see ``warmup``)."""
         y = np.array(self._record_y)
         # the record pairs y(k) with u(k-1); the batch convention pairs y(k) with u(k)
         u = np.zeros((y.shape[0], self.m))
         u[:-1] = np.array(self._record_u)[1:]
-        last_try = self._warmup_due >= _WARMUP_TRIES * self.warmup
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter('ignore')
-                result = fit_armax(y, u, self.order, dt=self.dt, restarts=_WARMUP_RESTARTS)
-        except InsufficientDataError:
+        if self.fit_executor is None:
+            self._take_warm_start(y, u, _warm_start_fit(y, u, self.order, self.dt))
+            return
+        state = copy.deepcopy({name: value for name, value in vars(self).items()
+                               if name not in ('fit_executor', '_pending')})
+        future = self.fit_executor.submit(_warm_start_fit, y, u, self.order, self.dt)
+        self._pending = _PendingFit(future, state, y, u, [])
+
+    def _take_pending_fit(self) -> None:
+        """Back to the state at the fit's sample, take the fit, replay the samples since."""
+        pending, self._pending = self._pending, None
+        vars(self).update(pending.state)
+        self._take_warm_start(pending.y, pending.u, pending.future.result())
+        for output, control in pending.samples:
+            self.update(output, control)
+
+    def _take_warm_start(self, y: NDArray, u: NDArray, result) -> None:
+        """Take the warm-start fit ``result`` of ``y, u``, or put it off (see ``warmup``)."""
+        if result is None:  # too few samples for fit_armax
             self._warmup_due += self.warmup
             return
+        last_try = self._warmup_due >= _WARMUP_TRIES * self.warmup
         boundary = spectral_radius(result.model.D) >= _WARMUP_MAX_D_RADIUS
         theta = result.model.theta
         loose = not result.converged and \
@@ -551,3 +601,23 @@ class RecursiveArmax:
             previous = inputs[k]
             history[k] = self.theta
         return history
+
+
+class _PendingFit(NamedTuple):
+    """A warm-start fit running on the executor, and what taking it needs."""
+
+    future: concurrent.futures.Future
+    state: Dict[str, Any]  # the estimator's state at the fit's sample
+    y: NDArray
+    u: NDArray
+    samples: List[Tuple[NDArray, NDArray]]  # (y, u_prev) of the updates since
+
+
+def _warm_start_fit(y: NDArray, u: NDArray, order: int, dt: float):
+    """The batch ML fit of a warm start (:func:`fit_armax`), or ``None`` if too few samples."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')
+            return fit_armax(y, u, order, dt=dt, restarts=_WARMUP_RESTARTS)
+    except InsufficientDataError:
+        return None

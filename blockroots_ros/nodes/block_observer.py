@@ -15,6 +15,7 @@ from ..config import DEFAULTS
 from ..core.armax import ArmaxModel, theta_size
 from ..core.self_tuning import AdaptiveBlockObserver
 from .common import (
+    declare_realtime_priority,
     DropCounter,
     LoopPublisher,
     declare,
@@ -87,6 +88,7 @@ class BlockObserverNode(Node):
     def __init__(self, **kwargs):
         super().__init__('block_observer', **kwargs)
         self.p, self.m, self.order, self.dt = declare_shape(self)
+        declare_realtime_priority(self)
         self.estimate_delay = declare_estimate_delay(self)
         self._correction_ignored = False
         self.observer = AdaptiveBlockObserver(self.p, self.order)

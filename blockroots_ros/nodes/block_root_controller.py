@@ -10,8 +10,6 @@ solvents, or stays open, until the choice is in. In simulation mode they are
 chosen in line, which keeps a lockstep run identical to the offline engine.
 """
 
-import concurrent.futures
-import threading
 from typing import Dict, Optional, Tuple
 
 import numpy as np
@@ -23,6 +21,8 @@ from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import REJECTION_REASONS, BlockRootController, EstimatorStatus
 from .block_observer import declare_estimate_delay, take_parameters
 from .common import (
+    declare_realtime_priority,
+    DaemonExecutor,
     DropCounter,
     LoopPublisher,
     ParameterGuard,
@@ -41,36 +41,13 @@ DESIGN_PARAMETERS = ('desired_poles_real', 'desired_poles_imag', 'desired_solven
                      'solvent_choice')
 
 
-class DaemonExecutor(concurrent.futures.Executor):
-    """Runs each call on its own daemon thread.
-
-    A ``ThreadPoolExecutor``'s threads are joined when the interpreter exits, so a
-    node interrupted during a solvent choice would wait seconds for it to finish; a
-    daemon thread does not hold up the exit.
-    """
-
-    def submit(self, fn, /, *args, **kwargs) -> concurrent.futures.Future:
-        """Start ``fn(*args, **kwargs)``; its future."""
-        future: concurrent.futures.Future = concurrent.futures.Future()
-
-        def call():
-            if not future.set_running_or_notify_cancel():
-                return
-            try:
-                future.set_result(fn(*args, **kwargs))
-            except BaseException as error:  # handed to whoever reads the future
-                future.set_exception(error)
-
-        threading.Thread(target=call, name='solvent_choice', daemon=True).start()
-        return future
-
-
 class BlockRootControllerNode(Node):
     """Wraps :class:`BlockRootController`, sample by sample in order."""
 
     def __init__(self, **kwargs):
         super().__init__('block_root_controller', **kwargs)
         self.p, self.m, self.order, self.dt = declare_shape(self)
+        declare_realtime_priority(self)
         self.estimate_delay = declare_estimate_delay(self)
         declare(self, 'desired_poles_real', DEFAULTS['desired_poles_real'],
                 'real parts of the n = l m desired closed-loop poles, inside the unit circle')
@@ -105,7 +82,7 @@ class BlockRootControllerNode(Node):
                                  warmup=None if warmup < 0 else warmup).warmup
         choice = self.get_parameter('solvent_choice').value
         self._solvent_worker = None if self.get_parameter('use_sim_time').value else \
-            DaemonExecutor()
+            DaemonExecutor('solvent_choice')
         self.controller = BlockRootController(
             self.p, self.m, self.order, desired, dither=self.get_parameter('dither').value,
             excitation=self.get_parameter('excitation').value,

@@ -6,6 +6,7 @@ the gains of one sample carry the same stamp. The stamp of sample ``k`` is
 exactly ``k * T`` (integer nanoseconds), so the step is recovered exactly.
 """
 
+import concurrent.futures
 import gc
 import math
 import os
@@ -38,7 +39,8 @@ __all__ = [
     'LOOP_QOS', 'LATCHED_QOS', 'step_stamp', 'stamp_step', 'vector_message', 'named_values',
     'theta_names', 'matrix_names', 'declare', 'ParameterGuard', 'DropCounter', 'run',
     'run_nodes', 'make_executor', 'EXECUTORS', 'LoopPublisher', 'loop_subscription',
-    'sample_step', 'take_vector', 'valid_message',
+    'sample_step', 'take_vector', 'valid_message', 'DaemonExecutor',
+    'declare_realtime_priority', 'set_realtime_priority', 'process_threads',
 ]
 
 #: The loop topics: reliable, deep enough that lockstep never drops a sample, and
@@ -316,3 +318,79 @@ def run(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = Non
     gc.freeze()
     run_nodes(nodes)
     return 0
+
+
+def process_threads() -> List[int]:
+    """The thread ids of this process (``[0]``, this thread, if ``/proc`` cannot say)."""
+    try:
+        return [int(name) for name in os.listdir('/proc/self/task')]
+    except OSError:
+        return [0]
+
+
+def declare_realtime_priority(node: Node) -> int:
+    """Declare the read-only ``realtime_priority`` parameter and apply it (see below)."""
+    declare(node, 'realtime_priority', 0, 'SCHED_FIFO priority of the threads of this '
+            'process in real time (1 .. 99, needs CAP_SYS_NICE); 0 keeps the normal '
+            'scheduler', True, 0, 99)
+    priority = node.get_parameter('realtime_priority').value
+    set_realtime_priority(node, priority)
+    return priority
+
+
+def set_realtime_priority(node: Node, priority: int) -> None:
+    """Put every thread of this process in the ``SCHED_FIFO`` class at ``priority``.
+
+    A ``SCHED_FIFO`` thread runs ahead of every normal thread of the machine as
+    soon as it is ready, which is what a real-time sampler wants (the plant
+    mostly sleeps, so it cannot starve the rest). ``0`` leaves the scheduler
+    alone. Without ``CAP_SYS_NICE`` (or an ``RLIMIT_RTPRIO`` that allows it) the
+    node warns and keeps the normal scheduler.
+    """
+    if priority == 0:
+        return
+    try:
+        for thread in process_threads():
+            os.sched_setscheduler(thread, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, ProcessLookupError, OSError) as error:
+        node.get_logger().warning(f'could not set SCHED_FIFO priority {priority}: {error}')
+
+
+
+#: The interpreter's thread switch interval (s) in a process with a worker thread.
+WORKER_SWITCH_INTERVAL = 0.0005
+
+
+class DaemonExecutor(concurrent.futures.Executor):
+    """Runs each call on its own daemon thread.
+
+    For the work a real-time node must not wait for: the controller's solvent
+    choices and the identifier's warm-start fits. A ``ThreadPoolExecutor``'s
+    threads are joined when the interpreter exits, so a node interrupted during
+    such a call would wait seconds for it to finish; a daemon thread does not
+    hold up the exit.
+    """
+
+    def __init__(self, name: str = 'worker'):
+        self.name = name
+        # the worker's Python code holds the GIL for up to the switch interval (5 ms by
+        # default) at a time, which the loop's callbacks would wait for
+        sys.setswitchinterval(min(sys.getswitchinterval(), WORKER_SWITCH_INTERVAL))
+
+    def submit(self, fn, /, *args, **kwargs) -> concurrent.futures.Future:
+        """Start ``fn(*args, **kwargs)``; its future."""
+        future: concurrent.futures.Future = concurrent.futures.Future()
+
+        def call():
+            if not future.set_running_or_notify_cancel():
+                return
+            if os.sched_getscheduler(0) != os.SCHED_OTHER:
+                # a long computation must not run ahead of the whole machine
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+            try:
+                future.set_result(fn(*args, **kwargs))
+            except BaseException as error:  # handed to whoever reads the future
+                future.set_exception(error)
+
+        threading.Thread(target=call, name=self.name, daemon=True).start()
+        return future

@@ -4,6 +4,12 @@ Publishes ``parameters`` for every sample: theta in eq. 42's order (names
 ``A1[1,1]`` ..), the innovation covariance (``noise_cov[i,j]``) and the
 estimator's status (``status/ready``, ``status/xi_estimate``,
 ``status/skipped_samples``).
+
+In real time (``use_sim_time`` false) the warm-start fits run on a worker
+thread, so that a fit (up to seconds) does not hold up ``parameters``; the
+samples that come meanwhile are replayed from the fit once it is in
+(:class:`RecursiveArmax`'s ``fit_executor``). In simulation mode they run in
+line, which keeps a lockstep run identical to the offline engine.
 """
 
 import functools
@@ -19,6 +25,8 @@ from ..core.anfis_identifier import AnfisArmax
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import EstimatorStatus
 from .common import (
+    declare_realtime_priority,
+    DaemonExecutor,
     DropCounter,
     LoopPublisher,
     ParameterGuard,
@@ -65,6 +73,7 @@ class MlIdentifierNode(Node):
     def __init__(self, **kwargs):
         super().__init__('ml_identifier', **kwargs)
         self.p, self.m, self.order, self.dt = declare_shape(self)
+        declare_realtime_priority(self)
         declare(self, 'identifier_method', DEFAULTS['identifier_method'], "'rml' or 'rels'")
         declare(self, 'forgetting', DEFAULTS['forgetting'], 'forgetting factor lambda', False,
                 0.5, 1.0)
@@ -92,7 +101,10 @@ class MlIdentifierNode(Node):
             warmup=None if warmup < 0 else warmup, dt=self.dt,
             change_threshold=self.get_parameter('change_threshold').value or None,
             restart_covariance=self.get_parameter('restart_covariance').value,
-            refit_samples=None if refit_samples < 0 else refit_samples)
+            refit_samples=None if refit_samples < 0 else refit_samples,
+            # real time: the warm-start fits (up to seconds) run off the loop
+            fit_executor=None if self.get_parameter('use_sim_time').value else
+            DaemonExecutor('warm_start_fit'))
         self._restarts_reported = 0
         self.identifier = AnfisArmax(self.estimator, enabled=self.get_parameter('anfis').value)
         self.names = parameter_names(self.p, self.m, self.order)

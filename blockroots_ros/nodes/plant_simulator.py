@@ -26,6 +26,8 @@ from sensor_msgs.msg import JointState
 from ..config import DEFAULTS, ConfigError, build_plant, build_reference
 from ..core.plants import PLANT_NAMES
 from .common import (
+    declare_realtime_priority,
+    process_threads,
     DropCounter,
     LATCHED_QOS,
     LOOP_QOS,
@@ -100,6 +102,7 @@ class PlantSimulatorNode(Node):
         except ConfigError as error:
             raise ValueError(str(error)) from error
         set_nice(self, self.get_parameter('nice').value)
+        declare_realtime_priority(self)
         self.mode = self.get_parameter('mode').value
         if self.mode not in ('lockstep', 'realtime'):
             raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
@@ -371,11 +374,7 @@ def set_nice(node: Node, value: int) -> None:
     if value == 0:
         return
     try:
-        threads = [int(name) for name in os.listdir('/proc/self/task')]
-    except OSError:
-        threads = [0]
-    try:
-        for thread in threads:
+        for thread in process_threads():
             os.setpriority(os.PRIO_PROCESS, thread, value)
     except (PermissionError, ProcessLookupError) as error:
         node.get_logger().warning(f'could not set nice {value}: {error}')
