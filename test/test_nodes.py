@@ -428,36 +428,24 @@ def test_lockstep_waits_longer_for_the_first_input(ros_node):
 
 
 @pytest.mark.parametrize('sim_time', [True, False])
-def test_controller_chooses_solvents_off_the_loop_only_in_real_time(ros_node, sim_time):
-    from rclpy.parameter import Parameter
+@pytest.mark.parametrize('node_module, node_class, executor_of', [
+    ('block_root_controller', 'BlockRootControllerNode',
+     lambda node: node.controller.solvent_executor),  # the solvent choices
+    ('ml_identifier', 'MlIdentifierNode', lambda node: node.estimator.fit_executor),  # fits
+])
+def test_slow_work_runs_off_the_loop_only_in_real_time(ros_node, sim_time, node_module,
+                                                        node_class, executor_of):
+    import importlib
 
-    from blockroots_ros.nodes.block_root_controller import (
-        BlockRootControllerNode,
-        DaemonExecutor,
-    )
-    node = BlockRootControllerNode(
-        namespace=unique_namespace(),
-        parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
-    try:
-        executor = node.controller.solvent_executor
-        if sim_time:
-            assert executor is None  # lockstep: in line, deterministic
-        else:
-            assert isinstance(executor, DaemonExecutor)
-    finally:
-        node.destroy_node()
-
-
-@pytest.mark.parametrize('sim_time', [True, False])
-def test_identifier_fits_its_warm_starts_off_the_loop_only_in_real_time(ros_node, sim_time):
     from rclpy.parameter import Parameter
 
     from blockroots_ros.nodes.common import DaemonExecutor
-    from blockroots_ros.nodes.ml_identifier import MlIdentifierNode
-    node = MlIdentifierNode(namespace=unique_namespace(),
-                            parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
+    node_type = getattr(importlib.import_module(f'blockroots_ros.nodes.{node_module}'),
+                        node_class)
+    node = node_type(namespace=unique_namespace(),
+                     parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
     try:
-        executor = node.estimator.fit_executor
+        executor = executor_of(node)
         if sim_time:
             assert executor is None  # lockstep: in line, deterministic
         else:
