@@ -368,7 +368,13 @@ class DaemonExecutor(concurrent.futures.Executor):
     choices and the identifier's warm-start fits. A ``ThreadPoolExecutor``'s
     threads are joined when the interpreter exits, so a node interrupted during
     such a call would wait seconds for it to finish; a daemon thread does not
-    hold up the exit.
+    hold up the exit. The threads run in the normal scheduling class even when
+    the caller is in ``SCHED_FIFO``.
+
+    Parameters
+    ----------
+    name : str
+        The threads' name (shown by ``top -H`` and in ``/proc/<pid>/task``).
     """
 
     def __init__(self, name: str = 'worker'):
