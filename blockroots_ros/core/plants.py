@@ -389,22 +389,19 @@ def robot_variant(A: NDArray, B: NDArray, C: NDArray, kind: str):
     eigenvalue of ``-B_1^-1 B_2``, to 1.3 by changing ``B_2``; a complex pair of
     zeros ``z, conj(z)`` becomes the real zeros ``{1.3, |z|}``.
     """
-    if kind == 'unstable_real':
+    if kind in ('unstable', 'unstable_real'):
         values, vectors = np.linalg.eig(A)
-        real = np.flatnonzero(np.abs(values.imag) <= 1e-12 * max(1.0, np.abs(values).max()))
-        if real.size == 0:
-            raise ValueError("variant 'unstable_real' needs a plant with a real pole")
         moved = values.copy()
-        moved[real[np.argmax(values[real].real)]] = 1.02
+        if kind == 'unstable_real':
+            real = np.flatnonzero(np.abs(values.imag) <= 1e-12 * max(1.0, np.abs(values).max()))
+            if real.size == 0:
+                raise ValueError("variant 'unstable_real' needs a plant with a real pole")
+            moved[real[np.argmax(values[real].real)]] = 1.02
+        else:
+            order = np.argsort(-np.abs(values))
+            for index in order[:2] if abs(values[order[0]].imag) > 0 else order[:1]:
+                moved[index] = values[index] / abs(values[index]) * 1.03
         return (vectors @ np.diag(moved) @ np.linalg.inv(vectors)).real, B, C
-    if kind == 'unstable':
-        values, vectors = np.linalg.eig(A)
-        order = np.argsort(-np.abs(values))
-        moved = values.copy()
-        for index in order[:2] if abs(values[order[0]].imag) > 0 else order[:1]:
-            moved[index] = values[index] / abs(values[index]) * 1.03
-        unstable = (vectors @ np.diag(moved) @ np.linalg.inv(vectors)).real
-        return unstable, B, C
     if kind == 'nonminimum_phase':
         outputs = C.shape[0]
         degree = A.shape[0] // outputs

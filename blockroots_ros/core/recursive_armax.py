@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, theta_size
-from .armax_fit import _jacobian, fit_armax
+from .armax_fit import _jacobian, _lags, _split, fit_armax
 from .exceptions import InsufficientDataError, ShapeError
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array
@@ -316,9 +316,8 @@ class RecursiveArmax:
 
     def _kalman_gain_coefficients(self, theta: NDArray) -> NDArray:
         """``D_i - A_i`` of ``theta``, shape (l, p, p): ``L_o`` of eq. 39 by blocks."""
-        p, order = self.p, self.order
-        size = order * p * p
-        return theta[-size:].reshape(order, p, p) - theta[:size].reshape(order, p, p)
+        A, _, D = _split(theta, self.p, self.m, self.order)
+        return D - A
 
     @property
     def covariance(self) -> NDArray[np.float64]:
@@ -406,7 +405,7 @@ class RecursiveArmax:
                 self._record_y.append(output)
                 self._record_u.append(control)
             return self.model
-        D = self.theta[-self.order * self.p * self.p:].reshape(self.order, self.p, self.p)
+        D = _split(self.theta, self.p, self.m, self.order)[2]
         if self._method == 'rml':
             # psi(k) = D(q^-1)^-1 Phi(k): the gradient of the prediction
             psi = regressor - np.einsum('ipq,iqd->pd', D, self._psi_history)
@@ -533,9 +532,11 @@ class RecursiveArmax:
         y = np.array(self._record_y)
         u_prev = np.array(self._record_u)  # u_prev[j] = u(k - 1) for y[j] = y(k)
         # y(k) = -sum A_i y(k-i) + sum B_i u(k-i) + noise, for the samples with all lags
-        regressors = np.hstack([-y[order - i:y.shape[0] - i] for i in range(1, order + 1)]
-                               + [u_prev[order - i + 1:y.shape[0] - i + 1]
-                                  for i in range(1, order + 1)])
+        # (u(k-i) = u_prev[j - i + 1])
+        samples = y.shape[0]
+        regressors = np.concatenate([-_lags(y, order).reshape(samples, -1),
+                                     _lags(u_prev, order, first=0).reshape(samples, -1)],
+                                    axis=1)[order:]
         targets = y[order:]
         try:
             coefficients, _, rank, _ = np.linalg.lstsq(regressors, targets, rcond=None)
@@ -545,9 +546,9 @@ class RecursiveArmax:
         if rank < regressors.shape[1]:
             return  # the samples do not excite every lag yet: wait for more
         residuals = targets - regressors @ coefficients
-        A = np.stack([coefficients[i * p:(i + 1) * p].T for i in range(order)])
-        B = np.stack([coefficients[order * p + i * m:order * p + (i + 1) * m].T
-                      for i in range(order)])
+        # column r of the coefficients is [A_1[r,:] .. A_l[r,:], B_1[r,:] .. B_l[r,:]]
+        A = coefficients[:order * p].reshape(order, p, p).transpose(0, 2, 1)
+        B = coefficients[order * p:].reshape(order, m, p).transpose(0, 2, 1)
         D = A + self._gain_before_change  # keep L_o = D - A (eq. 39)
         theta = np.concatenate([A.ravel(), B.ravel(), D.ravel()])
         keep_d = self._d_radius(theta) >= _MINIMUM_PHASE_RADIUS
@@ -584,8 +585,7 @@ class RecursiveArmax:
         self.refits += 1
 
     def _d_radius(self, theta: NDArray) -> float:
-        p, order = self.p, self.order
-        return spectral_radius(theta[-order * p * p:].reshape(order, p, p))
+        return spectral_radius(_split(theta, self.p, self.m, self.order)[2])
 
     def run(self, y: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Feed a whole record; return ``theta`` after every sample, shape (N, d).

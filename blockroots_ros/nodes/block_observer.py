@@ -15,10 +15,10 @@ from ..config import DEFAULTS
 from ..core.armax import ArmaxModel, theta_size
 from ..core.self_tuning import AdaptiveBlockObserver
 from .common import (
-    declare_realtime_priority,
     DropCounter,
     LoopPublisher,
     declare,
+    declare_realtime_priority,
     loop_subscription,
     matrix_names,
     sample_step,

@@ -21,12 +21,12 @@ from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import REJECTION_REASONS, BlockRootController, EstimatorStatus
 from .block_observer import declare_estimate_delay, take_parameters
 from .common import (
-    declare_realtime_priority,
     DaemonExecutor,
     DropCounter,
     LoopPublisher,
     ParameterGuard,
     declare,
+    declare_realtime_priority,
     finite_numbers,
     loop_subscription,
     matrix_names,

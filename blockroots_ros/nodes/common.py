@@ -331,7 +331,7 @@ def process_threads() -> List[int]:
 def declare_realtime_priority(node: Node) -> int:
     """Declare the read-only ``realtime_priority`` parameter and apply it (see below)."""
     declare(node, 'realtime_priority', 0, 'SCHED_FIFO priority of the threads of this '
-            'process in real time (1 .. 99, needs CAP_SYS_NICE); 0 keeps the normal '
+            'process (1 .. 99, needs CAP_SYS_NICE; for real-time runs); 0 keeps the normal '
             'scheduler', True, 0, 99)
     priority = node.get_parameter('realtime_priority').value
     set_realtime_priority(node, priority)
@@ -352,9 +352,8 @@ def set_realtime_priority(node: Node, priority: int) -> None:
     try:
         for thread in process_threads():
             os.sched_setscheduler(thread, os.SCHED_FIFO, os.sched_param(priority))
-    except (PermissionError, ProcessLookupError, OSError) as error:
+    except OSError as error:  # no privilege, or a thread gone meanwhile
         node.get_logger().warning(f'could not set SCHED_FIFO priority {priority}: {error}')
-
 
 
 #: The interpreter's thread switch interval (s) in a process with a worker thread.

@@ -25,12 +25,12 @@ from ..core.anfis_identifier import AnfisArmax
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import EstimatorStatus
 from .common import (
-    declare_realtime_priority,
     DaemonExecutor,
     DropCounter,
     LoopPublisher,
     ParameterGuard,
     declare,
+    declare_realtime_priority,
     loop_subscription,
     matrix_names,
     sample_step,

@@ -26,16 +26,16 @@ from sensor_msgs.msg import JointState
 from ..config import DEFAULTS, ConfigError, build_plant, build_reference
 from ..core.plants import PLANT_NAMES
 from .common import (
-    declare_realtime_priority,
-    process_threads,
     DropCounter,
     LATCHED_QOS,
     LOOP_QOS,
     LoopPublisher,
     ParameterGuard,
     declare,
+    declare_realtime_priority,
     finite_numbers,
     loop_subscription,
+    process_threads,
     sample_step,
     step_stamp,
     theta_names,
