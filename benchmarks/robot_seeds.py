@@ -48,11 +48,12 @@ def one_seed(seed: int, steps: int, snr_db: float) -> dict:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seeds', type=int, default=40)
+    parser.add_argument('--first', type=int, default=0, help='the first seed')
     parser.add_argument('--steps', type=int, default=1000)
     parser.add_argument('--snr', type=float, default=30.0, help='plant noise SNR, dB')
     options = parser.parse_args()
     rows = []
-    for seed in range(options.seeds):
+    for seed in range(options.first, options.first + options.seeds):
         row = one_seed(seed, options.steps, options.snr)
         rows.append(row)
         print(f'seed {seed:2d}: xi({options.steps}) {row["xi"]:.3g} (A, B {row["xi_ab"]:.3g}, '

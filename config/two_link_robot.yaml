@@ -30,6 +30,10 @@
     # change, first after this many (-1: 2.5 l (p + m) = 20), then as they double; the
     # recursion alone is too slow for a jump to an unstable plant. 0 is off.
     refit_samples: -1
+    # After the warm start, the estimate is checked against the batch ML fit of all the
+    # samples so far, at 2, 4 and 8 times the warm start's samples, and replaced by it when
+    # the likelihood-ratio test rejects it (a warm start in a wrong basin). 0 is off.
+    batch_checks: 3
     dither: 0.1                   # closed-loop PRBS amplitude, N m
     excitation: 1.0               # open-loop start-up PRBS amplitude, N m
     u_min: [-20.0, -20.0]

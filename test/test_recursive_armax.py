@@ -64,6 +64,43 @@ def test_warm_start_takes_a_fit_that_is_still_creeping():
     assert warm_xi < 0.05 and alone_xi > 10 * warm_xi
 
 
+def test_a_batch_check_replaces_only_an_estimate_the_data_reject(rng):
+    """At twice the warm start's samples the estimate meets the batch fit of them all.
+
+    An estimate with ``A, B`` 20 % off and the warm start's tight ``P`` (a wrong basin
+    the recursion would stay in) is rejected by the likelihood-ratio test and replaced;
+    the warm-started one is kept, and with it every later estimate.
+    """
+    data = example2_data(rng, samples=700)
+    honest, spoiled = (RecursiveArmax(2, 2, 2, warmup=240) for _ in range(2))
+    off = RecursiveArmax(2, 2, 2, warmup=240, batch_checks=0)
+    for estimator in (honest, spoiled, off):
+        feed(estimator, data.y, data.u, 0, 240)
+        assert estimator.warm_started
+    spoiled.theta[:16] *= 1.2
+    spoiled_xi = relative_parameter_error(data.model.theta, spoiled.theta)
+    threshold = 51.18  # chi-square, 24 degrees of freedom, 99.9 %
+    for estimator in (honest, spoiled, off):
+        feed(estimator, data.y, data.u, 240, 480)
+    assert np.isnan(off.last_check_statistic) and off.batch_replacements == 0
+    assert honest.last_check_statistic < threshold and honest.batch_replacements == 0
+    assert spoiled.last_check_statistic > threshold and spoiled.batch_replacements == 1
+    np.testing.assert_array_equal(honest.theta, off.theta)
+    fixed_xi = relative_parameter_error(data.model.theta, spoiled.theta)
+    print(f'xi: spoiled {spoiled_xi:.3g}, after the check {fixed_xi:.3g}, kept '
+          f'{relative_parameter_error(data.model.theta, honest.theta):.3g}')
+    assert spoiled_xi > 0.02 and fixed_xi < spoiled_xi / 10
+    for estimator in (honest, off):
+        feed(estimator, data.y, data.u, 480, 700)
+    np.testing.assert_array_equal(honest.theta, off.theta)
+
+
+@pytest.mark.parametrize('batch_checks', [-1, 1.5, None])
+def test_bad_batch_checks_are_refused(batch_checks):
+    with pytest.raises(ValueError, match='batch_checks must be a non-negative integer'):
+        RecursiveArmax(2, 2, 2, batch_checks=batch_checks)
+
+
 def test_rml_recovers_from_a_parameter_jump():
     base = example2_model()
     A = base.A.copy()
@@ -259,9 +296,10 @@ def feed(estimator, y, u, start, stop):
 @pytest.mark.parametrize('seed', [0, 1])
 @pytest.mark.parametrize('delay', [1, 37])
 def test_a_fit_on_an_executor_gives_the_estimates_of_the_fit_in_line(seed, delay):
-    """The warm start, and after a jump the change detector's restart, re-fits and new
-    warm start, as in line: once a fit handed over ``delay`` samples late is in, every
-    later estimate is the in-line one; until then the recursion goes on without it."""
+    """The warm start and its batch checks, and after a jump the change detector's restart,
+    re-fits and new warm start, as in line: once a fit handed over ``delay`` samples late
+    is in, every later estimate is the in-line one; until then the recursion goes on
+    without it."""
     jumped = jumped_example2()
     data = example2_data(np.random.default_rng(seed), samples=2600)
     y = simulate_switched([data.model, jumped], [1200], data.u, data.e)
@@ -274,7 +312,8 @@ def test_a_fit_on_an_executor_gives_the_estimates_of_the_fit_in_line(seed, delay
         feed(in_line, y, data.u, k, k + 1)
         feed(deferred, y, data.u, k, k + 1)
         if deferred.fit_pending:
-            assert not deferred.warm_started
+            if deferred._pending.kind == 'warm_start':
+                assert not deferred.warm_started  # a check runs on a warm-started estimate
             if not executor.held:
                 continue
             executor.held_since = getattr(executor, 'held_since', k)
@@ -290,8 +329,10 @@ def test_a_fit_on_an_executor_gives_the_estimates_of_the_fit_in_line(seed, delay
           f'{deferred.restarts}, refits {deferred.refits}')
     assert released >= 2 and deferred.restarts == in_line.restarts == 1
     assert (deferred.skipped_samples, deferred.halved_updates, deferred.warmup_retries,
-            deferred.refits) == (in_line.skipped_samples, in_line.halved_updates,
-                                 in_line.warmup_retries, in_line.refits)
+            deferred.refits, deferred.batch_replacements) == (
+                in_line.skipped_samples, in_line.halved_updates, in_line.warmup_retries,
+                in_line.refits, in_line.batch_replacements)
+    assert deferred.last_check_statistic == in_line.last_check_statistic
 
 
 def test_a_setting_changed_while_a_fit_is_pending_holds_from_the_fit_on(rng):

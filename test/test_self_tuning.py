@@ -113,6 +113,31 @@ def test_jet_loop_stays_open_where_its_data_cannot_determine_it():
     assert np.abs(record.y).max() < 5.0  # open loop on the amplitude-5 PRBS: bounded
 
 
+@pytest.mark.parametrize('seed', [15, 19])
+@pytest.mark.parametrize('batch_checks', [0, 3])
+def test_a_batch_check_takes_the_robot_out_of_a_wrong_basin(seed, batch_checks):
+    """The warm start of 240 samples converges to xi 2 to 3 on these seeds.
+
+    The recursion started there stays in that basin, no design on it passes and the
+    loop never closes. A batch check (at 480 samples on seed 15, at 960 on seed 19,
+    statistic 287) rejects the estimate and its fit closes the loop.
+    """
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate
+    parameters = load_parameters(ROBOT, {'seed': seed, 'batch_checks': batch_checks})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    record = simulate(plant, controller, build_reference(parameters, 1000, 2))
+    estimator = controller.estimator
+    print(f'seed {seed}, {batch_checks} checks: xi(1000) {record.xi[-1]:.3g}, closed at '
+          f'{controller.closed_at}, last statistic {estimator.last_check_statistic:.3g}')
+    if batch_checks:
+        assert estimator.batch_replacements >= 1
+        assert controller.closed_at is not None and record.xi[-1] < 0.01
+    else:
+        assert controller.closed_at is None and record.xi[-1] > 0.5
+
+
 @pytest.mark.parametrize('seed', [0, 3])
 def test_loop_readapts_after_a_jump_to_a_nonminimum_phase_robot(seed):
     """The change detector restarts the identifier a few samples after the jump.
@@ -315,6 +340,8 @@ def test_paper_method_runs_and_is_reported():
     ({'restart_covariance': 0.0}, 'restart_covariance must be positive'),
     ({'refit_samples': 5}, 'refit_samples must be 0 .off. or an integer above'),
     ({'refit_samples': 2.5}, 'refit_samples must be an integer'),
+    ({'batch_checks': -1}, 'batch_checks must be a non-negative integer'),
+    ({'batch_checks': 1.5}, 'batch_checks must be a non-negative integer'),
     ({'saturation': 'wrap'}, "saturation must be 'clip' or 'scale'"),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):

@@ -33,10 +33,11 @@ import warnings
 from typing import Any, Dict, List, Literal, NamedTuple, Optional, Tuple
 
 import numpy as np
+import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, theta_size
-from .armax_fit import _jacobian, _lags, _split, fit_armax
+from .armax_fit import _jacobian, _lags, _split, armax_loss, fit_armax
 from .exceptions import InsufficientDataError, ShapeError
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array
@@ -54,6 +55,9 @@ _WARMUP_CREEP_XI = 0.01
 _WARMUP_TRIES = 10
 #: Random restarts of the warm-start fit (see fit_armax), against local minima.
 _WARMUP_RESTARTS = 8
+#: A batch check replaces the estimate when the likelihood-ratio statistic is beyond this
+#: quantile of chi^2 with d degrees of freedom (see batch_checks).
+_CHECK_LEVEL = 0.999
 
 
 class RecursiveArmax:
@@ -133,7 +137,28 @@ class RecursiveArmax:
         where the fit began, takes the fit as it would have in line and replays
         the samples since, so the estimates from then on are the ones of the fit
         in line. A setting changed meanwhile (``method``, ``forgetting``, ...)
-        holds from the fit's sample on. ``None`` (default) fits in line.
+        holds from the fit's sample on. ``None`` (default) fits in line. The
+        batch checks run there too.
+    batch_checks : int
+        After the warm start, check the estimate this many times against the
+        batch ML fit (:func:`fit_armax`, started from the estimate) of all the
+        samples since the start: at twice the warm start's samples, then at each
+        doubling. (Not after a restart: on Example 2 after a jump, whose record
+        begins mid-stream, the statistic grew to 30-113 by 1920 samples, and
+        the fit, though likelier, had the larger xi.) The fit replaces the estimate only if
+        the data reject the estimate: if the likelihood-ratio statistic
+        ``(N - l) log(det Lambda_estimate / det Lambda_fit)`` exceeds the
+        99.9 % point of chi-square with ``d`` degrees of freedom (51.2 for the
+        robot's ``d = 24``). A warm-start fit can converge in a wrong basin of
+        the likelihood, and the recursion started there stays in it: on the
+        robot at 30 dB (seeds 15, 16 and 19 of 0-39) the warm start of 240
+        samples converged to xi 2 to 3, the loop never closed, and the check
+        at 480 samples gave statistics of 129 to 287 and xi of 0.03 % to 0.2 %
+        at sample 1000; on the other seeds it stayed between 2 and 36 but one
+        (seed 38: 93, where the fit's xi is 1.1 % against the estimate's
+        0.13 %, while the plant's own model scores 12: the estimate is close in
+        ``|theta|`` but off in well-determined directions). The samples are
+        kept until the last check. ``0`` turns the checks off.
 
     Attributes
     ----------
@@ -152,11 +177,15 @@ class RecursiveArmax:
         Restarts after a detected change (see ``change_threshold``).
     refits : int
         Least-squares re-fits after restarts (see ``refit_samples``).
+    batch_replacements : int
+        Batch checks whose fit replaced the estimate (see ``batch_checks``).
+    last_check_statistic : float
+        The likelihood-ratio statistic of the last batch check (NaN before one).
     change_statistic : float
         The current mean of ``e' Lambda^-1 e`` over ``change_window`` (NaN
         while the window fills or detection is off).
     fit_pending : bool
-        A warm-start fit is running on ``fit_executor``.
+        A warm-start fit or a batch check is running on ``fit_executor``.
     """
 
     def __init__(self, p: int, m: int, order: int,
@@ -166,7 +195,8 @@ class RecursiveArmax:
                  dt: float = 1.0, change_threshold: Optional[float] = None,
                  change_window: int = 20, restart_covariance: float = 1.0,
                  refit_samples: Optional[int] = None,
-                 fit_executor: Optional[concurrent.futures.Executor] = None):
+                 fit_executor: Optional[concurrent.futures.Executor] = None,
+                 batch_checks: int = 3):
         self.fit_executor = fit_executor
         self._pending: Optional[_PendingFit] = None
         for name, value in (('p', p), ('m', m), ('order', order)):
@@ -206,6 +236,10 @@ class RecursiveArmax:
                              f' = {self.order * (self.p + self.m) + self.order}, got '
                              f'{refit_samples!r}')
         self.refit_samples = int(refit_samples)
+        if not isinstance(batch_checks, (int, np.integer)) or batch_checks < 0:
+            raise ValueError(f'batch_checks must be a non-negative integer, got {batch_checks!r}')
+        self.batch_checks = int(batch_checks)
+        self._check_threshold = float(scipy.stats.chi2.ppf(_CHECK_LEVEL, self.dimension))
         self._build_index()
         self.reset()
 
@@ -275,6 +309,8 @@ class RecursiveArmax:
         self.warmup_retries = 0
         self.restarts = 0
         self.refits = 0
+        self.batch_replacements = 0
+        self.last_check_statistic = float('nan')
 
     def _start(self, theta: NDArray, covariance: float) -> None:
         """Begin a recursion at ``theta`` with ``P = covariance I`` and no history."""
@@ -294,6 +330,8 @@ class RecursiveArmax:
         self._record_u = []
         self._model = None
         self._refit_due = 0  # samples since a change at which to re-fit; 0: none due
+        self._check_due = 0  # record length of the next batch check; 0: none due
+        self._checks_left = self.batch_checks
         self._clear_change_window()
 
     def _clear_change_window(self) -> None:
@@ -310,6 +348,7 @@ class RecursiveArmax:
         """Start again from the current estimate after a detected change."""
         gain = self._kalman_gain_coefficients(self.theta)
         self._start(self.theta, self.restart_covariance)
+        self._checks_left = 0  # the batch checks are for the first warm start only
         self.restarts += 1
         self._gain_before_change = gain
         self._refit_due = self.refit_samples
@@ -436,11 +475,15 @@ class RecursiveArmax:
         self.last_prediction_error = error
         posterior = output - regressor @ theta  # a-posteriori residual
         self._push(output, posterior, psi)
-        if self.warmup and not self.warm_started:
+        if self.warmup and (not self.warm_started or self._check_due):
             self._record_y.append(output)
             self._record_u.append(control)
-            if len(self._record_y) >= self._warmup_due and self._pending is None:
+            if self._pending is not None:
+                pass
+            elif not self.warm_started and len(self._record_y) >= self._warmup_due:
                 self._warm_start()
+            elif self._check_due and len(self._record_y) >= self._check_due:
+                self._batch_check()
         if self._refit_due and not self.warm_started and len(self._record_y) >= self._refit_due:
             self._refit_due *= 2
             self._refit_after_change()
@@ -471,30 +514,71 @@ class RecursiveArmax:
 
     @property
     def fit_pending(self) -> bool:
-        """Whether a warm-start fit is running on :attr:`fit_executor`."""
+        """Whether a warm-start fit or a batch check is running on :attr:`fit_executor`."""
         return self._pending is not None
 
-    def _warm_start(self) -> None:
-        """Replace the state by the batch ML fit of the recorded samples (see ``warmup``)."""
+    def _recorded(self) -> Tuple[NDArray, NDArray]:
+        """The record as ``y, u`` in the batch convention (``y(k)`` with ``u(k)``)."""
         y = np.array(self._record_y)
         # the record pairs y(k) with u(k-1); the batch convention pairs y(k) with u(k)
         u = np.zeros((y.shape[0], self.m))
         u[:-1] = np.array(self._record_u)[1:]
+        return y, u
+
+    def _warm_start(self) -> None:
+        """Replace the state by the batch ML fit of the recorded samples (see ``warmup``)."""
+        y, u = self._recorded()
+        self._fit(y, u, 'warm_start', (_warm_start_fit, y, u, self.order, self.dt))
+
+    def _batch_check(self) -> None:
+        """Check the estimate against the batch fit of the record (see ``batch_checks``)."""
+        y, u = self._recorded()
+        self._checks_left -= 1
+        if self._checks_left > 0:
+            self._check_due *= 2
+        else:  # the last check: the record is no longer needed
+            self._check_due = 0
+            self._record_y, self._record_u = [], []
+        self._fit(y, u, 'check', (_check_fit, y, u, self.order, self.dt, self.model))
+
+    def _fit(self, y: NDArray, u: NDArray, kind: str, call: tuple) -> None:
+        """Run a batch fit in line and take it, or start it on ``fit_executor``."""
         if self.fit_executor is None:
-            self._take_warm_start(y, u, _warm_start_fit(y, u, self.order, self.dt))
+            self._take(kind, y, u, call[0](*call[1:]))
             return
         state = copy.deepcopy({name: value for name, value in vars(self).items()
                                if name not in ('fit_executor', '_pending')})
-        future = self.fit_executor.submit(_warm_start_fit, y, u, self.order, self.dt)
-        self._pending = _PendingFit(future, state, y, u, [])
+        future = self.fit_executor.submit(*call)
+        self._pending = _PendingFit(future, state, y, u, [], kind)
+
+    def _take(self, kind: str, y: NDArray, u: NDArray, result) -> None:
+        if kind == 'warm_start':
+            self._take_warm_start(y, u, result)
+        else:
+            self._take_check(y, u, result)
 
     def _take_pending_fit(self) -> None:
         """Back to the state at the fit's sample, take the fit, replay the samples since."""
         pending, self._pending = self._pending, None
         vars(self).update(pending.state)
-        self._take_warm_start(pending.y, pending.u, pending.future.result())
+        self._take(pending.kind, pending.y, pending.u, pending.future.result())
         for output, control in pending.samples:
             self.update(output, control)
+
+    def _take_check(self, y: NDArray, u: NDArray, result) -> None:
+        """Take the check's fit if the data reject the estimate (see ``batch_checks``)."""
+        if result is None:
+            return
+        with np.errstate(all='ignore'):
+            current = armax_loss(self.model, y, u)
+            # the likelihood-ratio statistic of the estimate against the fit
+            statistic = (y.shape[0] - self.order) * np.log(current / result.loss)
+        self.last_check_statistic = float(statistic) if np.isfinite(current) else float('inf')
+        if not self.last_check_statistic > self._check_threshold or \
+                spectral_radius(result.model.D) >= _WARMUP_MAX_D_RADIUS:
+            return
+        self._take_fit(y, u, result)
+        self.batch_replacements += 1
 
     def _take_warm_start(self, y: NDArray, u: NDArray, result) -> None:
         """Take the warm-start fit ``result`` of ``y, u``, or put it off (see ``warmup``)."""
@@ -511,6 +595,14 @@ class RecursiveArmax:
             self._warmup_due += self.warmup
             self.warmup_retries += 1
             return
+        self._take_fit(y, u, result)
+        if self.batch_checks:  # keep the record for the checks
+            self._check_due = 2 * y.shape[0]
+        else:
+            self._record_y, self._record_u = [], []
+
+    def _take_fit(self, y: NDArray, u: NDArray, result) -> None:
+        """Start the recursion from the batch fit ``result`` of ``y, u``."""
         order = self.order
         model = result.model
         self.theta = model.theta
@@ -523,7 +615,6 @@ class RecursiveArmax:
         self._u_history[:] = u[::-1][1:order + 1]  # u(k-2), u(k-3), ... before the next update
         self.warm_started = True
         self._clear_change_window()  # judge the warm-started model on its own errors
-        self._record_y, self._record_u = [], []
         self._model = None
 
     def _refit_after_change(self) -> None:
@@ -611,6 +702,17 @@ class _PendingFit(NamedTuple):
     y: NDArray
     u: NDArray
     samples: List[Tuple[NDArray, NDArray]]  # (y, u_prev) of the updates since
+    kind: str = 'warm_start'  # or 'check'
+
+
+def _check_fit(y: NDArray, u: NDArray, order: int, dt: float, initial: ArmaxModel):
+    """The batch ML fit of a check, from the estimate ``initial``; ``None`` if it fails."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')
+            return fit_armax(y, u, order, dt=dt, initial=initial)
+    except (InsufficientDataError, np.linalg.LinAlgError, ValueError):
+        return None
 
 
 def _warm_start_fit(y: NDArray, u: NDArray, order: int, dt: float):

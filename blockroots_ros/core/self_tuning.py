@@ -724,6 +724,9 @@ class SelfTuningController:
     refit_samples : int, optional
         When the identifier re-fits ``A`` and ``B`` after such a restart; see
         :class:`RecursiveArmax`.
+    batch_checks : int
+        The identifier's checks of its estimate against a batch ML fit after
+        the warm start; see :class:`RecursiveArmax`.
     dither : float or (m,) array_like
         Amplitude of the PRBS added to ``u`` once the loop is closed.
     excitation : float or (m,) array_like
@@ -793,7 +796,7 @@ class SelfTuningController:
                  rechoose_change: float = 0.1, rechoose_interval: int = 50,
                  anfis: bool = False, estimate_delay: int = 0,
                  change_threshold: Optional[float] = None, restart_covariance: float = 1.0,
-                 refit_samples: Optional[int] = None,
+                 refit_samples: Optional[int] = None, batch_checks: int = 3,
                  saturation: Literal['clip', 'scale'] = 'clip'):
         if estimate_delay not in (0, 1):
             raise ValueError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
@@ -812,7 +815,8 @@ class SelfTuningController:
                                         initial=model, warmup=warmup, dt=dt,
                                         change_threshold=change_threshold,
                                         restart_covariance=restart_covariance,
-                                        refit_samples=refit_samples)
+                                        refit_samples=refit_samples,
+                                        batch_checks=batch_checks)
         self.identifier = AnfisArmax(self.estimator, enabled=anfis)
         if min_open_loop_steps is None:
             min_open_loop_steps = 0 if method == 'fixed' else self.estimator.warmup

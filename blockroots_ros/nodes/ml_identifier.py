@@ -93,6 +93,10 @@ class MlIdentifierNode(Node):
         declare(self, 'refit_samples', DEFAULTS['refit_samples'], 'after a restart, re-fit A '
                 'and B by least squares on this many samples since the change (and again as '
                 'they double); -1 automatic, 0 off', True, -1, 10 ** 7)
+        declare(self, 'batch_checks', DEFAULTS['batch_checks'], 'after the warm start, check '
+                'the estimate this many times against the batch ML fit of all the samples so '
+                'far (at 2, 4, 8 ... times the warm-start length) and take the fit if the data '
+                'reject the estimate; 0 is off', True, 0, 64)
         warmup = self.get_parameter('warmup').value
         refit_samples = self.get_parameter('refit_samples').value
         self.estimator = RecursiveArmax(
@@ -102,6 +106,7 @@ class MlIdentifierNode(Node):
             change_threshold=self.get_parameter('change_threshold').value or None,
             restart_covariance=self.get_parameter('restart_covariance').value,
             refit_samples=None if refit_samples < 0 else refit_samples,
+            batch_checks=self.get_parameter('batch_checks').value,
             # real time: the warm-start fits (up to seconds) run off the loop
             fit_executor=None if self.get_parameter('use_sim_time').value else
             DaemonExecutor('warm_start_fit'))
