@@ -111,6 +111,7 @@ class MlIdentifierNode(Node):
             fit_executor=None if self.get_parameter('use_sim_time').value else
             DaemonExecutor('warm_start_fit'))
         self._restarts_reported = 0
+        self._replacements_reported = 0
         self.identifier = AnfisArmax(self.estimator, enabled=self.get_parameter('anfis').value)
         self.names = parameter_names(self.p, self.m, self.order)
         self.next_step = 0
@@ -194,6 +195,12 @@ class MlIdentifierNode(Node):
                 self.get_logger().warning(
                     f'y({step}) signals a change of the plant: the estimator restarts from its '
                     f'current estimate ({self.estimator.restarts} restarts so far)')
+            if self.estimator.batch_replacements != self._replacements_reported:
+                self._replacements_reported = self.estimator.batch_replacements
+                self.get_logger().info(
+                    f'y({step}): the batch check rejected the estimate (likelihood-ratio '
+                    f'statistic {self.estimator.last_check_statistic:.3g}) and took the batch '
+                    'fit of the samples so far')
             status = EstimatorStatus.of(self.estimator)
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [
                 float(status.ready), status.xi_estimate, self.estimator.skipped_samples],
