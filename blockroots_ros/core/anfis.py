@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ShapeError
-from .validation import as_real_array, shape_text
+from .validation import as_real_array, check_choice, shape_text
 
 __all__ = ['Anfis', 'FitHistory', 'mackey_glass', 'mackey_glass_dataset', 'ndei']
 
@@ -70,8 +70,7 @@ class Anfis:
                  rules: Optional[Sequence[Sequence[int]]] = None, forgetting: float = 1.0):
         if n_inputs < 1 or n_mfs < 1:
             raise ValueError(f'n_inputs and n_mfs must be positive, got {n_inputs}, {n_mfs}')
-        if mf not in ('gbell', 'gauss'):
-            raise ValueError(f"mf must be 'gbell' or 'gauss', got {mf!r}")
+        check_choice('mf', mf, ('gbell', 'gauss'))
         self.n_inputs, self.n_mfs, self.mf = int(n_inputs), int(n_mfs), mf
         grid = list(itertools.product(range(self.n_mfs), repeat=self.n_inputs))
         self.rules = np.array(grid if rules is None else rules, dtype=int)

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from .armax import ArmaxModel, _residuals
 from .exceptions import ConvergenceWarning, InsufficientDataError, ShapeError
 from .polynomial_filter import inverse_polynomial_filter, spectral_radius
-from .validation import as_real_array, shape_text
+from .validation import as_real_array, check_choice, shape_text
 
 __all__ = ['ArmaxFitResult', 'fit_armax', 'hannan_rissanen', 'armax_loss', 'check_fit_data']
 
@@ -299,8 +299,7 @@ def fit_armax(
     ConvergenceWarning
         If the loss has not settled within ``max_iterations``.
     """
-    if method not in ('gauss-newton', 'steepest-descent'):
-        raise ValueError(f"method must be 'gauss-newton' or 'steepest-descent', got {method!r}")
+    check_choice('method', method, ('gauss-newton', 'steepest-descent'))
     outputs, inputs = check_fit_data(y, u, order)
     p, m = outputs.shape[1], inputs.shape[1]
     if initial is None:

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ConjugatePairError, ShapeError, SingularVandermondeError
-from .validation import as_complex_array, as_real_array, shape_text
+from .validation import as_complex_array, as_real_array, check_choice, shape_text
 
 __all__ = [
     'block_vandermonde',
@@ -33,8 +33,7 @@ VANDERMONDE_CONDITION_LIMIT = 1e12
 
 
 def _check_side(side: str) -> None:
-    if side not in ('right', 'left'):
-        raise ValueError(f"side must be 'right' or 'left', got {side!r}")
+    check_choice('side', side, ('right', 'left'))
 
 
 def as_solvent_stack(name: str, solvents: ArrayLike) -> NDArray[np.complex128]:

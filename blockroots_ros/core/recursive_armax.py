@@ -40,7 +40,7 @@ from .armax import ArmaxModel, theta_size
 from .armax_fit import _jacobian, _lags, _split, armax_loss, fit_armax
 from .exceptions import InsufficientDataError, ShapeError
 from .polynomial_filter import spectral_radius
-from .validation import as_real_array
+from .validation import as_real_array, check_choice
 
 __all__ = ['RecursiveArmax']
 
@@ -251,9 +251,7 @@ class RecursiveArmax:
 
     @method.setter
     def method(self, value: str) -> None:
-        if value not in ('rml', 'rels'):
-            raise ValueError(f"method must be 'rml' or 'rels', got {value!r}")
-        self._set('_method', value)
+        self._set('_method', check_choice('method', value, ('rml', 'rels')))
 
     @property
     def forgetting(self) -> float:

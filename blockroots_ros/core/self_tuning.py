@@ -63,13 +63,20 @@ from .signals import prbs
 from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents
 from .solvents import check_conjugate_closed, check_stable, group_eigenvalues
 from .solvents import solvent_eigenvalues, solvents_from_eigenvalues
-from .validation import as_real_array
+from .validation import as_real_array, check_choice
 
 __all__ = ['DesiredRoots', 'Design', 'EstimatorStatus', 'AdaptiveBlockObserver',
-           'BlockRootController', 'SelfTuningController', 'REJECTION_REASONS']
+           'BlockRootController', 'SelfTuningController', 'REJECTION_REASONS',
+           'DESIGN_METHODS', 'SATURATION_MODES', 'SOLVENT_OBJECTIVES']
 
 #: The reasons a design is rejected, as counted in ``rejected_designs``.
 REJECTION_REASONS = ('not_block_controllable', 'ill_conditioned', 'design_failed')
+#: ``design_method`` values: eq. 45 on the controllable form, or literally.
+DESIGN_METHODS = ('controllable', 'paper')
+#: ``saturation`` values: clip each input, or scale the whole ``u``.
+SATURATION_MODES = ('clip', 'scale')
+#: ``solvent_objective`` values (see :func:`choose_solvents`).
+SOLVENT_OBJECTIVES = ('robust', 'balanced', 'gain')
 
 
 @dataclass(frozen=True)
@@ -114,8 +121,7 @@ class DesiredRoots:
             if order > 1:
                 group_eigenvalues(values, order)  # fails early if no real grouping exists
             return cls(values, None, order)
-        if latent not in ('minimum_gain', 'unit'):
-            raise ValueError(f"latent must be 'minimum_gain' or 'unit', got {latent!r}")
+        check_choice('latent', latent, ('minimum_gain', 'unit'))
         return cls.from_solvents(solvents_from_eigenvalues(values, order, vectors, groups))
 
     @classmethod
@@ -318,10 +324,8 @@ class BlockRootController:
         self.min_open_loop_steps = int(min_open_loop_steps)
         self.max_gain_norm = float(max_gain_norm)
         self.seed = int(seed)
-        if solvent_objective not in ('robust', 'balanced', 'gain'):
-            raise ValueError(f"solvent_objective must be 'robust', 'balanced' or 'gain', "
-                             f'got {solvent_objective!r}')
-        self.solvent_objective = solvent_objective
+        self.solvent_objective = check_choice('solvent_objective', solvent_objective,
+                                              SOLVENT_OBJECTIVES)
         self.rechoose_change = float(rechoose_change)
         self.rechoose_interval = int(rechoose_interval)
         self.saturation = saturation
@@ -354,9 +358,7 @@ class BlockRootController:
 
     @saturation.setter
     def saturation(self, value: str) -> None:
-        if value not in ('clip', 'scale'):
-            raise ValueError(f"saturation must be 'clip' or 'scale', got {value!r}")
-        self._saturation = value
+        self._saturation = check_choice('saturation', value, SATURATION_MODES)
 
     @property
     def design_method(self) -> str:
@@ -365,9 +367,7 @@ class BlockRootController:
 
     @design_method.setter
     def design_method(self, value: str) -> None:
-        if value not in ('controllable', 'paper'):
-            raise ValueError(f"design_method must be 'controllable' or 'paper', got {value!r}")
-        self._design_method = value
+        self._design_method = check_choice('design_method', value, DESIGN_METHODS)
         self._redesign_now = True
 
     @property
@@ -841,8 +841,7 @@ class SelfTuningController:
 
     @method.setter
     def method(self, value: str) -> None:
-        if value not in ('rml', 'rels', 'fixed'):
-            raise ValueError(f"method must be 'rml', 'rels' or 'fixed', got {value!r}")
+        check_choice('method', value, ('rml', 'rels', 'fixed'))
         if value == 'fixed' and self._fixed_model is None:
             raise ValueError("method 'fixed' needs a model")
         if value != 'fixed':

@@ -22,7 +22,7 @@ from .canonical_forms import _controllability_transform
 from .exceptions import ConjugatePairError, DesignError, ShapeError
 from .matrix_polynomial import VANDERMONDE_CONDITION_LIMIT, _vandermonde
 from .solvents import _PAIR_TOLERANCE, check_conjugate_closed, group_eigenvalues
-from .validation import as_real_array, as_square_matrix
+from .validation import as_real_array, as_square_matrix, check_choice
 
 __all__ = ['SolventChoice', 'minimum_gain_solvents', 'robust_solvents', 'choose_solvents']
 
@@ -295,8 +295,7 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
     values = check_conjugate_closed('eigenvalues', eigenvalues)
     order = inputs.shape[1]
     evaluator = _GainEvaluator(state, inputs)
-    if objective not in ('balanced', 'gain'):
-        raise ValueError(f"objective must be 'balanced' or 'gain', got {objective!r}")
+    check_choice('objective', objective, ('balanced', 'gain'))
     rng = np.random.default_rng(seed)
     searches = []  # (groups, starts)
     for raw_groups in itertools.islice(_groupings(values, order),

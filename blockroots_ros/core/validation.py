@@ -12,7 +12,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import NonFiniteError, NotRealError, ShapeError
 
-__all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'shape_text']
+__all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_choice',
+           'shape_text']
 
 Dimension = Optional[int]
 
@@ -119,3 +120,25 @@ def as_square_matrix(name: str, value: ArrayLike, size: Dimension = None) -> NDA
             f'{name} must have shape {shape_text((size, size))}, got {shape_text(matrix.shape)}'
         )
     return matrix
+
+
+def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
+    """Return ``value`` if it is one of ``choices``; else raise a ValueError naming them.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+    choices : sequence of str
+
+    Raises
+    ------
+    ValueError
+        ``"<name> must be 'a', 'b' or 'c', got <value>"``.
+    """
+    if value not in choices:
+        quoted = [repr(choice) for choice in choices]
+        listed = quoted[0] if len(quoted) == 1 else ', '.join(quoted[:-1]) + ' or ' + quoted[-1]
+        raise ValueError(f'{name} must be {listed}, got {value!r}')
+    return value

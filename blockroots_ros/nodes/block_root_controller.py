@@ -18,7 +18,9 @@ from rclpy.node import Node
 from ..config import DEFAULTS, ConfigError, desired_roots
 from ..core.armax import ArmaxModel
 from ..core.recursive_armax import RecursiveArmax
-from ..core.self_tuning import REJECTION_REASONS, BlockRootController, EstimatorStatus
+from ..core.self_tuning import (DESIGN_METHODS, REJECTION_REASONS, SATURATION_MODES,
+                                 SOLVENT_OBJECTIVES, BlockRootController, EstimatorStatus)
+from ..core.validation import check_choice
 from .block_observer import declare_estimate_delay, take_parameters
 from .common import (
     DaemonExecutor,
@@ -112,19 +114,14 @@ class BlockRootControllerNode(Node):
 
         def check_design(values):
             desired_roots(values, self.m, self.order)  # raises ConfigError, a ValueError
-            if values['solvent_choice'] not in ('robust', 'gain', 'balanced', 'unit'):
-                raise ValueError(f"solvent_choice must be 'robust', 'gain', 'balanced' or "
-                                 f"'unit', got {values['solvent_choice']!r}")
+            check_choice('solvent_choice', values['solvent_choice'],
+                         SOLVENT_OBJECTIVES + ('unit',))
 
         def check_method(values):
-            if values['design_method'] not in ('controllable', 'paper'):
-                raise ValueError(f"design_method must be 'controllable' or 'paper', got "
-                                 f"{values['design_method']!r}")
+            check_choice('design_method', values['design_method'], DESIGN_METHODS)
 
         def check_saturation(values):
-            if values['saturation'] not in ('clip', 'scale'):
-                raise ValueError(f"saturation must be 'clip' or 'scale', got "
-                                 f"{values['saturation']!r}")
+            check_choice('saturation', values['saturation'], SATURATION_MODES)
 
         checks = {name: check_design for name in DESIGN_PARAMETERS}
         checks.update(design_method=check_method, saturation=check_saturation,

@@ -24,6 +24,7 @@ from ..config import DEFAULTS
 from ..core.anfis_identifier import AnfisArmax
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import EstimatorStatus
+from ..core.validation import check_choice
 from .common import (
     DaemonExecutor,
     DropCounter,
@@ -130,9 +131,7 @@ class MlIdentifierNode(Node):
         self.create_timer(0.05, self._process, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
         def check_method(values):
-            if values['identifier_method'] not in ('rml', 'rels'):
-                raise ValueError(f"identifier_method must be 'rml' or 'rels', got "
-                                 f"{values['identifier_method']!r}")
+            check_choice('identifier_method', values['identifier_method'], ('rml', 'rels'))
 
         def apply(changed, _):
             if 'identifier_method' in changed:
