@@ -194,7 +194,7 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             change_threshold=change_threshold or None,
             restart_covariance=float(parameters.get('restart_covariance', 1.0)),
             refit_samples=_refit_samples(parameters),
-            batch_checks=_batch_checks(parameters),
+            batch_checks=parameters.get('batch_checks', 3),
             saturation=str(parameters.get('saturation', 'clip')))
     except ValueError as error:
         raise ConfigError(str(error)) from error
@@ -208,14 +208,6 @@ def build_reference(parameters: Mapping, steps: int, outputs: int) -> np.ndarray
         raise ConfigError(f'reference_period must be at least 2 steps, got {period}')
     return square_wave(steps, amplitude, [period] * outputs,
                        start=int(parameters['reference_start']))
-
-
-def _batch_checks(parameters: Mapping[str, Any]) -> int:
-    """``batch_checks`` of the identifier: a non-negative integer."""
-    value = parameters.get('batch_checks', 3)
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise ConfigError(f'batch_checks must be a non-negative integer (0 off), got {value!r}')
-    return value
 
 
 def _refit_samples(parameters: Mapping[str, Any]) -> Optional[int]:

@@ -95,7 +95,7 @@ def test_a_batch_check_replaces_only_an_estimate_the_data_reject(rng):
     np.testing.assert_array_equal(honest.theta, off.theta)
 
 
-@pytest.mark.parametrize('batch_checks', [-1, 1.5, None])
+@pytest.mark.parametrize('batch_checks', [-1, 1.5, None, True])
 def test_bad_batch_checks_are_refused(batch_checks):
     with pytest.raises(ValueError, match='batch_checks must be a non-negative integer'):
         RecursiveArmax(2, 2, 2, batch_checks=batch_checks)

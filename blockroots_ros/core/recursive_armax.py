@@ -236,7 +236,8 @@ class RecursiveArmax:
                              f' = {self.order * (self.p + self.m) + self.order}, got '
                              f'{refit_samples!r}')
         self.refit_samples = int(refit_samples)
-        if not isinstance(batch_checks, (int, np.integer)) or batch_checks < 0:
+        if isinstance(batch_checks, bool) or not isinstance(batch_checks, (int, np.integer)) \
+                or batch_checks < 0:
             raise ValueError(f'batch_checks must be a non-negative integer, got {batch_checks!r}')
         self.batch_checks = int(batch_checks)
         self._check_threshold = float(scipy.stats.chi2.ppf(_CHECK_LEVEL, self.dimension))
@@ -476,12 +477,11 @@ class RecursiveArmax:
         if self.warmup and (not self.warm_started or self._check_due):
             self._record_y.append(output)
             self._record_u.append(control)
-            if self._pending is not None:
-                pass
-            elif not self.warm_started and len(self._record_y) >= self._warmup_due:
-                self._warm_start()
-            elif self._check_due and len(self._record_y) >= self._check_due:
-                self._batch_check()
+            if self._pending is None:  # one batch fit at a time
+                if not self.warm_started and len(self._record_y) >= self._warmup_due:
+                    self._warm_start()
+                elif self._check_due and len(self._record_y) >= self._check_due:
+                    self._batch_check()
         if self._refit_due and not self.warm_started and len(self._record_y) >= self._refit_due:
             self._refit_due *= 2
             self._refit_after_change()
