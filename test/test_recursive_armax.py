@@ -138,6 +138,7 @@ def test_change_detector_restarts_once_after_a_jump(seed):
         previous = data.u[k]
         if estimator.restarts > len(restarted_at):
             restarted_at.append(k)
+            checks_before = (estimator.last_check_statistic, estimator.batch_replacements)
             # it starts again from its estimate, with P = restart_covariance I
             np.testing.assert_array_equal(estimator.theta, before)
             np.testing.assert_array_equal(estimator.covariance, np.eye(estimator.dimension))
@@ -147,6 +148,10 @@ def test_change_detector_restarts_once_after_a_jump(seed):
     # the new warm start fits the samples after the change
     assert estimator.warm_started
     assert relative_parameter_error(jumped.theta, estimator.theta) < 0.01
+    # the batch checks ran after the first warm start (at 480, 960 and 1920), not after this
+    assert np.isfinite(checks_before[0])
+    assert (estimator.last_check_statistic, estimator.batch_replacements) == checks_before
+    assert estimator._record_y == []  # and the record is not kept for them
 
 
 @pytest.mark.parametrize('seed', [0, 1])

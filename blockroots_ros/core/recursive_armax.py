@@ -594,7 +594,7 @@ class RecursiveArmax:
             self.warmup_retries += 1
             return
         self._take_fit(y, u, result)
-        if self.batch_checks:  # keep the record for the checks
+        if self._checks_left:  # keep the record for the checks (none after a restart)
             self._check_due = 2 * y.shape[0]
         else:
             self._record_y, self._record_u = [], []
