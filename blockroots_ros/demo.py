@@ -204,7 +204,8 @@ class LoopMonitor:
         """A :class:`SimulationRecord` of the run, for :func:`summarize`."""
         from .core.armax import ArmaxModel, theta_size
         from .core.self_tuning import REJECTION_REASONS
-        from .core.simulation import SimulationRecord, loop_matrix, state_feedback_poles
+        from .core.simulation import SimulationRecord, loop_matrix, reference_dc_gain
+        from .core.simulation import state_feedback_poles
         from .nodes.common import matrix_names
         size = theta_size(self.p, self.m, self.order)
         xi = np.array([self._xi(k) for k in range(self.steps)])
@@ -238,8 +239,12 @@ class LoopMonitor:
                                           self.order).innovations_form()
             K = np.array([last[name] for name in k_names]).reshape(self.m, self.n)
             loop = loop_matrix(plant.A_o, plant.B_o, plant.C_o, model, K)
-            record.final = {'loop_spectral_radius': float(np.abs(np.linalg.eigvals(loop)).max()),
-                            'gain_norm': float(np.linalg.norm(K))}
+            radius = float(np.abs(np.linalg.eigvals(loop)).max())
+            record.final = {'loop_spectral_radius': radius, 'gain_norm': float(np.linalg.norm(K))}
+            if radius < 1.0:
+                F = np.array([last[name] for name in matrix_names('K_FF', self.m, self.p)])
+                record.final['reference_dc_gain'] = reference_dc_gain(
+                    plant.A_o, plant.B_o, plant.C_o, model, K, F.reshape(self.m, self.p))
         return record
 
     def timing(self) -> Dict[str, float]:

@@ -11,6 +11,7 @@ from blockroots_ros.core import ArmaxModel, NotBlockControllableError, UnstableR
 from blockroots_ros.core.self_tuning import DesiredRoots, SelfTuningController
 from blockroots_ros.core.solvent_design import minimum_gain_solvents, robust_solvents
 from blockroots_ros.core.plants import two_link_robot
+from blockroots_ros.core.simulation import reference_dc_gain, static_error
 from blockroots_ros.sim import run
 
 ROBOT = config_path('two_link_robot')
@@ -25,17 +26,18 @@ def robot_runs():
 def test_robot_loop_is_stable_and_tracks(robot_runs):
     for summary in robot_runs:
         print({key: summary[key] for key in ('seed', 'xi_1000', 'steady_state_error',
-                                             'pole_error', 'closed_at')})
+                                             'static_error', 'pole_error', 'closed_at')})
         assert summary['stable']
         assert summary['xi_1000'] < 0.01
         assert max(summary['steady_state_error']) < 0.02
+        assert max(summary['static_error']) < 0.01  # what is left without noise
         assert summary['closed_at'] is not None and summary['closed_at'] < 1200
         assert summary['gain_updates'] > 1000
 
 
 def test_summary_has_the_documented_keys(robot_runs):
     keys = {'plant', 'steps', 'xi_final', 'tracking_rms', 'desired_poles', 'achieved_poles',
-            'stable', 'gain_updates', 'rejected_designs'}
+            'stable', 'gain_updates', 'rejected_designs', 'steady_state_error', 'static_error'}
     assert keys <= set(robot_runs[0])
     assert len(robot_runs[0]['tracking_rms']) == 2
     assert set(robot_runs[0]['rejected_designs']) == {'not_block_controllable',
@@ -303,6 +305,47 @@ def test_saturation_clips_each_input_or_scales_the_whole_vector(saturation):
         assert np.isclose(np.abs(u / [1.0, 2.0]).max(), 1.0)
     with pytest.raises(ValueError, match="saturation must be 'clip' or 'scale'"):
         controller.saturation = 'wrap'
+
+
+def _design_on(model):
+    desired = DesiredRoots.from_eigenvalues([0.85, 0.8, 0.75, 0.7], 2, latent='unit')
+    controller = SelfTuningController(2, 2, 2, desired, method='fixed', model=model)
+    return controller.redesign()
+
+
+@pytest.mark.parametrize('model_error', [0.0, 0.02])
+def test_reference_dc_gain_is_where_the_noise_free_loop_settles(rng, model_error):
+    """G of reference_dc_gain, on the robot's own state space (not the model's form),
+    is where the loop settles when stepped without noise; G = I with the true model
+    (eq. 48), and not with a model 2 % off."""
+    plant = two_link_robot(seed=3)
+    truth = plant.innovations_model()
+    theta = truth.theta * (1 + model_error * rng.uniform(-1, 1, truth.theta.size))
+    model = ArmaxModel.from_theta(theta, 2, 2, 2, noise_cov=truth.noise_cov)
+    design = _design_on(model)
+    form = model.innovations_form()
+    G = reference_dc_gain(plant.A, plant.B, plant.C, form, design.K, design.F)
+    r = np.array([0.5, -0.25])
+    x, x_bar = np.zeros(4), np.zeros(4)
+    for _ in range(3000):  # eq. 39-40 and 43, noise-free
+        u = -design.K @ x_bar + design.F @ r
+        y = plant.C @ x
+        x, x_bar = plant.A @ x + plant.B @ u, (form.A_o @ x_bar + form.B_o @ u
+                                               + form.L_o @ (y - form.C_o @ x_bar))
+    np.testing.assert_allclose(plant.C @ x, G @ r, rtol=1e-8, atol=1e-10)
+    if model_error == 0.0:
+        np.testing.assert_allclose(G, np.eye(2), atol=1e-8)
+    else:
+        assert np.abs(G - np.eye(2)).max() > 1e-3
+
+
+def test_static_error_is_the_worst_level_over_the_step_size():
+    G = np.diag([1.01, 0.98])
+    reference = np.array([[0.5, 0.25], [-0.5, -0.25], [0.5, 0.0], [-0.5, 0.0]])
+    # output 1: 0.01 * 0.5 over a step of 1.0; output 2: 0.02 * 0.25 over 0.5
+    np.testing.assert_allclose(static_error(G, reference), [0.005, 0.01], rtol=1e-12)
+    flat = static_error(G, np.array([[0.5, 0.25], [-0.5, 0.25]]))
+    assert flat[0] == pytest.approx(0.005) and np.isnan(flat[1])  # output 2 never steps
 
 
 def test_rejected_designs_keep_the_last_good_gains():

@@ -7,11 +7,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import relative_parameter_error
+from .exceptions import DesignError
 from .plants import StateSpacePlant
 from .self_tuning import SelfTuningController, _spectrum_distance
 
 __all__ = ['square_wave', 'SimulationRecord', 'simulate', 'summarize', 'closed_loop_matrix',
-           'loop_matrix', 'state_feedback_poles', 'step_metrics']
+           'loop_matrix', 'reference_dc_gain', 'state_feedback_poles', 'static_error',
+           'step_metrics']
 
 
 def square_wave(steps: int, amplitudes: ArrayLike, periods: ArrayLike,
@@ -89,6 +91,65 @@ def loop_matrix(A: NDArray, B: NDArray, C: NDArray, form, K: NDArray) -> NDArray
     return np.vstack([top, bottom])
 
 
+def reference_dc_gain(A: NDArray, B: NDArray, C: NDArray, form, K: NDArray,
+                      F: NDArray) -> NDArray[np.float64]:
+    """The DC gain from ``r`` to ``y`` of plant ``(A, B, C)``, the adaptive observer and the gains.
+
+    With ``u = -K x_bar + F r`` (eq. 43) the loop of :func:`loop_matrix` is driven by
+    ``[B F; B_o F] r``; for a constant ``r`` its output settles at ``G r`` with
+    ``G = [C 0] (I - M)^-1 [B F; B_o F]``. On the true plant with gains designed on
+    the true model, eq. 48 makes ``G = I``; otherwise ``(G - I) r`` is the
+    noise-free steady-state error the model's errors leave.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+    B : (n, m) ndarray
+    C : (p, n) ndarray
+        The plant.
+    form : InnovationsForm
+        The model's block observable form (the observer's).
+    K : (m, n) ndarray
+    F : (m, p) ndarray
+        ``K_FB`` and ``K_FF``.
+
+    Returns
+    -------
+    G : (p, p) ndarray
+
+    Raises
+    ------
+    DesignError
+        If the loop has a pole at 1 (no steady state).
+    """
+    loop = loop_matrix(A, B, C, form, K)
+    drive = np.vstack([B @ F, form.B_o @ F])
+    output = np.hstack([C, np.zeros((C.shape[0], form.A_o.shape[0]))])
+    try:
+        return output @ np.linalg.solve(np.eye(loop.shape[0]) - loop, drive)
+    except np.linalg.LinAlgError as error:
+        raise DesignError('the loop has a pole at 1: no steady state') from error
+
+
+def static_error(dc_gain: NDArray, reference: NDArray) -> NDArray[np.float64]:
+    """Per output, the worst noise-free steady-state error over the levels of ``reference``.
+
+    ``|((G - I) r)_i|`` for each distinct row ``r`` of ``reference``, as a fraction of
+    output ``i``'s step size (the range of its reference); NaN where that range is 0.
+
+    Parameters
+    ----------
+    dc_gain : (p, p) ndarray
+        ``G`` of :func:`reference_dc_gain`.
+    reference : (N, p) ndarray
+    """
+    levels = np.unique(np.asarray(reference, dtype=float), axis=0)
+    offsets = np.abs(levels @ (np.asarray(dc_gain) - np.eye(levels.shape[1])).T).max(axis=0)
+    spans = levels.max(axis=0) - levels.min(axis=0)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return np.where(spans > 0, offsets / spans, np.nan)
+
+
 def closed_loop_matrix(plant: StateSpacePlant, controller: SelfTuningController) -> NDArray:
     """The true loop of plant and adaptive observer with the current gains (2n states)."""
     return loop_matrix(plant.A, plant.B, plant.C, controller.model.innovations_form(),
@@ -137,10 +198,15 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
         switch_steps=plant.switch_steps(), prediction_error=prediction_error)
     if controller.design is not None:
         full = closed_loop_matrix(plant, controller)
+        radius = float(np.abs(np.linalg.eigvals(full)).max())
         record.final = {
-            'loop_spectral_radius': float(np.abs(np.linalg.eigvals(full)).max()),
+            'loop_spectral_radius': radius,
             'gain_norm': float(np.linalg.norm(controller.design.K)),
         }
+        if radius < 1.0 and controller.closed_loop:
+            record.final['reference_dc_gain'] = reference_dc_gain(
+                plant.A, plant.B, plant.C, controller.model.innovations_form(),
+                controller.design.K, controller.design.F)
     record.final['saturated_steps'] = controller.counters.saturated_steps
     record.final['solvent_choices'] = controller.counters.solvent_choices
     record.final['solvent_searches'] = controller.counters.solvent_searches
@@ -187,7 +253,11 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
 
     Keys: ``plant, steps, dt, xi_final, xi_1000, tracking_rms`` (per output, last third),
     ``steady_state_error`` and ``overshoot`` (per output, worst step of the last
-    third, as fractions of the step size), ``desired_poles, achieved_poles``
+    third, as fractions of the step size; the mean of the last quarter of each step,
+    so noise and dither enter it), ``static_error`` (per output, the noise-free
+    steady-state error of the true loop with the final gains over the reference
+    levels of the last third, as a fraction of the step size; :func:`static_error`;
+    ``None`` while the loop is open or unstable), ``desired_poles, achieved_poles``
     (true plant with the final gains), ``pole_error``, ``stable``,
     ``gain_updates, rejected_designs, closed_at, switch_steps``, ``identifier_restarts``
     (the change detector's), ``saturated_steps``, ``solvent_choices`` and
@@ -207,6 +277,9 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'xi_1000': float(record.xi[min(999, steps - 1)]),
         'tracking_rms': [float(value) for value in np.sqrt(np.mean(error ** 2, axis=0))],
         'steady_state_error': _floats(steady),
+        'static_error': (None if 'reference_dc_gain' not in record.final else
+                         _floats(static_error(record.final['reference_dc_gain'],
+                                              record.r[third:]))),
         'overshoot': _floats(overshoot),
         'desired_poles': _complex_list(record.desired_poles),
         'achieved_poles': _complex_list(achieved),
