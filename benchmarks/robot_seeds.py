@@ -1,11 +1,17 @@
 """How the robot's start-up and identification fare over many seeds, not just the demo's.
 
-Run with ``python benchmarks/robot_seeds.py [--seeds 40] [--steps 1000] [--snr 30]``.
-For each seed of the robot config it runs the self-tuning loop and prints xi at the
-last step against the plant's own innovations ARMAX, split into its ``A, B`` part
-(what the design uses) and its ``D`` part, the step the loop closed at, the
-warm-start retries and the estimator's own ``trace(P) / |theta|^2``. A run is
-classed as
+Run with ``python benchmarks/robot_seeds.py [--seeds 40] [--steps 1000] [--snr 30]
+[--set KEY=VALUE ...] [--true-model]``. ``--set`` overrides a parameter of the robot
+config, e.g. ``--set dither=0.5``; ``--true-model`` designs with the plant's own model
+instead, which shows what the noise alone does to the steady-state error.
+
+For each seed it runs the self-tuning loop and prints xi at the last step against the
+plant's own innovations ARMAX, split into its ``A, B`` part (what the design uses) and
+its ``D`` part, the step the loop closed at, the warm-start retries, the estimator's
+own ``trace(P) / |theta|^2``, the worst steady-state error of the last third (measured,
+noise included, and the noise-free ``static_error`` of the true loop with the final
+gains; both as fractions of the step size, so run 3000 steps for them) and the pole
+error. A run is classed as
 
 * *ok*: xi below 1 %;
 * *local minimum*: xi above 50 % (the warm start took a wrong basin of the
@@ -13,28 +19,49 @@ classed as
   open);
 * *drift*: xi between 1 % and 50 %.
 
-It ends with the count of each class and the median xi.
+It ends with the count of each class, the median and mean xi, the worst steady-state
+errors and the median pole error.
 """
 
 import argparse
+import warnings
+from typing import Optional
 
 import numpy as np
+import yaml
 
 from blockroots_ros.config import build_controller, build_plant, build_reference, config_path
 from blockroots_ros.config import load_parameters
+from blockroots_ros.core.simulation import simulate, summarize
 
 
-def one_seed(seed: int, steps: int, snr_db: float) -> dict:
-    parameters = load_parameters(config_path('two_link_robot'), {'seed': seed,
-                                                                  'snr_db': snr_db})
+def _percent(value: float) -> str:
+    return 'n/a' if np.isnan(value) else f'{100 * value:.2g} %'
+
+
+def _worst(values) -> float:
+    """The largest finite entry of ``values`` (None for NaN), or NaN."""
+    finite = [value for value in values if value is not None and np.isfinite(value)]
+    return max(finite, default=float('nan'))
+
+
+def one_seed(seed: int, steps: int, snr_db: float, overrides: Optional[dict] = None,
+             true_model: bool = False) -> dict:
+    values = dict(overrides or {})
+    values.update(seed=seed, snr_db=snr_db)
+    parameters = load_parameters(config_path('two_link_robot'), values)
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
+    if true_model:  # the design with the plant's own model from the start, never adapted
+        controller._fixed_model = plant.innovations_model()
+        controller.method = 'fixed'
+        controller.controller.min_open_loop_steps = 0
     reference = build_reference(parameters, steps, plant.p)
     with np.errstate(all='ignore'):
-        for k in range(steps):
-            plant.step(controller.step(plant.output(), reference[k]))
+        summary = summarize(simulate(plant, controller, reference))
     true_theta = plant.innovations_model(steps - 1).theta
-    error = controller.estimator.theta - true_theta
+    estimate = controller.model.theta if true_model else controller.estimator.theta
+    error = estimate - true_theta
     norm = float(true_theta @ true_theta)
     ab_size = controller.order * controller.p * (controller.p + controller.m)
     xi = float(error @ error) / norm
@@ -42,6 +69,9 @@ def one_seed(seed: int, steps: int, snr_db: float) -> dict:
             'xi_d': float(error[ab_size:] @ error[ab_size:]) / norm,
             'closed_at': controller.closed_at, 'retries': controller.estimator.warmup_retries,
             'xi_estimate': controller.xi_estimate,
+            'steady_state_error': _worst(summary['steady_state_error']),
+            'static_error': _worst(summary['static_error'] or []),
+            'pole_error': np.nan if summary['pole_error'] is None else summary['pole_error'],
             'class': 'ok' if xi < 0.01 else 'local minimum' if xi > 0.5 else 'drift'}
 
 
@@ -51,20 +81,43 @@ def main():
     parser.add_argument('--first', type=int, default=0, help='the first seed')
     parser.add_argument('--steps', type=int, default=1000)
     parser.add_argument('--snr', type=float, default=30.0, help='plant noise SNR, dB')
+    parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                        help='override a config parameter (a YAML value), e.g. excitation=3')
+    parser.add_argument('--true-model', action='store_true',
+                        help="design with the plant's own model instead (the noise floor of "
+                        'the steady-state error; xi is then 0)')
     options = parser.parse_args()
+    overrides = {}
+    for item in options.set:
+        key, separator, text = item.partition('=')
+        if not separator or not key:
+            parser.error(f'--set needs KEY=VALUE, got {item!r}')
+        overrides[key] = yaml.safe_load(text)
+    unknown = sorted(set(overrides) - set(load_parameters(config_path('two_link_robot'))))
+    if unknown:
+        parser.error(f'--set: the robot config has no parameter {", ".join(unknown)}')
     rows = []
     for seed in range(options.first, options.first + options.seeds):
-        row = one_seed(seed, options.steps, options.snr)
+        row = one_seed(seed, options.steps, options.snr, overrides, options.true_model)
         rows.append(row)
         print(f'seed {seed:2d}: xi({options.steps}) {row["xi"]:.3g} (A, B {row["xi_ab"]:.3g}, '
               f'D {row["xi_d"]:.3g}), closed at {row["closed_at"]}, {row["retries"]} '
-              f'warm-start retries, own estimate {row["xi_estimate"]:.3g}: {row["class"]}',
-              flush=True)
+              f'warm-start retries, own estimate {row["xi_estimate"]:.3g}, steady-state '
+              f'error {_percent(row["steady_state_error"])} (noise-free '
+              f'{_percent(row["static_error"])}), pole error '
+              f'{row["pole_error"]:.2g}: {row["class"]}', flush=True)
     classes = [row['class'] for row in rows]
+    xi = [row['xi'] for row in rows]
+    with warnings.catch_warnings():  # all NaN when the run has no full step in its last third
+        warnings.simplefilter('ignore', RuntimeWarning)
+        steady = np.nanmax([row['steady_state_error'] for row in rows])
+        static = np.nanmax([row['static_error'] for row in rows])
     print(', '.join(f'{classes.count(name)} {name}' for name in ('ok', 'drift', 'local minimum'))
           + f' of {options.seeds}; median xi({options.steps}) '
-          f'{np.median([row["xi"] for row in rows]):.3g}; loop closed on '
-          f'{sum(row["closed_at"] is not None for row in rows)}')
+          f'{np.median(xi):.3g}, mean {np.mean(xi):.3g}; '
+          f'loop closed on {sum(row["closed_at"] is not None for row in rows)}; worst '
+          f'steady-state error {_percent(steady)} (noise-free {_percent(static)}); '
+          f'median pole error {np.nanmedian([row["pole_error"] for row in rows]):.2g}')
 
 
 if __name__ == '__main__':
