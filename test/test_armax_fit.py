@@ -17,7 +17,7 @@ from blockroots_ros.core import (
     relative_parameter_error,
     simulate_armax_snr,
 )
-from blockroots_ros.core.armax_fit import _jacobian
+from blockroots_ros.core.armax_fit import _jacobian, _parameter_covariance
 from blockroots_ros.core.paper_examples import example2_armax
 
 
@@ -165,3 +165,17 @@ def test_too_few_samples(data):
 def test_constant_input_does_not_excite(data):
     with pytest.raises(InsufficientDataError, match='does not excite the system'):
         fit_armax(data.y, np.ones_like(data.u), 2)
+
+
+def test_a_singular_innovation_covariance_is_refused(rng):
+    """On a diverging robot loop after a jump (240 samples, |y| near 1e13, y2 = -0.12 y1)
+    the fit's residual covariance had eigenvalues 0.5 and 1.4e16, and its computed
+    inverse was not positive definite: a LinAlgError out of the identifier's warm
+    start. A singular covariance is now InsufficientDataError, which the warm start
+    answers by trying again with more samples."""
+    singular = np.array([[1.0, 2.0], [2.0, 4.0]]) * 1e15  # the outputs move together
+    jacobian = rng.standard_normal((240, 2, 24))
+    with pytest.raises(InsufficientDataError, match='singular to working precision'):
+        _parameter_covariance(jacobian, singular)
+    well_posed = _parameter_covariance(jacobian, np.diag([2.0, 0.5]))
+    assert np.all(np.linalg.eigvalsh(well_posed.covariance) > 0)

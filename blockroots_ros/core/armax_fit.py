@@ -153,8 +153,17 @@ def _parameter_covariance(jacobian: NDArray, innovation_covariance: NDArray) -> 
     too small a covariance), with every parameter's column scaled to unit norm
     (the y, u and e lags differ in scale by orders of magnitude). Directions
     below the rank tolerance get no variance, as a pseudo-inverse gives them.
+    Raises :class:`InsufficientDataError` if ``Lambda`` is singular to working
+    precision.
     """
-    root = np.linalg.cholesky(np.linalg.inv(innovation_covariance))  # Lambda^-1 = R R^T
+    try:
+        root = np.linalg.cholesky(np.linalg.inv(innovation_covariance))  # Lambda^-1 = R R^T
+    except np.linalg.LinAlgError as error:
+        # e.g. a diverging loop's record, where one unstable mode drives both outputs
+        raise InsufficientDataError(
+            'the innovation covariance is singular to working precision (condition '
+            f'{np.linalg.cond(innovation_covariance):.3g}): the outputs do not vary '
+            'independently') from error
     size = jacobian.shape[-1]
     weighted = np.einsum('qp,nqj->npj', root, jacobian).reshape(-1, size)
     information = weighted.T @ weighted
@@ -292,7 +301,9 @@ def fit_armax(
     Raises
     ------
     ShapeError, NonFiniteError, InsufficientDataError
-        For bad data (see :func:`check_fit_data`).
+        For bad data (see :func:`check_fit_data`); InsufficientDataError also if
+        the residuals' covariance is singular to working precision (outputs that
+        move together, as in a diverging loop's record).
 
     Warns
     -----
