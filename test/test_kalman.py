@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from blockroots_ros.core import DesignError, KalmanFilter, ShapeError, kalman_gain
+from blockroots_ros.core.plants import two_link_robot
 
 control = pytest.importorskip('control')
 
@@ -26,6 +27,32 @@ def test_kalman_gain_equals_dlqe(rng, size, outputs):
     gain = result.L
     fixed_point = A @ result.P @ A.T + Q - gain @ C @ result.P @ A.T
     np.testing.assert_allclose(fixed_point, result.P, rtol=1e-9, atol=1e-10)
+
+
+@pytest.mark.parametrize('scale', [1e-12, 1e-6, 1e6])
+def test_scaling_the_noise_scales_p_and_keeps_l(rng, scale):
+    """Eq. 35 is homogeneous in (Q, R, S): the gain of scaled noise is the same."""
+    A, _, C, Q, R = random_system(rng, 4, 2)
+    S = 0.1 * rng.normal(size=(4, 2))
+    reference = kalman_gain(A, C, Q, R, S)
+    scaled = kalman_gain(A, C, scale * Q, scale * R, scale * S)
+    np.testing.assert_allclose(scaled.L, reference.L, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(scaled.P / scale, reference.P, rtol=1e-8, atol=1e-10)
+
+
+def test_the_robot_at_80_db_has_a_steady_state_gain():
+    """Seed 27 at 80 dB (|R| = 3.9e-10): scipy's solver failed on the unscaled
+    equation ('Reordering of (A, B) failed'), so the plant had no innovations model."""
+    plant = two_link_robot(seed=27, snr_db=80.0)
+    Q, R, S = plant.noise_covariances
+    result = kalman_gain(plant.A, plant.C, Q, R, S)
+    innovation = plant.C @ result.P @ plant.C.T + R
+    correlation = plant.A @ result.P @ plant.C.T + S
+    fixed_point = plant.A @ result.P @ plant.A.T + Q - correlation @ np.linalg.solve(
+        innovation, correlation.T)  # eq. 35 with the cross term
+    np.testing.assert_allclose(fixed_point, result.P, rtol=1e-7, atol=1e-20)
+    assert np.abs(np.linalg.eigvals(plant.A - result.L @ plant.C)).max() < 1.0
+    assert plant.innovations_model().noise_cov.shape == (2, 2)
 
 
 def test_time_varying_filter_converges_to_steady_state(rng):
@@ -99,6 +126,8 @@ def test_bad_input(rng):
         kalman_gain(A, C, Q, np.eye(3))
     with pytest.raises(ValueError, match='Q must be symmetric'):
         kalman_gain(A, C, Q + np.triu(np.ones((3, 3)), 1), R)
+    with pytest.raises(ValueError, match='R must be positive definite'):
+        kalman_gain(A, C, Q, np.zeros((2, 2)))
     kalman = KalmanFilter(A, B, C, Q, R)
     with pytest.raises(ShapeError, match=r'y must have shape \(2,\)'):
         kalman.step(np.zeros(3), np.zeros(1))

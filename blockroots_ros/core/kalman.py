@@ -69,9 +69,16 @@ def kalman_gain(A: ArrayLike, C: ArrayLike, Q: ArrayLike, R: ArrayLike,
     process = _check_covariance('Q', Q, size)
     measurement = _check_covariance('R', R, output_matrix.shape[0])
     cross = None if S is None else as_real_array('S', S, (size, output_matrix.shape[0]))
+    # eq. 35 is homogeneous in (Q, R, S): solve it for unit-norm R, then scale P back. L
+    # does not change; the solver's pencil does, and with the robot's noise at 80 dB
+    # (|R| 4e-10) it failed unscaled.
+    scale = float(np.linalg.norm(measurement, 2))
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError('R must be positive definite')
     try:
-        covariance = scipy.linalg.solve_discrete_are(
-            state_matrix.T, output_matrix.T, process, measurement, s=cross)
+        covariance = scale * scipy.linalg.solve_discrete_are(
+            state_matrix.T, output_matrix.T, process / scale, measurement / scale,
+            s=None if cross is None else cross / scale)
     except (np.linalg.LinAlgError, ValueError) as error:
         raise DesignError(f'the Kalman Riccati equation (eq. 35) has no solution: {error}') \
             from error
