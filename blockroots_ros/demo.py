@@ -420,8 +420,9 @@ def main(args: Optional[List[str]] = None) -> int:
     except (RuntimeError, FileNotFoundError) as error:
         print(f'error: {error}', file=sys.stderr)
         return 1
-    keys = ('xi_1000', 'xi_final', 'tracking_rms', 'steady_state_error', 'stable',
-            'gain_updates', 'closed_at', 'loop_rate_hz', 'latency_ms_p50', 'latency_ms_p99')
+    keys = ('xi_1000', 'xi_final', 'tracking_rms', 'steady_state_error', 'static_error',
+            'stable', 'gain_updates', 'closed_at', 'loop_rate_hz', 'latency_ms_p50',
+            'latency_ms_p99')
     for key in keys:
         print(f'{key:>20}: {summary.get(key)}')
     print(f'wrote {options.out}/summary.json and {options.out}/report.png')
