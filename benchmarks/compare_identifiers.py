@@ -23,9 +23,7 @@ def run(plant_name, seed, method, steps):
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     if method == 'true model':
-        controller._fixed_model = plant.innovations_model()
-        controller.method = 'fixed'
-        controller.controller.min_open_loop_steps = 0
+        controller.use_fixed_model(plant.innovations_model())
     record = simulate(plant, controller, build_reference(parameters, steps, plant.p), steps)
     return summarize(record)
 

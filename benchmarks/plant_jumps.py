@@ -57,16 +57,13 @@ def true_model_design(variant: str, seed: int, limit: float):
     parameters = parameters_for(variant, JUMP, seed, limit)
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
-    controller._fixed_model = plant.innovations_model(0)
-    controller.method = 'fixed'
-    controller.controller.min_open_loop_steps = 0
+    controller.use_fixed_model(plant.innovations_model(0))
     reference = build_reference(parameters, STEPS, plant.p)
     y, u = np.zeros((STEPS, plant.p)), np.zeros((STEPS, plant.m))
     with np.errstate(all='ignore'):
         for k in range(STEPS):
             if k == JUMP:  # the design moves to the variant's model; the solvents stay
-                controller._fixed_model = plant.innovations_model(JUMP)
-                controller.controller._redesign_now = True
+                controller.use_fixed_model(plant.innovations_model(JUMP))
             y[k] = plant.output()
             u[k] = controller.step(y[k], reference[k])
             plant.step(u[k])

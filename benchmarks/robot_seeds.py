@@ -53,9 +53,7 @@ def one_seed(seed: int, steps: int, snr_db: float, overrides: Optional[dict] = N
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     if true_model:  # the design with the plant's own model from the start, never adapted
-        controller._fixed_model = plant.innovations_model()
-        controller.method = 'fixed'
-        controller.controller.min_open_loop_steps = 0
+        controller.use_fixed_model(plant.innovations_model())
     reference = build_reference(parameters, steps, plant.p)
     with np.errstate(all='ignore'):
         summary = summarize(simulate(plant, controller, reference))

@@ -7,7 +7,8 @@ import pytest
 
 from blockroots_ros.config import ConfigError, build_controller, build_plant, config_path
 from blockroots_ros.config import load_parameters
-from blockroots_ros.core import ArmaxModel, NotBlockControllableError, UnstableRootsError
+from blockroots_ros.core import ArmaxModel, NotBlockControllableError, ShapeError
+from blockroots_ros.core import UnstableRootsError
 from blockroots_ros.core.self_tuning import DesiredRoots, SelfTuningController
 from blockroots_ros.core.solvent_design import minimum_gain_solvents, robust_solvents
 from blockroots_ros.core.plants import two_link_robot
@@ -346,6 +347,22 @@ def test_static_error_is_the_worst_level_over_the_step_size():
     np.testing.assert_allclose(static_error(G, reference), [0.005, 0.01], rtol=1e-12)
     flat = static_error(G, np.array([[0.5, 0.25], [-0.5, 0.25]]))
     assert flat[0] == pytest.approx(0.005) and np.isnan(flat[1])  # output 2 never steps
+
+
+def test_use_fixed_model_designs_on_it_from_the_next_step():
+    parameters = load_parameters(ROBOT, {'seed': 0})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    truth = plant.innovations_model()
+    controller.use_fixed_model(truth)
+    assert controller.method == 'fixed' and controller.model is truth
+    controller.step(plant.output(), np.array([0.5, 0.25]))
+    assert controller.closed_at == 0 and controller.design.model is truth
+    first_order = ArmaxModel(np.zeros((1, 2, 2)), np.zeros((1, 2, 2)), np.zeros((1, 2, 2)))
+    with pytest.raises(ShapeError, match='model must have p = 2, m = 2, l = 2, got p = 2, '
+                                         'm = 2, l = 1'):
+        controller.use_fixed_model(first_order)
+    assert controller.model is truth
 
 
 def test_rejected_designs_keep_the_last_good_gains():

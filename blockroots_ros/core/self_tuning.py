@@ -848,6 +848,28 @@ class SelfTuningController:
             self.estimator.method = value
         self._method = value
 
+    def use_fixed_model(self, model: ArmaxModel) -> None:
+        """Design with ``model`` from the next step on, and stop adapting.
+
+        The design with a known model (the plant's own, say) beside the
+        self-tuning one: ``method`` becomes ``'fixed'``, the start-up rule no
+        longer waits for samples (``min_open_loop_steps = 0``), and the next step
+        re-designs on ``model``. Called again mid-run, it moves the design to a
+        new model (the solvents in use stay).
+
+        Parameters
+        ----------
+        model : ArmaxModel
+            With this controller's ``p``, ``m`` and ``l``.
+        """
+        if (model.outputs, model.inputs, model.order) != (self.p, self.m, self.order):
+            raise ShapeError(f'model must have p = {self.p}, m = {self.m}, l = {self.order}, '
+                             f'got p = {model.outputs}, m = {model.inputs}, l = {model.order}')
+        self._fixed_model = model
+        self.method = 'fixed'
+        self.controller.min_open_loop_steps = 0
+        self.controller._redesign_now = True
+
     def reset(self) -> None:
         """Back to step 0: open loop, estimator restarted, no gains."""
         self.estimator.reset()
