@@ -4,11 +4,14 @@ import pytest
 from blockroots_ros.core import (
     ArmaxModel,
     NonFiniteError,
+    RecursiveArmax,
     ShapeError,
     example2_model,
+    fit_armax,
     relative_parameter_error,
 )
 from blockroots_ros.core.paper_examples import example2_armax, example3_robot
+from blockroots_ros.core.self_tuning import DesiredRoots, SelfTuningController
 
 
 def test_theta_is_eq42_order_and_round_trips():
@@ -92,3 +95,22 @@ def test_bad_data_shapes():
         model.simulate(np.zeros((10, 3)), np.zeros((10, 2)))
     with pytest.raises(ShapeError, match='same length'):
         model.residuals(np.zeros((10, 2)), np.zeros((9, 2)))
+
+
+@pytest.mark.parametrize('build', ['fit_armax', 'RecursiveArmax', 'reset', 'SelfTuningController'])
+def test_a_model_of_other_dimensions_is_refused_by_name(rng, build):
+    """Every place that takes a model checks its p, m and l the same way."""
+    first_order = ArmaxModel(np.zeros((1, 2, 2)), np.zeros((1, 2, 2)), np.zeros((1, 2, 2)))
+    name = 'model' if build == 'SelfTuningController' else 'initial'
+    with pytest.raises(ShapeError, match=f'{name} must have p = 2, m = 2, l = 2, got p = 2, '
+                                         'm = 2, l = 1'):
+        if build == 'fit_armax':
+            fit_armax(rng.normal(size=(200, 2)), rng.normal(size=(200, 2)), 2,
+                      initial=first_order)
+        elif build == 'RecursiveArmax':
+            RecursiveArmax(2, 2, 2, initial=first_order)
+        elif build == 'reset':
+            RecursiveArmax(2, 2, 2).reset(first_order)
+        else:
+            SelfTuningController(2, 2, 2, DesiredRoots.from_eigenvalues([0.8, 0.7, 0.6, 0.5], 2),
+                                 method='fixed', model=first_order)

@@ -15,7 +15,8 @@ from .exceptions import ShapeError
 from .polynomial_filter import inverse_polynomial_filter, polynomial_filter, spectral_radius
 from .validation import as_real_array, shape_text
 
-__all__ = ['ArmaxModel', 'InnovationsForm', 'relative_parameter_error', 'theta_size']
+__all__ = ['ArmaxModel', 'InnovationsForm', 'check_model_dimensions',
+           'relative_parameter_error', 'theta_size']
 
 
 class InnovationsForm(NamedTuple):
@@ -226,3 +227,18 @@ def _residuals(A: NDArray, B: NDArray, D: NDArray, y: NDArray, u: NDArray) -> ND
     # eq. 41: D(q^-1) e(k) = A(q^-1) y(k) - B(q^-1) u(k)
     return inverse_polynomial_filter(
         D, polynomial_filter(A, y) - polynomial_filter(B, u, monic=False))
+
+
+def check_model_dimensions(name: str, model: 'ArmaxModel', p: int, m: int,
+                           order: int) -> 'ArmaxModel':
+    """Return ``model`` if it has ``p`` outputs, ``m`` inputs and order ``l``.
+
+    Raises
+    ------
+    ShapeError
+        Naming ``name``, the dimensions wanted and the model's.
+    """
+    if (model.outputs, model.inputs, model.order) != (p, m, order):
+        raise ShapeError(f'{name} must have p = {p}, m = {m}, l = {order}, got p = '
+                         f'{model.outputs}, m = {model.inputs}, l = {model.order}')
+    return model

@@ -14,7 +14,7 @@ from typing import Literal, NamedTuple, Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .armax import ArmaxModel, _residuals
+from .armax import ArmaxModel, _residuals, check_model_dimensions
 from .exceptions import ConvergenceWarning, InsufficientDataError, ShapeError
 from .polynomial_filter import inverse_polynomial_filter, spectral_radius
 from .validation import as_real_array, check_choice, shape_text
@@ -316,8 +316,7 @@ def fit_armax(
     if initial is None:
         start_model = _hannan_rissanen(outputs, inputs, order, None, dt)
     else:
-        if (initial.outputs, initial.inputs, initial.order) != (p, m, order):
-            raise ShapeError(f'initial must have p = {p}, m = {m}, l = {order}')
+        check_model_dimensions('initial', initial, p, m, order)
         start_model = ArmaxModel(initial.A, initial.B, _stabilise(initial.D), dt=dt)
     if max_iterations is None:
         max_iterations = 100 if method == 'gauss-newton' else 2000

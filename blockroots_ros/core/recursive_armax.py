@@ -36,7 +36,7 @@ import numpy as np
 import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
-from .armax import ArmaxModel, theta_size
+from .armax import ArmaxModel, check_model_dimensions, theta_size
 from .armax_fit import _jacobian, _lags, _split, armax_loss, fit_armax
 from .exceptions import InsufficientDataError, ShapeError
 from .polynomial_filter import spectral_radius
@@ -210,9 +210,8 @@ class RecursiveArmax:
         if not (initial_covariance > 0 and np.isfinite(initial_covariance)):
             raise ValueError(f'initial_covariance must be positive, got {initial_covariance!r}')
         self.initial_covariance = float(initial_covariance)
-        if initial is not None and (initial.outputs, initial.inputs, initial.order) != (
-                self.p, self.m, self.order):
-            raise ShapeError(f'initial must have p = {p}, m = {m}, l = {order}')
+        if initial is not None:
+            check_model_dimensions('initial', initial, self.p, self.m, self.order)
         self._initial_theta = np.zeros(self.dimension) if initial is None else initial.theta
         if warmup is None:
             minimum = 10 * self.order * (2 * self.p + self.m) + self.order
@@ -297,9 +296,7 @@ class RecursiveArmax:
     def reset(self, initial: Optional[ArmaxModel] = None) -> None:
         """Restart from ``theta(0)`` (or ``initial``) and ``P(0)``, clearing the history."""
         if initial is not None:
-            if (initial.outputs, initial.inputs, initial.order) != (self.p, self.m, self.order):
-                raise ShapeError(f'initial must have p = {self.p}, m = {self.m}, '
-                                 f'l = {self.order}')
+            check_model_dimensions('initial', initial, self.p, self.m, self.order)
             self._initial_theta = initial.theta
         self._pending = None  # a fit still running is forgotten
         self._start(self._initial_theta, self.initial_covariance)

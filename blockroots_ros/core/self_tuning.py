@@ -45,7 +45,7 @@ from typing import Dict, Literal, NamedTuple, Optional, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .armax import ArmaxModel, InnovationsForm
+from .armax import ArmaxModel, InnovationsForm, check_model_dimensions
 from .canonical_forms import _controllability_transforms
 from .exceptions import (
     ConjugatePairError,
@@ -806,9 +806,8 @@ class SelfTuningController:
         self.estimate_delay = int(estimate_delay)
         if method == 'fixed' and model is None:
             raise ValueError("method 'fixed' needs a model")
-        if model is not None and (model.outputs, model.inputs, model.order) != (
-                outputs, inputs, order):
-            raise ShapeError(f'model must have p = {outputs}, m = {inputs}, l = {order}')
+        if model is not None:
+            check_model_dimensions('model', model, outputs, inputs, order)
         self._fixed_model = model
         self.estimator = RecursiveArmax(outputs, inputs, order, method='rml',
                                         forgetting=forgetting, forgetting_rate=forgetting_rate,
@@ -862,10 +861,7 @@ class SelfTuningController:
         model : ArmaxModel
             With this controller's ``p``, ``m`` and ``l``.
         """
-        if (model.outputs, model.inputs, model.order) != (self.p, self.m, self.order):
-            raise ShapeError(f'model must have p = {self.p}, m = {self.m}, l = {self.order}, '
-                             f'got p = {model.outputs}, m = {model.inputs}, l = {model.order}')
-        self._fixed_model = model
+        self._fixed_model = check_model_dimensions('model', model, self.p, self.m, self.order)
         self.method = 'fixed'
         self.controller.min_open_loop_steps = 0
         self.controller._redesign_now = True
