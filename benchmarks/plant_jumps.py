@@ -1,7 +1,7 @@
 """The robot jumping at mid-run to unstable variants and to a non-minimum-phase one.
 
 Run with ``python benchmarks/plant_jumps.py [--seeds 4] [--limits 20 60] [--variants ...]
-[--refit-samples N] [--saturation clip|scale]``. It prints
+[--refit-samples N] [--saturation clip|scale] [--set KEY=VALUE ...]``. It prints
 the change detector's statistic on runs without a jump (at 30 and 20 dB: how far
 below the robot config's threshold of 8 it stays), then for each variant
 
@@ -28,6 +28,8 @@ import numpy as np
 from blockroots_ros.config import build_controller, build_plant, build_reference, config_path
 from blockroots_ros.config import load_parameters
 from blockroots_ros.core.simulation import loop_matrix, simulate, step_metrics
+
+from robot_seeds import parse_overrides  # same folder
 
 STEPS, JUMP = 3000, 1500
 VARIANTS = ('nonminimum_phase', 'unstable_real', 'unstable')
@@ -116,7 +118,11 @@ def main():
                         help="the controller's saturation (the config's: 'clip')")
     parser.add_argument('--no-detector-check', action='store_true',
                         help='skip the runs without a jump')
+    parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                        help='override a robot config parameter (a YAML value), e.g. '
+                        'excitation_hold=1')
     options = parser.parse_args()
+    OVERRIDES.update(parse_overrides(parser, options.set))
     if options.refit_samples is not None:
         OVERRIDES['refit_samples'] = options.refit_samples
     if options.saturation is not None:

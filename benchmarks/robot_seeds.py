@@ -1,9 +1,13 @@
 """How the robot's start-up and identification fare over many seeds, not just the demo's.
 
 Run with ``python benchmarks/robot_seeds.py [--seeds 40] [--steps 1000] [--snr 30]
-[--set KEY=VALUE ...] [--true-model]``. ``--set`` overrides a parameter of the robot
-config, e.g. ``--set dither=0.5``; ``--true-model`` designs with the plant's own model
-instead, which shows what the noise alone does to the steady-state error.
+[--set KEY=VALUE ...] [--true-model | --open-loop-fit]``. ``--set`` overrides a parameter
+of the robot config, e.g. ``--set dither=0.5``; ``--true-model`` designs with the plant's
+own model instead, which shows what the noise alone does to the steady-state error;
+``--open-loop-fit`` runs no loop but fits Algorithm 2 in batch to ``--steps`` samples of
+the config's open-loop excitation alone (its amplitude and hold, the controller's PRBS),
+started at the plant's own model: the xi of an identifier that spends the whole budget
+open loop and finds the best optimum, which bounds what the self-tuner can reach.
 
 For each seed it runs the self-tuning loop and prints xi at the last step against the
 plant's own innovations ARMAX, split into its ``A, B`` part (what the design uses) and
@@ -32,6 +36,8 @@ import yaml
 
 from blockroots_ros.config import build_controller, build_plant, build_reference, config_path
 from blockroots_ros.config import load_parameters
+from blockroots_ros.core.armax_fit import fit_armax
+from blockroots_ros.core.signals import prbs
 from blockroots_ros.core.simulation import simulate, summarize
 
 
@@ -43,6 +49,37 @@ def _worst(values) -> float:
     """The largest finite entry of ``values`` (None for NaN), or NaN."""
     finite = [value for value in values if value is not None and np.isfinite(value)]
     return max(finite, default=float('nan'))
+
+
+def _errors(estimate, true_theta, ab_size: int) -> dict:
+    error = estimate - true_theta
+    norm = float(true_theta @ true_theta)
+    xi = float(error @ error) / norm
+    return {'xi': xi, 'xi_ab': float(error[:ab_size] @ error[:ab_size]) / norm,
+            'xi_d': float(error[ab_size:] @ error[ab_size:]) / norm,
+            'class': 'ok' if xi < 0.01 else 'local minimum' if xi > 0.5 else 'drift'}
+
+
+def open_loop_fit(seed: int, steps: int, snr_db: float, overrides: Optional[dict] = None
+                  ) -> dict:
+    """xi of the batch ML fit of ``steps`` open-loop samples, started at the plant's model."""
+    values = dict(overrides or {})
+    values.update(seed=seed, snr_db=snr_db)
+    parameters = load_parameters(config_path('two_link_robot'), values)
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant).controller
+    truth = plant.innovations_model()
+    # the controller's open-loop input: its seeded PRBS, each level held excitation_hold
+    sequence = prbs(4096, plant.m, np.random.default_rng(controller.seed))
+    u = controller.excitation * sequence[(np.arange(steps) // controller.excitation_hold)
+                                         % sequence.shape[0]]
+    y = plant.run(u)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        fit = fit_armax(y, u, controller.order, initial=truth, dt=plant.dt)
+    row = _errors(fit.model.theta, truth.theta, controller.order * plant.p * (plant.p + plant.m))
+    row['peak_output'] = float(np.abs(y).max())
+    return row
 
 
 def one_seed(seed: int, steps: int, snr_db: float, overrides: Optional[dict] = None,
@@ -59,18 +96,28 @@ def one_seed(seed: int, steps: int, snr_db: float, overrides: Optional[dict] = N
         summary = summarize(simulate(plant, controller, reference))
     true_theta = plant.innovations_model(steps - 1).theta
     estimate = controller.model.theta if true_model else controller.estimator.theta
-    error = estimate - true_theta
-    norm = float(true_theta @ true_theta)
-    ab_size = controller.order * controller.p * (controller.p + controller.m)
-    xi = float(error @ error) / norm
-    return {'xi': xi, 'xi_ab': float(error[:ab_size] @ error[:ab_size]) / norm,
-            'xi_d': float(error[ab_size:] @ error[ab_size:]) / norm,
-            'closed_at': controller.closed_at, 'retries': controller.estimator.warmup_retries,
-            'xi_estimate': controller.xi_estimate,
-            'steady_state_error': _worst(summary['steady_state_error']),
-            'static_error': _worst(summary['static_error'] or []),
-            'pole_error': np.nan if summary['pole_error'] is None else summary['pole_error'],
-            'class': 'ok' if xi < 0.01 else 'local minimum' if xi > 0.5 else 'drift'}
+    row = _errors(estimate, true_theta, controller.order * controller.p * (controller.p
+                                                                          + controller.m))
+    row.update(closed_at=controller.closed_at, retries=controller.estimator.warmup_retries,
+               xi_estimate=controller.xi_estimate,
+               steady_state_error=_worst(summary['steady_state_error']),
+               static_error=_worst(summary['static_error'] or []),
+               pole_error=np.nan if summary['pole_error'] is None else summary['pole_error'])
+    return row
+
+
+def parse_overrides(parser: argparse.ArgumentParser, items) -> dict:
+    """``KEY=VALUE`` items (YAML values) as a dict; an unknown robot parameter is an error."""
+    overrides = {}
+    for item in items:
+        key, separator, text = item.partition('=')
+        if not separator or not key:
+            parser.error(f'--set needs KEY=VALUE, got {item!r}')
+        overrides[key] = yaml.safe_load(text)
+    unknown = sorted(set(overrides) - set(load_parameters(config_path('two_link_robot'))))
+    if unknown:
+        parser.error(f'--set: the robot config has no parameter {", ".join(unknown)}')
+    return overrides
 
 
 def main():
@@ -84,16 +131,16 @@ def main():
     parser.add_argument('--true-model', action='store_true',
                         help="design with the plant's own model instead (the noise floor of "
                         'the steady-state error; xi is then 0)')
+    parser.add_argument('--open-loop-fit', action='store_true',
+                        help='no loop: the batch ML fit of --steps open-loop samples, started '
+                        "at the plant's own model")
     options = parser.parse_args()
-    overrides = {}
-    for item in options.set:
-        key, separator, text = item.partition('=')
-        if not separator or not key:
-            parser.error(f'--set needs KEY=VALUE, got {item!r}')
-        overrides[key] = yaml.safe_load(text)
-    unknown = sorted(set(overrides) - set(load_parameters(config_path('two_link_robot'))))
-    if unknown:
-        parser.error(f'--set: the robot config has no parameter {", ".join(unknown)}')
+    if options.true_model and options.open_loop_fit:
+        parser.error('--true-model and --open-loop-fit exclude each other')
+    overrides = parse_overrides(parser, options.set)
+    if options.open_loop_fit:
+        _report_open_loop_fits(options, overrides)
+        return
     rows = []
     for seed in range(options.first, options.first + options.seeds):
         row = one_seed(seed, options.steps, options.snr, overrides, options.true_model)
@@ -116,6 +163,20 @@ def main():
           f'loop closed on {sum(row["closed_at"] is not None for row in rows)}; worst '
           f'steady-state error {_percent(steady)} (noise-free {_percent(static)}); '
           f'median pole error {np.nanmedian([row["pole_error"] for row in rows]):.2g}')
+
+
+def _report_open_loop_fits(options, overrides: dict) -> None:
+    rows = []
+    for seed in range(options.first, options.first + options.seeds):
+        row = open_loop_fit(seed, options.steps, options.snr, overrides)
+        rows.append(row)
+        print(f'seed {seed:2d}: open-loop fit xi({options.steps}) {row["xi"]:.3g} (A, B '
+              f'{row["xi_ab"]:.3g}, D {row["xi_d"]:.3g}), peak |y| {row["peak_output"]:.2f} '
+              f'rad: {row["class"]}', flush=True)
+    xi = [row['xi'] for row in rows]
+    print(f'{sum(value < 0.01 for value in xi)} of {options.seeds} below 1 %; median '
+          f'xi({options.steps}) {np.median(xi):.3g}, mean {np.mean(xi):.3g}; peak |y| '
+          f'{max(row["peak_output"] for row in rows):.2f} rad')
 
 
 if __name__ == '__main__':

@@ -20,7 +20,7 @@
     estimate_delay: 1
     forgetting: 1.0
     # Change detector: once warm-started, a 20-sample mean of e' Lambda^-1 e (about
-    # p = 2 while the model fits; at most 4.24 in 20 runs of 3000 steps at 20 and 30 dB,
+    # p = 2 while the model fits; at most 5.30 in 20 runs of 3000 steps at 20 and 30 dB,
     # benchmarks/plant_jumps.py --seeds 10)
     # above this restarts the estimator from its estimate, with P = restart_covariance I
     # and a new warm start on the samples after the change. 0 is off.
@@ -36,13 +36,18 @@
     batch_checks: 3
     dither: 0.1                   # closed-loop PRBS amplitude, N m
     excitation: 1.0               # open-loop start-up PRBS amplitude, N m
+    # Samples each level of that PRBS is held (its clock period): the same amplitude and
+    # variance, with the power moved to the low frequencies the arm passes. With 6 and
+    # close_loop_xi 0.005, xi(1000) < 1 % on 31 of 40 seeds, against 28 with a white PRBS
+    # and 0.01 (benchmarks/robot_seeds.py); the joints swing to 1.2 rad instead of 0.95.
+    excitation_hold: 6
     u_min: [-20.0, -20.0]
     u_max: [20.0, 20.0]
     # clip each input to its limits, or scale the whole u until it fits (keeps its
     # direction; benchmarks/plant_jumps.py --saturation scale compares them)
     saturation: clip
     design_method: controllable   # controllable | paper (eq. 45 literally; does not place)
-    close_loop_xi: 0.01
+    close_loop_xi: 0.005          # close once the estimator's own xi_hat is below this
     reference_amplitude: [0.5, 0.25]   # rad, square waves as in Fig. 5
     reference_period: 600              # steps (30 s)
     reference_start: 0

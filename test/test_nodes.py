@@ -202,6 +202,17 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
     assert not refused.successful and '4' in refused.reason
     refused = call(ros_node, client.set_parameters([double_array('u_min', [-1.0, -1.0])]))
     assert not refused.results[0].successful
+    hold = call(ros_node, client.describe_parameters(['excitation_hold'])).descriptors[0]
+    assert not hold.read_only and hold.integer_range[0].from_value == 1
+
+    def integer(name, number):
+        return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                                         integer_value=number))
+
+    assert not call(ros_node, client.set_parameters([integer('excitation_hold', 0)])).results[
+        0].successful  # below its range
+    assert call(ros_node, client.set_parameters([integer('excitation_hold', 3)])).results[
+        0].successful
     values = call(ros_node, client.get_parameters(['desired_poles_real'])).values
     assert list(values[0].double_array_value) == [0.85, 0.8, 0.75, 0.7]
 

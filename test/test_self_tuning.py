@@ -46,13 +46,13 @@ def test_summary_has_the_documented_keys(robot_runs):
 
 
 @pytest.mark.parametrize('seed, snr_db, bound', [(0, 80.0, 1e-3), (3, 80.0, 1e-3),
-                                                  (0, 60.0, 5e-3)])
+                                                  (0, 60.0, 2e-3)])
 def test_poles_approach_the_design_once_xi_is_small(seed, snr_db, bound):
     """Once xi is small the true closed-loop poles lie within 1e-3 of the desired ones.
 
-    At 80 dB xi ends below 2e-4 and the pole error is 2e-4 to 4e-4 (the issue's 1e-3);
-    it scales with the noise amplitude: 3e-3 at 60 dB, 2e-2 to 5e-2 at the default
-    30 dB, where xi never gets that small (the robot's poles are very sensitive to
+    At 80 dB xi ends below 2e-4 and the pole error is 8e-5 to 1.8e-4 (the issue's
+    1e-3); it scales with the noise amplitude: 7.9e-4 at 60 dB, 1e-2 to 0.3 at the
+    default 30 dB, where xi never gets that small (the robot's poles are very sensitive to
     its A and B coefficients; see the README's known limits).
     """
     summary = run(load_parameters(ROBOT, {'seed': seed, 'snr_db': snr_db}), 3000)
@@ -119,15 +119,18 @@ def test_jet_loop_stays_open_where_its_data_cannot_determine_it():
 @pytest.mark.parametrize('seed', [15, 19])
 @pytest.mark.parametrize('batch_checks', [0, 3])
 def test_a_batch_check_takes_the_robot_out_of_a_wrong_basin(seed, batch_checks):
-    """The warm start of 240 samples converges to xi 2 to 3 on these seeds.
+    """With a white start-up PRBS, the warm start of 240 samples converges to xi 2 to 3.
 
     The recursion started there stays in that basin, no design on it passes and the
     loop never closes. A batch check (at 480 samples on seed 15, at 960 on seed 19,
-    statistic 287) rejects the estimate and its fit closes the loop.
+    statistic 287) rejects the estimate and its fit closes the loop. (The robot config
+    holds the PRBS 6 samples, and then no seed of 0-39 is in a wrong basin at sample
+    1000; these runs use the white PRBS and 1 % start-up rule it had before 2026-12-15.)
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate
-    parameters = load_parameters(ROBOT, {'seed': seed, 'batch_checks': batch_checks})
+    parameters = load_parameters(ROBOT, {'seed': seed, 'batch_checks': batch_checks,
+                                         'excitation_hold': 1, 'close_loop_xi': 0.01})
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     record = simulate(plant, controller, build_reference(parameters, 1000, 2))
@@ -145,10 +148,10 @@ def test_a_batch_check_takes_the_robot_out_of_a_wrong_basin(seed, batch_checks):
 def test_loop_readapts_after_a_jump_to_a_nonminimum_phase_robot(seed):
     """The change detector restarts the identifier a few samples after the jump.
 
-    The old gains do not stabilise the new plant (loop spectral radius 1.07), so the
-    loop swings, saturated, while the restarted identifier re-fits and warms up again
-    (the last saturated sample 662 and 174 samples after the jump, the largest |y| 21
-    and 21 rad); then it tracks again.
+    The old gains do not stabilise the new plant (seed 0: loop spectral radius 1.09),
+    so the loop swings, saturated, while the restarted identifier re-fits and warms up again
+    (the last saturated sample 125 and 371 samples after the jump, the largest |y| 63
+    and 19 rad); then it tracks again.
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate, step_metrics
@@ -164,15 +167,15 @@ def test_loop_readapts_after_a_jump_to_a_nonminimum_phase_robot(seed):
     assert max(steady) < 0.03
 
 
-@pytest.mark.parametrize('seed', [0, 2])
+@pytest.mark.parametrize('seed', [1, 2])
 def test_loop_readapts_after_a_jump_to_an_unstable_robot(seed):
     """The robot's real pole 0.876 turns unstable (1.02) at step 1500.
 
     The jump moves A by about its own size in the identifier's coordinates, and the
     recursion restarted from P = I does not get there before the loop has left the
-    region the 20 N m can pull back from: both seeds diverged. The least-squares re-fit
+    region the 20 N m can pull back from: both seeds diverge. The least-squares re-fit
     20 samples after the restart gets there (benchmarks/plant_jumps.py --seeds 10: the
-    loop tracks again on 8 of 10 seeds, against 4 of 10 without the re-fit).
+    loop tracks again on 7 of 10 seeds, against 3 of 10 with --refit-samples 0).
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate, step_metrics
@@ -308,6 +311,40 @@ def test_saturation_clips_each_input_or_scales_the_whole_vector(saturation):
         controller.saturation = 'wrap'
 
 
+@pytest.mark.parametrize('hold', [1, 3, 6])
+def test_excitation_hold_holds_each_open_loop_level_but_not_the_dither(hold):
+    from blockroots_ros.core.plants import jet
+    from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
+    desired = DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2)
+
+    def controller_with(excitation_hold):
+        return BlockRootController(2, 2, 2, desired, dither=0.5, excitation=2.0,
+                                   close_loop_xi=0.0, excitation_hold=excitation_hold)
+
+    white, held = controller_with(1), controller_with(hold)
+    model = jet(snr_db=80.0).innovations_model()
+    x, r = np.zeros(4), np.zeros(2)
+
+    def inputs(controller, ready, samples):
+        status = EstimatorStatus(ready, 0.0 if ready else 1.0)  # not ready: stays open
+        return np.array([controller.control(x, model, r, status) for _ in range(samples)])
+
+    open_white, open_held = inputs(white, False, 60), inputs(held, False, 60)
+    assert not held.closed_loop and np.all(np.abs(open_held) == 2.0)
+    # the white sequence's level j, held for samples j hold .. (j + 1) hold - 1
+    np.testing.assert_array_equal(open_held, open_white[np.arange(60) // hold])
+    if hold > 1:
+        assert np.all(open_held[::hold] == open_held[hold - 1::hold])
+    # closed loop (x = r = 0): u is the dither, the white PRBS whatever the hold
+    closed_white, closed_held = inputs(white, True, 20), inputs(held, True, 20)
+    assert held.closed_loop
+    np.testing.assert_array_equal(closed_held, closed_white)
+    np.testing.assert_allclose(np.abs(closed_held), 0.5, rtol=1e-12)
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match='excitation_hold must be an integer'):
+            held.excitation_hold = bad
+
+
 def _design_on(model):
     desired = DesiredRoots.from_eigenvalues([0.85, 0.8, 0.75, 0.7], 2, latent='unit')
     controller = SelfTuningController(2, 2, 2, desired, method='fixed', model=model)
@@ -403,6 +440,8 @@ def test_paper_method_runs_and_is_reported():
     ({'batch_checks': -1}, 'batch_checks must be a non-negative integer'),
     ({'batch_checks': 1.5}, 'batch_checks must be a non-negative integer'),
     ({'saturation': 'wrap'}, "saturation must be 'clip' or 'scale'"),
+    ({'excitation_hold': 0}, 'excitation_hold must be an integer of at least 1'),
+    ({'excitation_hold': 2.5}, 'excitation_hold must be an integer of at least 1'),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):
     parameters = load_parameters(ROBOT, overrides)

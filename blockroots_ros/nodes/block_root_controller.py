@@ -63,6 +63,9 @@ class BlockRootControllerNode(Node):
                 1e6)
         declare(self, 'excitation', DEFAULTS['excitation'], 'open-loop PRBS amplitude', False,
                 0.0, 1e6)
+        declare(self, 'excitation_hold', DEFAULTS['excitation_hold'],
+                'samples each open-loop PRBS level is held (clock period; 1 is white)', False,
+                1, 10 ** 6)
         declare(self, 'u_min', DEFAULTS['u_min'], 'lower input limits', read_only=True)
         declare(self, 'u_max', DEFAULTS['u_max'], 'upper input limits', read_only=True)
         declare(self, 'design_method', DEFAULTS['design_method'],
@@ -88,6 +91,7 @@ class BlockRootControllerNode(Node):
         self.controller = BlockRootController(
             self.p, self.m, self.order, desired, dither=self.get_parameter('dither').value,
             excitation=self.get_parameter('excitation').value,
+            excitation_hold=self.get_parameter('excitation_hold').value,
             u_min=finite_numbers('u_min', self.get_parameter('u_min').value, self.m),
             u_max=finite_numbers('u_max', self.get_parameter('u_max').value, self.m),
             design_method=self.get_parameter('design_method').value,
@@ -126,7 +130,8 @@ class BlockRootControllerNode(Node):
         checks = {name: check_design for name in DESIGN_PARAMETERS}
         checks.update(design_method=check_method, saturation=check_saturation,
                       dither=lambda v: None,
-                      excitation=lambda v: None, close_loop_xi=lambda v: None)
+                      excitation=lambda v: None, excitation_hold=lambda v: None,
+                      close_loop_xi=lambda v: None)
         ParameterGuard(self, checks, self._apply)
 
     def _apply(self, changed, proposed) -> None:
@@ -146,6 +151,8 @@ class BlockRootControllerNode(Node):
             self.controller.dither = changed['dither']
         if 'excitation' in changed:
             self.controller.excitation = changed['excitation']
+        if 'excitation_hold' in changed:
+            self.controller.excitation_hold = changed['excitation_hold']
         if 'close_loop_xi' in changed:
             self.controller.close_loop_xi = changed['close_loop_xi']
 
