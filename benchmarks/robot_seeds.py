@@ -5,7 +5,7 @@ Run with ``python benchmarks/robot_seeds.py [--seeds 40] [--steps 1000] [--snr 3
 of the robot config, e.g. ``--set dither=0.5``; ``--true-model`` designs with the plant's
 own model instead, which shows what the noise alone does to the steady-state error;
 ``--open-loop-fit`` runs no loop but fits Algorithm 2 in batch to ``--steps`` samples of
-the config's open-loop excitation alone (its amplitude and hold, the controller's PRBS),
+the controller's open-loop start-up input alone (the config's amplitude and hold),
 started at the plant's own model: the xi of an identifier that spends the whole budget
 open loop and finds the best optimum, which bounds what the self-tuner can reach.
 
@@ -37,7 +37,7 @@ import yaml
 from blockroots_ros.config import build_controller, build_plant, build_reference, config_path
 from blockroots_ros.config import load_parameters
 from blockroots_ros.core.armax_fit import fit_armax
-from blockroots_ros.core.signals import prbs
+from blockroots_ros.core.self_tuning import EstimatorStatus
 from blockroots_ros.core.simulation import simulate, summarize
 
 
@@ -69,10 +69,11 @@ def open_loop_fit(seed: int, steps: int, snr_db: float, overrides: Optional[dict
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant).controller
     truth = plant.innovations_model()
-    # the controller's open-loop input: its seeded PRBS, each level held excitation_hold
-    sequence = prbs(4096, plant.m, np.random.default_rng(controller.seed))
-    u = controller.excitation * sequence[(np.arange(steps) // controller.excitation_hold)
-                                         % sequence.shape[0]]
+    # the controller's own open-loop input: an estimator never ready keeps the loop open
+    not_ready, state, reference = EstimatorStatus(False, np.inf), np.zeros(controller.n), \
+        np.zeros(plant.p)
+    u = np.array([controller.control(state, truth, reference, not_ready)
+                  for _ in range(steps)])
     y = plant.run(u)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')
