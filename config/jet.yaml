@@ -27,6 +27,11 @@
     forgetting: 1.0
     dither: 0.1
     excitation: 5.0
+    # Each level of the start-up PRBS held 3 samples (same amplitude and variance, the
+    # power moved to the slow modes): the true poles within 1e-3 of the desired ones on 20
+    # of seeds 0-19 at step 3000, against 17 with a white PRBS (python -m
+    # blockroots_ros.sim --plant jet --seed N); the outputs swing further open loop.
+    excitation_hold: 3
     u_min: [-20.0, -20.0]
     u_max: [20.0, 20.0]
     design_method: controllable

@@ -98,20 +98,28 @@ def test_loop_closes_once_solvents_chosen_on_the_ready_estimate_pass():
     assert summary['pole_error'] < 1e-3
 
 
-def test_jet_loop_stays_open_where_its_data_cannot_determine_it():
-    """The jet at 30 dB (Cramer-Rao bound on xi about 43 after 1000 samples): the
-    warm-start fits run out of iterations with loose error bars and are retried, no
-    design on the estimate passes, and the loop stays open on its PRBS rather than
-    closing on the last good gains, which came from a model of the first samples.
+@pytest.mark.parametrize('excitation_hold', [1, 3])
+def test_jet_loop_stays_open_where_its_data_cannot_determine_it(excitation_hold):
+    """The jet at 30 dB (Cramer-Rao bound on xi about 43 after 1000 samples of a white
+    PRBS): the warm-start fits run out of iterations with loose error bars and are
+    retried, and the loop stays open on its PRBS rather than closing on a bad model.
+    With the white PRBS no design on the estimate passes after the first samples; with
+    the config's held one designs pass, but the estimator's own xi_hat stays above the
+    start-up rule's 1 % (1.35 % at sample 1500, where xi is 1.44; no seed of 0-9
+    closes by 3000).
     """
-    parameters = load_parameters(JET, {'seed': 0, 'snr_db': 30.0})
+    parameters = load_parameters(JET, {'seed': 0, 'snr_db': 30.0,
+                                       'excitation_hold': excitation_hold})
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate
     record = simulate(plant, controller, build_reference(parameters, 1500, 2))
     assert record.xi[-1] > 0.5 and controller.estimator.warmup_retries >= 3
-    assert controller.design is not None and controller.design.step < 500
+    if excitation_hold == 1:
+        assert controller.design is not None and controller.design.step < 500
+    else:
+        assert controller.xi_estimate > controller.controller.close_loop_xi
     assert controller.closed_at is None and not record.closed.any()
     assert np.abs(record.y).max() < 5.0  # open loop on the amplitude-5 PRBS: bounded
 
