@@ -51,7 +51,18 @@ def _worst(values) -> float:
     return max(finite, default=float('nan'))
 
 
-def _errors(estimate, true_theta, ab_size: int) -> dict:
+def _robot(seed: int, snr_db: float, overrides: Optional[dict]):
+    """The robot config with ``overrides``: its parameters, plant and self-tuning controller."""
+    values = dict(overrides or {})
+    values.update(seed=seed, snr_db=snr_db)
+    parameters = load_parameters(config_path('two_link_robot'), values)
+    plant = build_plant(parameters)
+    return parameters, plant, build_controller(parameters, plant)
+
+
+def _errors(estimate, true_theta, controller) -> dict:
+    """xi, and its ``A, B`` and ``D`` parts, for a controller's ``p``, ``m`` and ``l``."""
+    ab_size = controller.order * controller.p * (controller.p + controller.m)
     error = estimate - true_theta
     norm = float(true_theta @ true_theta)
     xi = float(error @ error) / norm
@@ -63,11 +74,8 @@ def _errors(estimate, true_theta, ab_size: int) -> dict:
 def open_loop_fit(seed: int, steps: int, snr_db: float, overrides: Optional[dict] = None
                   ) -> dict:
     """xi of the batch ML fit of ``steps`` open-loop samples, started at the plant's model."""
-    values = dict(overrides or {})
-    values.update(seed=seed, snr_db=snr_db)
-    parameters = load_parameters(config_path('two_link_robot'), values)
-    plant = build_plant(parameters)
-    controller = build_controller(parameters, plant).controller
+    _, plant, self_tuning = _robot(seed, snr_db, overrides)
+    controller = self_tuning.controller
     truth = plant.innovations_model()
     # the controller's own open-loop input: an estimator never ready keeps the loop open
     not_ready, state, reference = EstimatorStatus(False, np.inf), np.zeros(controller.n), \
@@ -78,18 +86,14 @@ def open_loop_fit(seed: int, steps: int, snr_db: float, overrides: Optional[dict
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')
         fit = fit_armax(y, u, controller.order, initial=truth, dt=plant.dt)
-    row = _errors(fit.model.theta, truth.theta, controller.order * plant.p * (plant.p + plant.m))
+    row = _errors(fit.model.theta, truth.theta, controller)
     row['peak_output'] = float(np.abs(y).max())
     return row
 
 
 def one_seed(seed: int, steps: int, snr_db: float, overrides: Optional[dict] = None,
              true_model: bool = False) -> dict:
-    values = dict(overrides or {})
-    values.update(seed=seed, snr_db=snr_db)
-    parameters = load_parameters(config_path('two_link_robot'), values)
-    plant = build_plant(parameters)
-    controller = build_controller(parameters, plant)
+    parameters, plant, controller = _robot(seed, snr_db, overrides)
     if true_model:  # the design with the plant's own model from the start, never adapted
         controller.use_fixed_model(plant.innovations_model())
     reference = build_reference(parameters, steps, plant.p)
@@ -97,8 +101,7 @@ def one_seed(seed: int, steps: int, snr_db: float, overrides: Optional[dict] = N
         summary = summarize(simulate(plant, controller, reference))
     true_theta = plant.innovations_model(steps - 1).theta
     estimate = controller.model.theta if true_model else controller.estimator.theta
-    row = _errors(estimate, true_theta, controller.order * controller.p * (controller.p
-                                                                          + controller.m))
+    row = _errors(estimate, true_theta, controller)
     row.update(closed_at=controller.closed_at, retries=controller.estimator.warmup_retries,
                xi_estimate=controller.xi_estimate,
                steady_state_error=_worst(summary['steady_state_error']),

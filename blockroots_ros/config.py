@@ -197,7 +197,7 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             refit_samples=_refit_samples(parameters),
             batch_checks=parameters.get('batch_checks', 3),
             saturation=str(parameters.get('saturation', 'clip')),
-            excitation_hold=_whole_number(parameters, 'excitation_hold', 1))
+            excitation_hold=parameters.get('excitation_hold', 1))
     except ValueError as error:
         raise ConfigError(str(error)) from error
 
@@ -210,16 +210,6 @@ def build_reference(parameters: Mapping, steps: int, outputs: int) -> np.ndarray
         raise ConfigError(f'reference_period must be at least 2 steps, got {period}')
     return square_wave(steps, amplitude, [period] * outputs,
                        start=int(parameters['reference_start']))
-
-
-def _whole_number(parameters: Mapping[str, Any], name: str, default: int) -> int:
-    """An integer parameter of at least 1 (a YAML ``3`` or ``3.0`` is fine, ``2.5`` is not)."""
-    value = parameters.get(name, default)
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ConfigError(f'{name} must be an integer of at least 1, got {value!r}')
-    return value
 
 
 def _refit_samples(parameters: Mapping[str, Any]) -> Optional[int]:
