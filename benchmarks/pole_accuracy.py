@@ -17,8 +17,13 @@ For each SNR it runs the robot's self-tuning loop (``config/two_link_robot.yaml`
   over ``--draws`` draws. This is what "once xi is small, the poles are within 1e-3"
   asks of the data.
 
-Run: ``python benchmarks/pole_accuracy.py [--steps 3000] [--snr 20 30 60 80]`` (about
-15 s here).
+``--design KEY=VALUE`` (repeatable) changes the design used on the drawn models only,
+e.g. ``--design desired_poles_real=[0.9,0.87,0.72,0.67]`` (poles next to the open
+loop's) or ``--design solvent_choice=gain``; the run and the bound stay the config's.
+It shows how much of the pole error another choice of poles or solvents would remove.
+
+Run: ``python benchmarks/pole_accuracy.py [--steps 3000] [--snr 20 30 60 80]
+[--design KEY=VALUE ...]`` (about 15 s here).
 """
 
 import argparse
@@ -36,6 +41,7 @@ from blockroots_ros.core import ArmaxModel, parameter_error_bound  # noqa: E402
 from blockroots_ros.core.simulation import simulate, summarize  # noqa: E402
 
 from jet_identifiability import drawn_pole_errors  # noqa: E402  (same folder)
+from robot_seeds import parse_overrides  # noqa: E402  (same folder)
 
 
 def design_with(controller):
@@ -52,11 +58,16 @@ def main(args=None) -> int:
     parser.add_argument('--snr', type=float, nargs='+', default=[20.0, 30.0, 60.0, 80.0])
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--draws', type=int, default=40)
+    parser.add_argument('--design', action='append', default=[], metavar='KEY=VALUE',
+                        help='a robot parameter of the design on the drawn models')
     options = parser.parse_args(args)
+    design_overrides = parse_overrides(parser, options.design, '--design')
     warnings.simplefilter('ignore')
     rng = np.random.default_rng(options.seed)
     print(f'two-link robot, seed {options.seed}, {options.steps} steps; pole errors are the '
           'largest distance from the desired poles')
+    if design_overrides:
+        print(f'drawn models designed with {design_overrides}')
     print(f'{"SNR dB":>6} {"run: xi end":>11} {"A, B part":>9} {"pole err":>9} '
           f'{"bound: xi":>9} {"A, B part":>9} {"drawn: median":>13} {"90 %":>8}')
     for snr_db in options.snr:
@@ -69,8 +80,11 @@ def main(args=None) -> int:
         summary = summarize(record)
         truth = plant.innovations_model(options.steps - 1)
         bound = parameter_error_bound(truth, record.y, record.u)
-        errors = drawn_pole_errors(truth, bound.covariance, controller.desired.eigenvalues,
-                                   design_with(controller.controller), options.draws, rng)
+        designer = build_controller(load_parameters(
+            config_path('two_link_robot'),
+            {'seed': options.seed, 'snr_db': snr_db, **design_overrides}), plant)
+        errors = drawn_pole_errors(truth, bound.covariance, designer.desired.eigenvalues,
+                                   design_with(designer.controller), options.draws, rng)
         pole_error = summary['pole_error']
         norm = float(truth.theta @ truth.theta)
         a_b = slice(0, truth.theta.size - truth.D.size)  # theta = (A, B, D)

@@ -110,17 +110,18 @@ def one_seed(seed: int, steps: int, snr_db: float, overrides: Optional[dict] = N
     return row
 
 
-def parse_overrides(parser: argparse.ArgumentParser, items) -> dict:
-    """``KEY=VALUE`` items (YAML values) as a dict; an unknown robot parameter is an error."""
+def parse_overrides(parser: argparse.ArgumentParser, items, option: str = '--set') -> dict:
+    """``KEY=VALUE`` items (YAML values) of ``option`` as a dict; an unknown robot parameter
+    is an error."""
     overrides = {}
     for item in items:
         key, separator, text = item.partition('=')
         if not separator or not key:
-            parser.error(f'--set needs KEY=VALUE, got {item!r}')
+            parser.error(f'{option} needs KEY=VALUE, got {item!r}')
         overrides[key] = yaml.safe_load(text)
     unknown = sorted(set(overrides) - set(load_parameters(config_path('two_link_robot'))))
     if unknown:
-        parser.error(f'--set: the robot config has no parameter {", ".join(unknown)}')
+        parser.error(f'{option}: the robot config has no parameter {", ".join(unknown)}')
     return overrides
 
 
