@@ -38,7 +38,7 @@
     excitation: 1.0               # open-loop start-up PRBS amplitude, N m
     # Samples each level of that PRBS is held (its clock period): the same amplitude and
     # variance, with the power moved to the low frequencies the arm passes. With 6 and
-    # close_loop_xi 0.005, xi(1000) < 1 % on 31 of 40 seeds, against 28 with a white PRBS
+    # close_loop_xi 0.005, xi(1000) < 1 % on 33 of 40 seeds, against 28 with a white PRBS
     # and 0.01 (benchmarks/robot_seeds.py); the joints swing to 1.2 rad instead of 0.95.
     excitation_hold: 6
     u_min: [-20.0, -20.0]

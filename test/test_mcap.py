@@ -114,8 +114,12 @@ def test_replay_into_a_fresh_identifier_gives_the_same_estimates(demo_run):
     estimates = {}
     node.create_subscription(JointState, f'{fresh}/parameters', lambda m: estimates.__setitem__(
         stamp_step(m.header.stamp, 0.05), np.array(m.position)), LOOP_QOS)
+    # in simulation mode, as in the demo, the batch fits run in line, so every estimate is
+    # the recorded one (in real time the recursion goes on while a fit runs, and a fit
+    # put off but gone on from, see RecursiveArmax's warmup, would come in later)
     identifier = subprocess.Popen([executable('ml_identifier'), '--ros-args', '--params-file',
-                                   config_path('two_link_robot'), '-r', f'__ns:={fresh}',
+                                   config_path('two_link_robot'), '-p', 'use_sim_time:=true',
+                                   '-r', f'__ns:={fresh}',
                                    '-r', f'y:={namespace}/y', '-r', f'u:={namespace}/u'])
     replay = subprocess.Popen([executable('mcap_replay'), '--ros-args', '-p',
                                f'path:={out / "run.mcap"}', '-p', 'rate:=0.0', '-p',

@@ -64,6 +64,39 @@ def test_warm_start_takes_a_fit_that_is_still_creeping():
     assert warm_xi < 0.05 and alone_xi > 10 * warm_xi
 
 
+@pytest.mark.parametrize('seed', [1, 6])
+def test_a_warm_start_put_off_for_a_boundary_root_of_d_is_provisional(seed):
+    """The jet at 80 dB after 240 samples of a held PRBS: the fit converges with a root of
+    ``D`` at the stability boundary (the true ``D``'s roots are at 0.94 and below), so the
+    warm start is put off; the recursion goes on from the fit's ``A, B`` with ``D``'s roots
+    scaled into 0.97, and a self-tuner still sees no warm start."""
+    from blockroots_ros.core.plants import jet
+    from blockroots_ros.core.polynomial_filter import spectral_radius
+    from blockroots_ros.core.self_tuning import EstimatorStatus
+    plant = jet(seed=seed, snr_db=80.0)
+    u = 5.0 * np.repeat(prbs(80, 2, np.random.default_rng(seed)), 3, axis=0)
+    y = plant.run(u)
+    fit = fit_armax(y, u, 2, dt=plant.dt, restarts=8)
+    assert spectral_radius(fit.model.D) >= 0.98
+    estimator = RecursiveArmax(2, 2, 2, dt=plant.dt)
+    assert estimator.warmup == 240
+    estimator.run(y, u)
+    alone = RecursiveArmax(2, 2, 2, dt=plant.dt, warmup=0)
+    alone.run(y, u)
+    assert estimator.provisional and not estimator.warm_started
+    assert estimator.warmup_retries == 1
+    assert not EstimatorStatus.of(estimator).ready
+    np.testing.assert_allclose(spectral_radius(estimator.model.D), 0.97, atol=0.01)
+    true_theta = plant.innovations_model().theta
+    a_b = slice(0, true_theta.size - 8)  # theta = (A, B, D), D has l p^2 = 8
+    error = estimator.theta[a_b] - true_theta[a_b]
+    alone_xi = relative_parameter_error(true_theta, alone.theta)
+    print(f'seed {seed}: A, B part of xi {error @ error / (true_theta @ true_theta):.3g}, '
+          f'recursion alone xi {alone_xi:.3g}')
+    assert error @ error < 1e-3 * (true_theta @ true_theta) and alone_xi > 0.1
+    np.testing.assert_allclose(estimator.theta[a_b], fit.model.theta[a_b], atol=0.02)
+
+
 def test_a_batch_check_replaces_only_an_estimate_the_data_reject(rng):
     """At twice the warm start's samples the estimate meets the batch fit of them all.
 

@@ -50,8 +50,8 @@ def test_summary_has_the_documented_keys(robot_runs):
 def test_poles_approach_the_design_once_xi_is_small(seed, snr_db, bound):
     """Once xi is small the true closed-loop poles lie within 1e-3 of the desired ones.
 
-    At 80 dB xi ends below 2e-4 and the pole error is 8e-5 to 1.8e-4 (the issue's
-    1e-3); it scales with the noise amplitude: 7.9e-4 at 60 dB, 1e-2 to 0.3 at the
+    At 80 dB xi ends below 2e-4 and the pole error is 8e-5 to 1.7e-4 (the issue's
+    1e-3); it scales with the noise amplitude: 8.2e-4 at 60 dB, 1e-2 to 0.3 at the
     default 30 dB, where xi never gets that small (the robot's poles are very sensitive to
     its A and B coefficients; see the README's known limits).
     """
@@ -73,6 +73,25 @@ def test_jet_loop_is_stable_tracks_and_places_its_poles():
     assert summary['xi_1000'] < 0.01
     assert max(summary['steady_state_error']) < 0.02
     assert summary['pole_error'] < 1e-3
+
+
+def test_jet_estimate_converges_while_its_warm_start_is_put_off():
+    """The jet, seed 6: every warm-start fit up to sample 1199 has a root of ``D`` at the
+    stability boundary, so the loop stays open until then. The recursion goes on from
+    those fits (``provisional``), and xi(1000) is 0.03 %; it was 18 % when the recursion
+    went on alone."""
+    parameters = load_parameters(JET, {'seed': 6})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate
+    record = simulate(plant, controller, build_reference(parameters, 1000, 2))
+    estimator = controller.estimator
+    print(f'xi(1000) {record.xi[-1]:.3g}, {estimator.warmup_retries} warm starts put off')
+    assert estimator.provisional and not estimator.warm_started
+    assert estimator.warmup_retries >= 3
+    assert controller.closed_at is None and not record.closed.any()
+    assert record.xi[-1] < 0.01
 
 
 def test_loop_closes_once_solvents_chosen_on_the_ready_estimate_pass():

@@ -36,8 +36,9 @@ import numpy as np
 import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
-from .armax import ArmaxModel, check_model_dimensions, theta_size
-from .armax_fit import _jacobian, _lags, _split, armax_loss, fit_armax
+from .armax import ArmaxModel, _residuals, check_model_dimensions, theta_size
+from .armax_fit import ArmaxFitResult, _jacobian, _lags, _split, armax_loss, fit_armax
+from .armax_fit import _stabilise as stabilise_d
 from .exceptions import InsufficientDataError, ShapeError
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array, check_choice
@@ -49,6 +50,8 @@ _MINIMUM_PHASE_RADIUS = 0.995
 #: (the optimum on the stability boundary means the data do not determine the model yet),
 #: up to this many times the warm-up length.
 _WARMUP_MAX_D_RADIUS = 0.98
+#: ... and meanwhile the recursion goes on from it with the roots of D scaled into this.
+_PROVISIONAL_D_RADIUS = 0.97
 #: A warm-start fit that ran out of iterations is taken only if its own error bars are
 #: this tight, trace(covariance) / |theta|^2; otherwise it is retried with more data.
 _WARMUP_CREEP_XI = 0.01
@@ -89,15 +92,21 @@ class RecursiveArmax:
         update takes a batch fit's time (tens of ms), the others do not. A fit
         whose ``D`` has a root of modulus 0.98 or more is not taken either; it
         is tried again after ``warmup`` more samples, up to ten times the
-        warm-up length. A fit that has not converged is tried again the same
-        way, unless its own error bars are tight (``trace(covariance) /
-        |theta|^2`` at most 1 %): then it is still creeping along a flat valley
-        of the likelihood, far closer than the recursion, which starts from it
-        with the fit's covariance (the jet of Example 1 at 60 dB: xi 1.3 % after
-        480 samples against the recursion's 72 %). The robot, seed 3, shows why
-        the test is needed: its first fit, of 240 samples, stops short with
-        error bars of 15 % at xi 62 %. The fit uses eight random restarts
-        against local minima of the likelihood.
+        warm-up length. Meanwhile the recursion goes on from that fit, with the
+        roots of its ``D`` scaled into 0.97 (``provisional``; ``warm_started``
+        stays false, so a self-tuner keeps its loop open): its ``A, B`` can be
+        close though ``D`` is not yet determined (the jet of Example 1, whose
+        true ``D`` has its roots at 0.94 and below). Not after a restart, where
+        the re-fits of ``refit_samples`` carry the estimate until the new warm
+        start. A fit that has not converged is tried again the same way, unless
+        its own error bars are tight (``trace(covariance) / |theta|^2`` at most
+        1 %): then it is still creeping along a flat valley of the likelihood,
+        far closer than the recursion, which starts from it with the fit's
+        covariance (the jet of Example 1 at 60 dB: xi 1.3 % after 480 samples
+        against the recursion's 72 %). The robot, seed 3, shows why the test is
+        needed: its first fit, of 240 samples, stops short with error bars of
+        15 % at xi 62 %. The fit uses eight random restarts against local
+        minima of the likelihood.
         ``None`` (default) picks ``20 d / p`` samples (240 for Example 2),
         at least what :func:`fit_armax` needs; ``0`` disables the warm start.
     dt : float
@@ -171,6 +180,9 @@ class RecursiveArmax:
         Updates shortened to keep ``D`` minimum phase.
     warm_started : bool
         Whether the batch re-initialisation has happened.
+    provisional : bool
+        The estimate comes from a warm-start fit put off for a root of ``D``
+        at the boundary (see ``warmup``); false once one is taken.
     warmup_retries : int
         Warm-start fits put off for lack of data.
     restarts : int
@@ -321,6 +333,7 @@ class RecursiveArmax:
         self.samples = 0
         self.last_prediction_error = np.zeros(self.p)
         self.warm_started = False
+        self.provisional = False
         self._warmup_due = self.warmup
         self._record_y = []
         self._record_u = []
@@ -589,6 +602,8 @@ class RecursiveArmax:
             # too few samples to pin the model down: try again with more data
             self._warmup_due += self.warmup
             self.warmup_retries += 1
+            if boundary and not loose and not self.restarts:  # go on from its A, B meanwhile
+                self._take_fit(y, u, _with_d_inside(result, y, u), provisional=True)
             return
         self._take_fit(y, u, result)
         if self._checks_left:  # keep the record for the checks (none after a restart)
@@ -596,8 +611,12 @@ class RecursiveArmax:
         else:
             self._record_y, self._record_u = [], []
 
-    def _take_fit(self, y: NDArray, u: NDArray, result) -> None:
-        """Start the recursion from the batch fit ``result`` of ``y, u``."""
+    def _take_fit(self, y: NDArray, u: NDArray, result, provisional: bool = False) -> None:
+        """Start the recursion from the batch fit ``result`` of ``y, u``.
+
+        ``provisional`` (a put-off warm start, see ``warmup``) leaves
+        ``warm_started`` false, so that the warm start is still due.
+        """
         order = self.order
         model = result.model
         self.theta = model.theta
@@ -608,7 +627,8 @@ class RecursiveArmax:
         self._e_history[:] = result.residuals[::-1][:order]
         self._psi_history[:] = -jacobian[::-1][:order]  # psi = d y_hat / d theta = -de/dtheta
         self._u_history[:] = u[::-1][1:order + 1]  # u(k-2), u(k-3), ... before the next update
-        self.warm_started = True
+        self.warm_started = not provisional
+        self.provisional = provisional
         self._clear_change_window()  # judge the warm-started model on its own errors
         self._model = None
 
@@ -708,6 +728,14 @@ def _check_fit(y: NDArray, u: NDArray, order: int, dt: float, initial: ArmaxMode
             return fit_armax(y, u, order, dt=dt, initial=initial)
     except (InsufficientDataError, np.linalg.LinAlgError, ValueError):
         return None
+
+
+def _with_d_inside(result: ArmaxFitResult, y: NDArray, u: NDArray) -> ArmaxFitResult:
+    """``result`` with the roots of its ``D`` scaled into ``_PROVISIONAL_D_RADIUS``."""
+    fit = result.model
+    D = stabilise_d(fit.D, _PROVISIONAL_D_RADIUS)
+    model = ArmaxModel(fit.A, fit.B, D, noise_cov=fit.noise_cov, dt=fit.dt)
+    return result._replace(model=model, residuals=_residuals(fit.A, fit.B, D, y, u))
 
 
 def _warm_start_fit(y: NDArray, u: NDArray, order: int, dt: float):
