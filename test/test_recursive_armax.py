@@ -373,6 +373,29 @@ def test_a_fit_on_an_executor_gives_the_estimates_of_the_fit_in_line(seed, delay
     assert deferred.last_check_statistic == in_line.last_check_statistic
 
 
+def test_a_provisional_warm_start_on_an_executor_gives_the_estimates_in_line():
+    """The jet's put-off warm start of 240 samples (see the provisional test above),
+    handed over 20 samples late: until then the recursion goes on alone, from then on
+    the estimates are those of the fit in line."""
+    from blockroots_ros.core.plants import jet
+    plant = jet(seed=1, snr_db=80.0)
+    u = 5.0 * np.repeat(prbs(100, 2, np.random.default_rng(1)), 3, axis=0)
+    y = plant.run(u)
+    in_line = RecursiveArmax(2, 2, 2, dt=plant.dt)
+    executor = HeldExecutor()
+    deferred = RecursiveArmax(2, 2, 2, dt=plant.dt, fit_executor=executor)
+    for k in range(y.shape[0]):
+        feed(in_line, y, u, k, k + 1)
+        feed(deferred, y, u, k, k + 1)
+        if k == 259:
+            assert deferred.fit_pending and not deferred.provisional and in_line.provisional
+            executor.release()
+        if k >= 260:
+            assert deferred.provisional and not deferred.warm_started
+            np.testing.assert_allclose(deferred.theta, in_line.theta, rtol=1e-10, atol=1e-12)
+    assert deferred.warmup_retries == in_line.warmup_retries == 1
+
+
 def test_a_setting_changed_while_a_fit_is_pending_holds_from_the_fit_on(rng):
     data = example2_data(rng, samples=400)
     executor = HeldExecutor()
