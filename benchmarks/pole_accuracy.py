@@ -71,8 +71,8 @@ def main(args=None) -> int:
     print(f'{"SNR dB":>6} {"run: xi end":>11} {"A, B part":>9} {"pole err":>9} '
           f'{"bound: xi":>9} {"A, B part":>9} {"drawn: median":>13} {"90 %":>8}')
     for snr_db in options.snr:
-        parameters = load_parameters(config_path('two_link_robot'),
-                                     {'seed': options.seed, 'snr_db': snr_db})
+        run_overrides = {'seed': options.seed, 'snr_db': snr_db}
+        parameters = load_parameters(config_path('two_link_robot'), run_overrides)
         plant = build_plant(parameters)
         controller = build_controller(parameters, plant)
         record = simulate(plant, controller,
@@ -80,9 +80,8 @@ def main(args=None) -> int:
         summary = summarize(record)
         truth = plant.innovations_model(options.steps - 1)
         bound = parameter_error_bound(truth, record.y, record.u)
-        designer = build_controller(load_parameters(
-            config_path('two_link_robot'),
-            {'seed': options.seed, 'snr_db': snr_db, **design_overrides}), plant)
+        designer = controller if not design_overrides else build_controller(load_parameters(
+            config_path('two_link_robot'), {**run_overrides, **design_overrides}), plant)
         errors = drawn_pole_errors(truth, bound.covariance, designer.desired.eigenvalues,
                                    design_with(designer.controller), options.draws, rng)
         pole_error = summary['pole_error']

@@ -36,9 +36,9 @@ import numpy as np
 import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
-from .armax import ArmaxModel, _residuals, check_model_dimensions, theta_size
-from .armax_fit import ArmaxFitResult, _jacobian, _lags, _split, armax_loss, fit_armax
-from .armax_fit import _stabilise as stabilise_d
+from .armax import ArmaxModel, check_model_dimensions, theta_size
+from .armax_fit import ArmaxFitResult, _jacobian, _lags, _split, _stabilise, armax_loss
+from .armax_fit import fit_armax
 from .exceptions import InsufficientDataError, ShapeError
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array, check_choice
@@ -733,9 +733,9 @@ def _check_fit(y: NDArray, u: NDArray, order: int, dt: float, initial: ArmaxMode
 def _with_d_inside(result: ArmaxFitResult, y: NDArray, u: NDArray) -> ArmaxFitResult:
     """``result`` with the roots of its ``D`` scaled into ``_PROVISIONAL_D_RADIUS``."""
     fit = result.model
-    D = stabilise_d(fit.D, _PROVISIONAL_D_RADIUS)
-    model = ArmaxModel(fit.A, fit.B, D, noise_cov=fit.noise_cov, dt=fit.dt)
-    return result._replace(model=model, residuals=_residuals(fit.A, fit.B, D, y, u))
+    model = ArmaxModel(fit.A, fit.B, _stabilise(fit.D, _PROVISIONAL_D_RADIUS),
+                       noise_cov=fit.noise_cov, dt=fit.dt)
+    return result._replace(model=model, residuals=model.residuals(y, u))
 
 
 def _warm_start_fit(y: NDArray, u: NDArray, order: int, dt: float):
