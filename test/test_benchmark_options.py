@@ -28,7 +28,8 @@ def test_overrides_are_yaml_values_of_robot_parameters(parser):
 @pytest.mark.parametrize('item, message', [
     ('dither', '--design needs KEY=VALUE'),
     ('=1', '--design needs KEY=VALUE'),
-    ('no_such_parameter=1', '--design: the robot config has no parameter no_such_parameter'),
+    ('no_such_parameter=1',
+     '--design: config/two_link_robot.yaml has no parameter no_such_parameter'),
 ])
 def test_a_bad_override_is_refused_naming_the_option(parser, capsys, item, message):
     with pytest.raises(SystemExit):
@@ -39,4 +40,30 @@ def test_a_bad_override_is_refused_naming_the_option(parser, capsys, item, messa
 def test_pole_accuracy_refuses_an_unknown_design_parameter_before_it_runs(capsys):
     with pytest.raises(SystemExit):
         pole_accuracy.main(['--design', 'bogus=1'])
-    assert '--design: the robot config has no parameter bogus' in capsys.readouterr().err
+    assert '--design: config/two_link_robot.yaml has no parameter bogus' in \
+        capsys.readouterr().err
+
+
+def test_overrides_are_checked_against_the_chosen_plant_config(parser, capsys):
+    assert robot_seeds.parse_overrides(parser, ['excitation=5'], plant_name='jet') == \
+        {'excitation': 5}
+    with pytest.raises(SystemExit):
+        robot_seeds.main(['--plant', 'jet', '--set', 'bogus=1'])
+    assert '--set: config/jet.yaml has no parameter bogus' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('arguments, message', [
+    (['--jobs', '0'], '--jobs must be at least 1, got 0'),
+    (['--steps', '0'], '--steps and --seeds must be at least 1'),
+    (['--plant', 'armax_example'], "invalid choice: 'armax_example'"),
+    (['--true-model', '--open-loop-fit'], '--true-model and --open-loop-fit exclude each other'),
+])
+def test_robot_seeds_refuses_bad_options_before_it_runs(capsys, arguments, message):
+    with pytest.raises(SystemExit):
+        robot_seeds.main(arguments)
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('jobs', [1, 2])
+def test_seeds_run_in_processes_come_back_in_seed_order(jobs):
+    assert list(robot_seeds._rows(abs, [-3, 1, -2, 5], jobs)) == [3, 1, 2, 5]
