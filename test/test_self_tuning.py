@@ -99,10 +99,11 @@ def test_loop_closes_once_solvents_chosen_on_the_ready_estimate_pass():
     estimate at step 479 (over max_gain_norm), the chosen ones 2.2. The loop closes at the first
     step the estimate is ready, where it used to stay open for the whole run.
 
-    The smallest-gain solvents are chosen again as the estimate moves, by refining the
-    solvents in use after the first full search. When every choice was a fresh search,
-    the one at step 1098 needed |K_FB| 51 where keeping the solvents needed 18, and at
-    step 1200 the poles missed the desired ones by 0.022 (now 3.3e-4).
+    The smallest-gain solvents are chosen again as the estimate moves, mostly by refining
+    the solvents in use after the first full search, with a full search again once the
+    estimator's xi_hat has halved. When every choice was a fresh search (not started from
+    the solvents in use), the one at step 1098 needed |K_FB| 51 where keeping the solvents
+    needed 18, and at step 1200 the poles missed the desired ones by 0.022.
     """
     parameters = load_parameters(JET, {'seed': 2})
     plant = build_plant(parameters)
@@ -111,8 +112,9 @@ def test_loop_closes_once_solvents_chosen_on_the_ready_estimate_pass():
     from blockroots_ros.core.simulation import simulate, summarize
     summary = summarize(simulate(plant, controller, build_reference(parameters, 1200, 2)))
     assert summary['closed_at'] is not None and summary['closed_at'] < 600
-    assert controller.counters.solvent_choices >= 2
-    assert controller.counters.solvent_searches == 1
+    counters = controller.counters
+    assert 1 <= counters.solvent_searches <= 3  # at 479 and as xi_hat halves
+    assert counters.solvent_searches < counters.solvent_choices
     assert summary['stable']
     assert summary['pole_error'] < 1e-3
 
@@ -242,9 +244,10 @@ def test_minimum_gain_solvents_beat_unit_vectors():
 
 
 def test_a_new_choice_refines_the_solvents_in_use_and_searches_when_that_fails():
-    """After a full search, choices for the same objective refine the solvents in use;
-    one whose refinement needs over three times the searched gain searches again, and so
-    does the first choice for new desired roots."""
+    """After a full search, choices for the same objective refine the solvents in use
+    (which never needs more gain than keeping them; the local search may still go on
+    downhill from where the last one stopped); one whose refinement needs over three times
+    the searched gain searches again, and so does the first choice for new desired roots."""
     from blockroots_ros.core import feedback_gain
     from blockroots_ros.core.plants import jet
     from blockroots_ros.core.self_tuning import BlockRootController
@@ -265,12 +268,50 @@ def test_a_new_choice_refines_the_solvents_in_use_and_searches_when_that_fails()
     assert (counters.solvent_choices, counters.solvent_searches) == (2, 2)
     on_robot = gain_on(robot_model)
     assert on_robot < 3 * searched
-    assert controller.choose_solvents(robot_model)  # the same model: the refinement keeps them
+    assert controller.choose_solvents(robot_model)  # the same model: only a refinement
     assert (counters.solvent_choices, counters.solvent_searches) == (3, 2)
-    np.testing.assert_allclose(gain_on(robot_model), on_robot, rtol=1e-6)
+    assert gain_on(robot_model) <= on_robot * (1 + 1e-6)  # never more gain than keeping them
     controller.desired = DesiredRoots.from_eigenvalues([0.9, 0.85, 0.8, 0.75], 2)
     assert controller.choose_solvents(jet_model)
     assert (counters.solvent_choices, counters.solvent_searches) == (4, 3)
+
+
+def test_a_choice_searches_again_once_the_estimate_is_known_far_better():
+    """Solvents searched on a rough model can sit on a branch that needs far more gain
+    than the model needs once it is known better, and refining them stays there; so a
+    choice searches afresh once xi_hat has fallen to 1 / RESEARCH_CERTAINTY of its value
+    at the last search (jet seed 13 closed on such a branch: |K_FB| 217 against 2.5)."""
+    from blockroots_ros.core import feedback_gain
+    from blockroots_ros.core.plants import jet
+    from blockroots_ros.core.self_tuning import RESEARCH_CERTAINTY, BlockRootController
+
+    def gain_on(model):
+        form = model.innovations_form()
+        return np.linalg.norm(feedback_gain(form.A_o, form.B_o, controller.solvents))
+    jet_model = jet(snr_db=80.0).innovations_model()
+    theta = jet_model.theta.copy()
+    ab_size = 2 * 2 * (2 + 2)  # l p (p + m): the A, B part of theta
+    theta[:ab_size] *= 1 + 1e-2 * np.random.default_rng(1).standard_normal(ab_size)
+    rough = ArmaxModel.from_theta(theta, 2, 2, 2)
+    controller = BlockRootController(
+        2, 2, 2, DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2),
+        solvent_objective='gain', max_gain_norm=np.inf)
+    counters = controller.counters
+    xi_hat = 1e-3
+    assert controller.choose_solvents(rough, xi_hat)
+    assert (counters.solvent_choices, counters.solvent_searches) == (1, 1)
+    # known better, but not yet RESEARCH_CERTAINTY times: the refinement keeps the branch
+    assert controller.choose_solvents(jet_model, 0.6 * xi_hat)
+    assert (counters.solvent_choices, counters.solvent_searches) == (2, 1)
+    kept = gain_on(jet_model)
+    assert controller.choose_solvents(jet_model, xi_hat / RESEARCH_CERTAINTY)
+    assert (counters.solvent_choices, counters.solvent_searches) == (3, 2)
+    found = gain_on(jet_model)
+    assert found < 3.0  # the model's own smallest gain, 2.49
+    assert kept > 10 * found
+    # a choice with no xi_hat (or an infinite one) never counts as more certain
+    assert controller.choose_solvents(jet_model)
+    assert (counters.solvent_choices, counters.solvent_searches) == (4, 2)
 
 
 def test_solvents_chosen_on_an_executor_keep_the_loop_running_until_they_are_in():

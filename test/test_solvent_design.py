@@ -28,9 +28,10 @@ def _gain_norm(A, B, solvents):
 def test_a_start_from_the_solvents_in_use_keeps_their_gain(jet_form):
     A, B = jet_form.A_o, jet_form.B_o
     best = minimum_gain_solvents(A, B, JET_POLES, objective='gain')
-    # one grouping and no random start: the search alone misses the jet's best grouping
+    # one grouping and no random start: a subset of the starts above, so never better
+    # (on some CPUs it misses the best branch by a factor of ten, on others it finds it)
     narrow = minimum_gain_solvents(A, B, JET_POLES, objective='gain', max_groupings=1, starts=0)
-    assert narrow.gain_norm > 10 * best.gain_norm
+    assert narrow.gain_norm >= best.gain_norm * (1 - 1e-6)
     started = minimum_gain_solvents(A, B, JET_POLES, objective='gain', max_groupings=1,
                                     starts=0, initial=best.solvents)
     assert started.gain_norm <= best.gain_norm * (1 + 1e-6)

@@ -36,7 +36,14 @@ smallest gain (``solvent_objective='gain'`` or ``'balanced'``). It chooses
 again when the model has moved by more than ``rechoose_change`` (10 %) of
 ``|theta|`` or ``|K_FB|`` has tripled, at most every ``rechoose_interval``
 steps; a smallest-gain choice then also starts from the solvents in use, so it
-never needs more gain than keeping them.
+never needs more gain than keeping them. Such a later choice refines the
+solvents in use (one local search), and makes a full search again when the
+refined ones need over three times the gain the last search found, or once the
+estimator's ``xi_hat`` has fallen to half what it was at the last search
+(``RESEARCH_CERTAINTY``), about each time the samples double: the solvents a
+search finds on a rough estimate can sit on a branch that needs a hundred
+times the gain the model needs once it is known better, and refining them
+stays on that branch.
 """
 
 import concurrent.futures
@@ -68,7 +75,7 @@ from .validation import as_real_array, check_choice
 
 __all__ = ['DesiredRoots', 'Design', 'EstimatorStatus', 'AdaptiveBlockObserver',
            'BlockRootController', 'SelfTuningController', 'REJECTION_REASONS',
-           'DESIGN_METHODS', 'SATURATION_MODES', 'SOLVENT_OBJECTIVES']
+           'DESIGN_METHODS', 'SATURATION_MODES', 'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY']
 
 #: The reasons a design is rejected, as counted in ``rejected_designs``.
 REJECTION_REASONS = ('not_block_controllable', 'ill_conditioned', 'design_failed')
@@ -78,6 +85,9 @@ DESIGN_METHODS = ('controllable', 'paper')
 SATURATION_MODES = ('clip', 'scale')
 #: ``solvent_objective`` values (see :func:`choose_solvents`).
 SOLVENT_OBJECTIVES = ('robust', 'balanced', 'gain')
+#: A smallest-gain choice searches afresh, instead of refining the solvents in use,
+#: once the estimator's ``xi_hat`` is this many times smaller than at the last search.
+RESEARCH_CERTAINTY = 2.0
 
 
 @dataclass(frozen=True)
@@ -179,6 +189,7 @@ class _SolventProposal(NamedTuple):
     generation: int
     objective: str
     theta: NDArray
+    xi_estimate: float  # the estimator's xi_hat when it was made
 
 
 @dataclass
@@ -390,7 +401,7 @@ class BlockRootController:
         self._chosen_at = -10 ** 9
         self._chosen_theta = np.zeros(0)
         self._needs_choice = value.solvents is None
-        self._searched = None  # (objective, |K_FB|) of the last full search
+        self._searched = None  # (objective, |K_FB|, xi_hat) of the last full search
         self._generation += 1  # a choice still running for the old roots is dropped
         self._pending_choice = None
         self._redesign_now = True
@@ -450,7 +461,7 @@ class BlockRootController:
         self.desired = self._desired
 
     # ---------------------------------------------------------------- design
-    def choose_solvents(self, model: ArmaxModel) -> bool:
+    def choose_solvents(self, model: ArmaxModel, xi_estimate: float = np.inf) -> bool:
         """Choose solvents for the desired eigenvalues on ``model``; ``False`` on failure.
 
         A smallest-gain choice also starts from the solvents in use, so that it never
@@ -458,18 +469,31 @@ class BlockRootController:
         has chosen them, a new choice for the same objective only refines the
         solvents in use (one local search instead of one per grouping and start); it
         searches again if the refined ones need more than three times the gain
-        the last search found. This always chooses in line; :meth:`adapt` uses
+        the last search found, or if ``xi_estimate`` (the estimator's ``xi_hat``
+        for ``model``) is at most ``1 / RESEARCH_CERTAINTY`` of its value at the
+        last search. This always chooses in line; :meth:`adapt` uses
         ``solvent_executor`` when there is one.
         """
-        return self._take_choice(self._propose_solvents(model))
+        return self._take_choice(self._propose_solvents(model, xi_estimate))
 
-    def _propose_solvents(self, model: ArmaxModel) -> _SolventProposal:
+    def _research_due(self, xi_estimate: float) -> bool:
+        """Whether the estimate has become so much more certain that a full search is due."""
+        searched = self._searched
+        return (searched is not None and searched[0] == self.solvent_objective
+                and self.solvent_objective != 'robust'
+                and bool(np.isfinite(xi_estimate))
+                and xi_estimate * RESEARCH_CERTAINTY <= searched[2])
+
+    def _propose_solvents(self, model: ArmaxModel, xi_estimate: float = np.inf
+                          ) -> _SolventProposal:
         """A choice on ``model`` that changes nothing here (so it may run on a worker)."""
         generation, objective = self._generation, self.solvent_objective
         form = model.innovations_form()
         eigenvalues = self._desired.eigenvalues
         in_use, searched = self._solvents, self._searched
-        if objective != 'robust' and searched is not None and searched[0] == objective:
+        facts = (generation, objective, model.theta, float(xi_estimate))
+        if (objective != 'robust' and searched is not None and searched[0] == objective
+                and not self._research_due(xi_estimate)):
             try:
                 choice = minimum_gain_solvents(form.A_o, form.B_o, eigenvalues,
                                                objective=objective, initial=in_use,
@@ -477,14 +501,14 @@ class BlockRootController:
             except (NotBlockControllableError, DesignError, ValueError):
                 choice = None
             if choice is not None and choice.gain_norm <= 3 * searched[1]:
-                return _SolventProposal(choice, False, None, generation, objective, model.theta)
+                return _SolventProposal(choice, False, None, *facts)
             # else the minimum the search found has moved away: search again
         try:
             choice = choose_solvents(form.A_o, form.B_o, eigenvalues, objective=objective,
                                      seed=self.seed, initial=in_use)
         except (NotBlockControllableError, DesignError, ValueError) as error:
-            return _SolventProposal(None, True, str(error), generation, objective, model.theta)
-        return _SolventProposal(choice, True, None, generation, objective, model.theta)
+            return _SolventProposal(None, True, str(error), *facts)
+        return _SolventProposal(choice, True, None, *facts)
 
     def _take_choice(self, proposal: _SolventProposal) -> bool:
         """Put a proposal of :meth:`_propose_solvents` in force; ``False`` if it failed."""
@@ -495,7 +519,7 @@ class BlockRootController:
             self._reject('design_failed', f'choosing solvents: {proposal.error}')
             return False
         if proposal.searched:
-            self._searched = (proposal.objective, choice.gain_norm)
+            self._searched = (proposal.objective, choice.gain_norm, proposal.xi_estimate)
             self.counters.solvent_searches += 1
         self._set_solvents(choice.solvents)
         self._chosen_norm = choice.gain_norm
@@ -504,12 +528,13 @@ class BlockRootController:
         self.counters.solvent_choices += 1
         return True
 
-    def _choose(self, model: ArmaxModel) -> Optional[bool]:
+    def _choose(self, model: ArmaxModel, xi_estimate: float) -> Optional[bool]:
         """Choose in line, or start a choice on ``solvent_executor``: ``None`` while one runs."""
         if self.solvent_executor is None:
-            return self.choose_solvents(model)
+            return self.choose_solvents(model, xi_estimate)
         if self._pending_choice is None:
-            self._pending_choice = self.solvent_executor.submit(self._propose_solvents, model)
+            self._pending_choice = self.solvent_executor.submit(self._propose_solvents, model,
+                                                                xi_estimate)
         return None
 
     def _collect_choice(self, model: ArmaxModel, form: InnovationsForm) -> None:
@@ -583,7 +608,8 @@ class BlockRootController:
         return (self.k >= self.min_open_loop_steps and status.ready
                 and status.xi_estimate <= self.close_loop_xi)
 
-    def _close_if_designed(self, model: ArmaxModel, form: InnovationsForm) -> None:
+    def _close_if_designed(self, model: ArmaxModel, form: InnovationsForm,
+                           xi_estimate: float) -> None:
         """Close the loop once the estimate is ready and a design on it passes.
 
         Solvents still to be chosen are chosen first, on this model (again at most
@@ -591,7 +617,7 @@ class BlockRootController:
         solvents used before can need far more gain than the chosen ones.
         """
         if self._needs_choice and self.k - self._chosen_at >= self.rechoose_interval:
-            chosen = self._choose(model)
+            chosen = self._choose(model, xi_estimate)
             if chosen:
                 self.redesign(model, form)
             elif chosen is not None:
@@ -629,12 +655,16 @@ class BlockRootController:
             if self.redesign(model, form) is not None:
                 self._redesign_now = False
         if not self.closed_loop and self._estimate_ready(status):
-            self._close_if_designed(model, form)
+            self._close_if_designed(model, form, status.xi_estimate)
         elif (self.closed_loop and self._needs_choice
               and self.k - self._chosen_at >= self.rechoose_interval
-              and self._model_moved(model)):
-            if self._choose(model):  # the model moved far from the one they fit
+              and (self._model_moved(model) or self._research_due(status.xi_estimate))):
+            # the model moved far from the one they fit, or is now known far better
+            chosen = self._choose(model, status.xi_estimate)
+            if chosen:
                 self.redesign(model, form)
+            elif chosen is not None:
+                self._chosen_at = self.k  # a failed choice is retried later, not every step
         self._adapted_step = self.k
 
     def output(self, x: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
