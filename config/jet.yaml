@@ -31,7 +31,8 @@
     # power moved to the slow modes): the true poles within 1e-3 of the desired ones on 20
     # of seeds 0-19 at step 3000, against 17 with a white PRBS (python -m
     # blockroots_ros.sim --plant jet --seed N, before 2026-12-17; 39 of seeds 0-39
-    # now); the outputs swing further open loop.
+    # now: python benchmarks/robot_seeds.py --plant jet --steps 3000, see the README's
+    # "Reproducing the figures"); the outputs swing further open loop.
     excitation_hold: 3
     u_min: [-20.0, -20.0]
     u_max: [20.0, 20.0]
