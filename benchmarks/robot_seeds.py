@@ -191,7 +191,7 @@ def main(args=None) -> None:
     if options.open_loop_fit:
         _report_open_loop_fits(options, overrides, seeds)
         return
-    run = functools.partial(_one_seed_at, steps=options.steps, snr_db=options.snr,
+    run = functools.partial(one_seed, steps=options.steps, snr_db=options.snr,
                             overrides=overrides, true_model=options.true_model,
                             plant_name=options.plant)
     rows = []
@@ -207,10 +207,6 @@ def main(args=None) -> None:
               f'pole error {row["pole_error"]:.2g}, '
               f'{"stable" if row["stable"] else "NOT stable"}: {row["class"]}', flush=True)
     _report_runs(options, rows, early)
-
-
-def _one_seed_at(seed: int, **keywords) -> dict:
-    return one_seed(seed, **keywords)  # a picklable function of the seed alone
 
 
 def _report_runs(options, rows, early: bool) -> None:
@@ -236,12 +232,8 @@ def _report_runs(options, rows, early: bool) -> None:
           f'{int(np.sum(poles <= POLE_TOLERANCE))}; median pole error {median_pole:.2g}')
 
 
-def _open_loop_fit_at(seed: int, **keywords) -> dict:
-    return open_loop_fit(seed, **keywords)
-
-
 def _report_open_loop_fits(options, overrides: dict, seeds) -> None:
-    run = functools.partial(_open_loop_fit_at, steps=options.steps, snr_db=options.snr,
+    run = functools.partial(open_loop_fit, steps=options.steps, snr_db=options.snr,
                             overrides=overrides, plant_name=options.plant)
     rows = []
     for seed, row in zip(seeds, _rows(run, seeds, options.jobs)):
