@@ -1,7 +1,9 @@
 """The robot jumping at mid-run to unstable variants and to a non-minimum-phase one.
 
-Run with ``python benchmarks/plant_jumps.py [--seeds 4] [--limits 20 60] [--variants ...]
-[--refit-samples N] [--saturation clip|scale] [--set KEY=VALUE ...]``. It prints
+Run with ``python benchmarks/plant_jumps.py [--seeds 4] [--first 0] [--jobs 1] [--limits 20 60]
+[--variants ...] [--trace SEED] [--refit-samples N] [--saturation clip|scale]
+[--set KEY=VALUE ...]``
+(``--jobs N`` runs N seeds at a time in processes; the output is the same). It prints
 the change detector's statistic on runs without a jump (at 30 and 20 dB: how far
 below the robot config's threshold of 8 it stays), then for each variant
 
@@ -12,6 +14,12 @@ below the robot config's threshold of 8 it stays), then for each variant
   largest and the median ``|u|`` and the largest ``|y|`` over the last third,
   with the given limits and with practically none (1000 N m), which says what
   torque tracking the references needs;
+* with ``--trace SEED``, that seed's self-tuning run per limit from just before the
+  jump, every 5 samples: the identifier's restarts and re-fits, the largest
+  ``|y|`` and ``|u|``, xi, the spectral radius of the true loop and ``|K_FB|``, and
+  for a plant with an unstable real mode its coordinate ``w' x`` (``w`` its left
+  eigenvector) over the largest the limits can still pull back, ``L sum_j |w' b_j| /
+  (lambda - 1)``; past 1 the loop is lost whatever the gains;
 * the self-tuning loop with a jump at step 1500 (the robot config, with its
   change detector), per input limit and seed: whether it tracks again (the
   largest ``|y|`` over the last 500 samples below 1 rad, twice the larger
@@ -22,29 +30,33 @@ below the robot config's threshold of 8 it stays), then for each variant
 """
 
 import argparse
+import functools
+from typing import Optional
 
 import numpy as np
 
 from blockroots_ros.config import build_controller, build_plant, build_reference, config_path
 from blockroots_ros.config import load_parameters
-from blockroots_ros.core.simulation import loop_matrix, simulate, step_metrics
+from blockroots_ros.core.armax import relative_parameter_error
+from blockroots_ros.core.simulation import closed_loop_matrix, loop_matrix, simulate
+from blockroots_ros.core.simulation import step_metrics
 
-from robot_seeds import parse_overrides  # same folder
+from robot_seeds import parse_overrides, seed_rows  # same folder
 
 STEPS, JUMP = 3000, 1500
 VARIANTS = ('nonminimum_phase', 'unstable_real', 'unstable')
-#: Further parameter overrides for every run (``--refit-samples``).
-OVERRIDES = {}
 
 
-def parameters_for(variant: str, at: int, seed: int, limit: float) -> dict:
+def parameters_for(variant: str, at: int, seed: int, limit: float,
+                   overrides: Optional[dict] = None) -> dict:
+    """The robot config with ``variant`` from step ``at``, limits +-``limit`` and ``overrides``."""
     return load_parameters(config_path('two_link_robot'), {
         'seed': seed, 'schedule': [f'{variant}@{at}'], 'u_min': [-limit, -limit],
-        'u_max': [limit, limit], **OVERRIDES})
+        'u_max': [limit, limit], **(overrides or {})})
 
 
-def old_gains_on_new_plant(variant: str, seed: int) -> float:
-    parameters = parameters_for(variant, JUMP, seed, 20.0)
+def old_gains_on_new_plant(variant: str, seed: int, overrides: Optional[dict] = None) -> float:
+    parameters = parameters_for(variant, JUMP, seed, 20.0, overrides)
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     simulate(plant, controller, build_reference(parameters, JUMP, plant.p))
@@ -54,9 +66,9 @@ def old_gains_on_new_plant(variant: str, seed: int) -> float:
     return float(np.abs(np.linalg.eigvals(loop)).max())
 
 
-def true_model_design(variant: str, seed: int, limit: float):
+def true_model_design(variant: str, seed: int, limit: float, overrides: Optional[dict] = None):
     """The loop with the true model in force (the old one, then the variant's at the jump)."""
-    parameters = parameters_for(variant, JUMP, seed, limit)
+    parameters = parameters_for(variant, JUMP, seed, limit, overrides)
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     controller.use_fixed_model(plant.innovations_model(0))
@@ -75,8 +87,8 @@ def true_model_design(variant: str, seed: int, limit: float):
             peak_y, float(np.linalg.norm(controller.design.K)))
 
 
-def self_tuning(variant: str, seed: int, limit: float) -> dict:
-    parameters = parameters_for(variant, JUMP, seed, limit)
+def self_tuning(seed: int, variant: str, limit: float, overrides: Optional[dict] = None) -> dict:
+    parameters = parameters_for(variant, JUMP, seed, limit, overrides)
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     with np.errstate(all='ignore'):
@@ -90,10 +102,46 @@ def self_tuning(variant: str, seed: int, limit: float) -> dict:
             'restarts': controller.estimator.restarts}
 
 
-def detector_without_a_jump(seed: int, snr_db: float):
+def trace(variant: str, seed: int, limit: float, overrides: Optional[dict] = None,
+          samples: int = 200, every: int = 5) -> None:
+    """Print the run of :func:`self_tuning` from just before the jump (see the module doc)."""
+    parameters = parameters_for(variant, JUMP, seed, limit, overrides)
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    reference = build_reference(parameters, JUMP + samples, plant.p)
+    estimator, mode = controller.estimator, None
+    with np.errstate(all='ignore'):
+        for k in range(JUMP + samples):
+            if k == JUMP:
+                eigenvalues, left = np.linalg.eig(plant.A.T)
+                largest = int(np.argmax(np.abs(eigenvalues)))
+                if abs(eigenvalues[largest].imag) < 1e-12 and eigenvalues[largest].real > 1:
+                    w = left[:, largest].real
+                    holdable = limit * np.abs(w @ plant.B).sum() / (
+                        eigenvalues[largest].real - 1.0)
+                    mode = (w, holdable)
+            y = plant.output()
+            u = controller.step(y, reference[k])
+            plant.step(u)
+            if k < JUMP - 10 or (k - JUMP) % every:
+                continue
+            xi = relative_parameter_error(plant.innovations_model(k).theta,
+                                          controller.model.theta)
+            line = (f'    k {k}: {estimator.restarts} restart(s), {estimator.refits} re-fit(s), '
+                    f'|y| {np.abs(y).max():.3g} rad, |u| {np.abs(u).max():.3g} N m, xi {xi:.3g}')
+            if controller.design is not None:
+                radius = np.abs(np.linalg.eigvals(closed_loop_matrix(plant, controller))).max()
+                line += (f', loop radius {radius:.3f}, '
+                         f'|K_FB| {np.linalg.norm(controller.design.K):.3g}')
+            if mode is not None:
+                line += f", w' x / holdable {mode[0] @ plant.x / mode[1]:.2f}"
+            print(line, flush=True)
+
+
+def detector_without_a_jump(seed: int, snr_db: float, overrides: Optional[dict] = None):
     """The largest change statistic of a run without a jump, and the restarts it caused."""
-    parameters = load_parameters(config_path('two_link_robot'), {'seed': seed,
-                                                                  'snr_db': snr_db})
+    parameters = load_parameters(config_path('two_link_robot'), {
+        **(overrides or {}), 'seed': seed, 'snr_db': snr_db})
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     reference = build_reference(parameters, STEPS, plant.p)
@@ -106,9 +154,12 @@ def detector_without_a_jump(seed: int, snr_db: float):
     return largest, controller.estimator.restarts
 
 
-def main():
+def main(args=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seeds', type=int, default=4)
+    parser.add_argument('--first', type=int, default=0, help='the first seed')
+    parser.add_argument('--jobs', type=int, default=1,
+                        help='seeds run at a time, in separate processes')
     parser.add_argument('--limits', type=float, nargs='+', default=[20.0, 60.0],
                         help='input limits +-L in N m')
     parser.add_argument('--variants', nargs='+', choices=VARIANTS, default=list(VARIANTS))
@@ -116,36 +167,48 @@ def main():
                         help="the identifier's refit_samples (0: no re-fit after a restart)")
     parser.add_argument('--saturation', choices=('clip', 'scale'), default=None,
                         help="the controller's saturation (the config's: 'clip')")
+    parser.add_argument('--trace', type=int, default=None, metavar='SEED',
+                        help='also print the run of this seed around the jump')
     parser.add_argument('--no-detector-check', action='store_true',
                         help='skip the runs without a jump')
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                         help='override a robot config parameter (a YAML value), e.g. '
                         'excitation_hold=1')
-    options = parser.parse_args()
-    OVERRIDES.update(parse_overrides(parser, options.set))
+    options = parser.parse_args(args)
+    if options.jobs < 1:
+        parser.error(f'--jobs must be at least 1, got {options.jobs}')
+    if options.seeds < 1:
+        parser.error(f'--seeds must be at least 1, got {options.seeds}')
+    overrides = parse_overrides(parser, options.set)
     if options.refit_samples is not None:
-        OVERRIDES['refit_samples'] = options.refit_samples
+        overrides['refit_samples'] = options.refit_samples
     if options.saturation is not None:
-        OVERRIDES['saturation'] = options.saturation
+        overrides['saturation'] = options.saturation
+    seeds = range(options.first, options.first + options.seeds)
     for snr_db in () if options.no_detector_check else (30.0, 20.0):
-        runs = [detector_without_a_jump(seed, snr_db) for seed in range(options.seeds)]
-        print(f'no jump, {snr_db:g} dB, {options.seeds} seeds: the change statistic (mean of '
+        runs = list(seed_rows(functools.partial(detector_without_a_jump, snr_db=snr_db,
+                                                overrides=overrides), seeds, options.jobs))
+        print(f'no jump, {snr_db:g} dB, seeds {_span(seeds)}: the change statistic (mean of '
               f"e' Lambda^-1 e over 20 samples) peaks at "
               f'{", ".join(f"{largest:.2f}" for largest, _ in runs)}; '
               f'{sum(restarts for _, restarts in runs)} restart(s)', flush=True)
     for variant in options.variants:
-        radius = old_gains_on_new_plant(variant, 0)
+        radius = old_gains_on_new_plant(variant, 0, overrides)
         print(f'{variant}@{JUMP}: old model and gains on the new plant (seed 0): loop '
               f'spectral radius {radius:.4f}')
         for limit in sorted(set(options.limits) | {1000.0}):
-            peak, typical, peak_y, gain = true_model_design(variant, 0, limit)
+            peak, typical, peak_y, gain = true_model_design(variant, 0, limit, overrides)
             print(f'  true-model design (seed 0; |K_FB| {gain:.3g} after the jump), limits '
                   f'+-{limit:g} N m, over the last third: max |u| {peak:.1f} N m, median '
                   f'|u| {typical:.1f} N m, max |y| {peak_y:.3g} rad')
+        for limit in options.limits if options.trace is not None else ():
+            print(f'  trace, limits +-{limit:g} N m, seed {options.trace}:', flush=True)
+            trace(variant, options.trace, limit, overrides)
         for limit in options.limits:
             outcomes = []
-            for seed in range(options.seeds):
-                row = self_tuning(variant, seed, limit)
+            run = functools.partial(self_tuning, variant=variant, limit=limit,
+                                    overrides=overrides)
+            for seed, row in zip(seeds, seed_rows(run, seeds, options.jobs)):
                 outcomes.append(row['outcome'])
                 print(f'  self-tuning, limits +-{limit:g} N m, seed {seed}: {row["outcome"]}, '
                       f'max |y| over the last 500 samples {row["late"]:.3g} rad, worst '
@@ -154,7 +217,13 @@ def main():
                       're-fit(s)', flush=True)
             print(f'  {variant}, +-{limit:g} N m: ' + ', '.join(
                 f'{outcomes.count(name)} {name}' for name in ('tracks', 'bounded', 'diverges'))
-                + f' of {options.seeds}', flush=True)
+                + f' of {options.seeds} (seeds {_span(seeds)}); not tracking: '
+                + (', '.join(str(seed) for seed, outcome in zip(seeds, outcomes)
+                             if outcome != 'tracks') or 'none'), flush=True)
+
+
+def _span(seeds: range) -> str:
+    return f'{seeds.start}-{seeds.stop - 1}' if len(seeds) > 1 else str(seeds.start)
 
 
 if __name__ == '__main__':

@@ -151,7 +151,7 @@ def parse_overrides(parser: argparse.ArgumentParser, items, option: str = '--set
     return overrides
 
 
-def _rows(function, seeds, jobs: int):
+def seed_rows(function, seeds, jobs: int):
     """``function(seed)`` for each seed, in seed order, ``jobs`` processes at a time."""
     if jobs <= 1:
         yield from map(function, seeds)
@@ -196,7 +196,7 @@ def main(args=None) -> None:
                             plant_name=options.plant)
     rows = []
     early = options.steps > 1000
-    for seed, row in zip(seeds, _rows(run, seeds, options.jobs)):
+    for seed, row in zip(seeds, seed_rows(run, seeds, options.jobs)):
         rows.append(row)
         at_1000 = f', xi(1000) {row["xi_1000"]:.3g}' if early else ''
         print(f'seed {seed:2d}: xi({options.steps}) {row["xi"]:.3g} (A, B {row["xi_ab"]:.3g}, '
@@ -236,7 +236,7 @@ def _report_open_loop_fits(options, overrides: dict, seeds) -> None:
     run = functools.partial(open_loop_fit, steps=options.steps, snr_db=options.snr,
                             overrides=overrides, plant_name=options.plant)
     rows = []
-    for seed, row in zip(seeds, _rows(run, seeds, options.jobs)):
+    for seed, row in zip(seeds, seed_rows(run, seeds, options.jobs)):
         rows.append(row)
         print(f'seed {seed:2d}: open-loop fit xi({options.steps}) {row["xi"]:.3g} (A, B '
               f'{row["xi_ab"]:.3g}, D {row["xi_d"]:.3g}), peak |y| {row["peak_output"]:.2f}: '

@@ -27,8 +27,9 @@
     change_threshold: 8.0
     restart_covariance: 1.0
     # After a restart, A and B are re-fitted by least squares on the samples since the
-    # change, first after this many (-1: 2.5 l (p + m) = 20), then as they double; the
-    # recursion alone is too slow for a jump to an unstable plant. 0 is off.
+    # change, first after this many (-1: 2.5 l (p + m) = 20), then every half as many
+    # (10) until the new warm start; the recursion alone is too slow for a jump to an
+    # unstable plant. 0 is off.
     refit_samples: -1
     # After the warm start, the estimate is checked against the batch ML fit of all the
     # samples so far, at 2, 4 and 8 times the warm start's samples, and replaced by it when

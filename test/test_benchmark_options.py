@@ -7,6 +7,7 @@ import pytest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'benchmarks'))
 
+import plant_jumps  # noqa: E402
 import pole_accuracy  # noqa: E402
 import robot_seeds  # noqa: E402
 
@@ -66,4 +67,27 @@ def test_robot_seeds_refuses_bad_options_before_it_runs(capsys, arguments, messa
 
 @pytest.mark.parametrize('jobs', [1, 2])
 def test_seeds_run_in_processes_come_back_in_seed_order(jobs):
-    assert list(robot_seeds._rows(abs, [-3, 1, -2, 5], jobs)) == [3, 1, 2, 5]
+    assert list(robot_seeds.seed_rows(abs, [-3, 1, -2, 5], jobs)) == [3, 1, 2, 5]
+
+
+@pytest.mark.parametrize('arguments, message', [
+    (['--jobs', '0'], '--jobs must be at least 1, got 0'),
+    (['--seeds', '0'], '--seeds must be at least 1, got 0'),
+    (['--set', 'bogus=1'], '--set: config/two_link_robot.yaml has no parameter bogus'),
+    (['--variants', 'sideways'], "invalid choice: 'sideways'"),
+])
+def test_plant_jumps_refuses_bad_options_before_it_runs(capsys, arguments, message):
+    with pytest.raises(SystemExit):
+        plant_jumps.main(arguments)
+    assert message in capsys.readouterr().err
+
+
+def test_the_jump_trace_follows_the_unstable_mode_from_the_jump(capsys):
+    plant_jumps.trace('unstable_real', 1, 20.0, samples=20, every=10)
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(':')[0].strip() for line in lines] == [
+        f'k {k}' for k in range(plant_jumps.JUMP - 10, plant_jumps.JUMP + 20, 10)]
+    assert 'holdable' not in lines[0]  # before the jump the plant has no unstable mode
+    ratios = [float(line.rsplit(' ', 1)[1]) for line in lines[1:]]
+    assert abs(ratios[0]) < 0.05 and all(abs(ratio) < 1.0 for ratio in ratios)
+    assert all('re-fit(s)' in line and 'xi ' in line for line in lines)

@@ -190,38 +190,42 @@ def test_change_detector_restarts_once_after_a_jump(seed):
 @pytest.mark.parametrize('seed', [0, 1])
 def test_a_restart_refits_a_and_b_by_least_squares_on_the_samples_since(seed):
     """20 samples after the restart, A and B are the least-squares ARX fit of those
-    samples and D - A (the Kalman gain, eq. 39) is the one from before the change; the
-    estimate is then far closer than the recursion restarted from P = I gets alone."""
+    samples and D - A (the Kalman gain, eq. 39) is the one from before the change, and
+    so every 10 samples after; the estimate is then far closer than the recursion
+    restarted from P = I gets alone."""
     jumped = jumped_example2()
     data = example2_data(np.random.default_rng(seed), samples=2200)
     y = simulate_switched([data.model, jumped], [2000], data.u, data.e)
     runs = {}
     for refit in (20, 0):
         estimator = RecursiveArmax(2, 2, 2, change_threshold=8.0, refit_samples=refit)
-        previous, restart, gain_before = np.zeros(2), None, None
+        previous, restart, gain_before, refitted_at = np.zeros(2), None, None, {}
         for k in range(2100):
-            theta_before = estimator.theta
+            theta_before, refits_before = estimator.theta, estimator.refits
             estimator.update(y[k], previous)
             previous = data.u[k]
             if restart is None and estimator.restarts:
                 restart = k
                 gain_before = theta_before[16:] - theta_before[:8]  # D - A
-            if refit and restart is not None and k == restart + 19:
-                assert estimator.refits == 1
-                first_refit = estimator.theta.copy()
-        runs[refit] = (estimator, restart)
-    estimator, restart = runs[20]
-    assert 2000 <= restart < 2020 and estimator.refits == 3  # at 20, 40 and 80 samples
-    # the fit, done here independently: y(k) = -A1 y(k-1) - A2 y(k-2) + B1 u(k-1) + B2 u(k-2)
-    rows = range(restart + 2, restart + 20)
-    regressors = np.array([np.concatenate([-y[k - 1], -y[k - 2], data.u[k - 1], data.u[k - 2]])
-                           for k in rows])
-    coefficients = np.linalg.lstsq(regressors, y[list(rows)], rcond=None)[0]
-    A = np.stack([coefficients[0:2].T, coefficients[2:4].T])
-    B = np.stack([coefficients[4:6].T, coefficients[6:8].T])
-    np.testing.assert_allclose(first_refit[:8], A.ravel(), rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(first_refit[8:16], B.ravel(), rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(first_refit[16:] - first_refit[:8], gain_before, atol=1e-12)
+            if estimator.refits > refits_before:
+                refitted_at[k - restart + 1] = estimator.theta.copy()  # samples since
+        runs[refit] = (estimator, restart, refitted_at)
+    estimator, restart, refitted_at = runs[20]
+    assert 2000 <= restart < 2020 and not estimator.warm_started
+    assert list(refitted_at) == list(range(20, 2100 - restart + 1, 10))
+    for samples in (20, max(refitted_at)):
+        # the fit, done here independently:
+        # y(k) = -A1 y(k-1) - A2 y(k-2) + B1 u(k-1) + B2 u(k-2)
+        rows = range(restart + 2, restart + samples)
+        regressors = np.array([np.concatenate([-y[k - 1], -y[k - 2], data.u[k - 1],
+                                               data.u[k - 2]]) for k in rows])
+        coefficients = np.linalg.lstsq(regressors, y[list(rows)], rcond=None)[0]
+        A = np.stack([coefficients[0:2].T, coefficients[2:4].T])
+        B = np.stack([coefficients[4:6].T, coefficients[6:8].T])
+        theta = refitted_at[samples]
+        np.testing.assert_allclose(theta[:8], A.ravel(), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(theta[8:16], B.ravel(), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(theta[16:] - theta[:8], gain_before, atol=1e-12)
     refitted = relative_parameter_error(jumped.theta, estimator.theta)
     alone = relative_parameter_error(jumped.theta, runs[0][0].theta)
     print(f'seed {seed}: restart at {restart}; xi 100 samples after the jump: refitted '

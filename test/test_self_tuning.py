@@ -202,9 +202,9 @@ def test_loop_readapts_after_a_jump_to_an_unstable_robot(seed):
 
     The jump moves A by about its own size in the identifier's coordinates, and the
     recursion restarted from P = I does not get there before the loop has left the
-    region the 20 N m can pull back from: both seeds diverge. The least-squares re-fit
-    20 samples after the restart gets there (benchmarks/plant_jumps.py --seeds 10: the
-    loop tracks again on 7 of 10 seeds, against 3 of 10 with --refit-samples 0).
+    region the 20 N m can pull back from: both seeds diverge. The least-squares re-fits
+    from 20 samples after the restart on, every 10 samples, get there
+    (benchmarks/plant_jumps.py --seeds 10: the loop tracks again on 9 of 10 seeds).
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate, step_metrics

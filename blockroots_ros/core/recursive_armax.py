@@ -125,8 +125,9 @@ class RecursiveArmax:
         ``P`` after a restart.
     refit_samples : int, optional
         After a restart, re-fit ``A`` and ``B`` by least squares on the samples
-        since the change once there are this many, and again each time their
-        number doubles, until the new warm start takes over. The recursion from
+        since the change once there are this many, and again every
+        ``ceil(refit_samples / 2)`` samples after that, until the new warm start
+        takes over. The recursion from
         ``P = restart_covariance I`` has to travel far when the change moves
         ``theta`` a lot (the robot's real pole 0.876 moving to 1.02 changes
         ``A`` by 98 % of ``|theta|``), and a loop on an unstable plant cannot
@@ -137,7 +138,13 @@ class RecursiveArmax:
         ``P`` becomes the fit's covariance for ``A`` and ``B`` (``D`` moving
         with ``A``). ``None`` (default) picks ``2.5 l (p + m)`` samples, 20 for
         the robot (two and a half times the coefficients per output); ``0``
-        turns the re-fit off.
+        turns the re-fit off. Between re-fits the recursion goes on from the last
+        one, and on the robot's jump to an unstable plant it carried the
+        estimate off again while the loop was still saturated (seed 0 with
+        re-fits each time the samples doubled: xi 0.36 % just after the re-fit
+        on 80 samples, 7.1 % thirty samples later). Re-fitting that way, the
+        loop tracked again on 57 of seeds 0-89 with 20 N m, against 73 with a
+        re-fit every 10 samples (``benchmarks/plant_jumps.py``, README).
     fit_executor : concurrent.futures.Executor, optional
         Run the warm-start fits there (they take up to seconds, which a
         real-time loop cannot wait for). Until a fit is in, the recursion goes
@@ -247,6 +254,7 @@ class RecursiveArmax:
                              f' = {self.order * (self.p + self.m) + self.order}, got '
                              f'{refit_samples!r}')
         self.refit_samples = int(refit_samples)
+        self._refit_interval = -(-self.refit_samples // 2)  # samples between later re-fits
         if isinstance(batch_checks, bool) or not isinstance(batch_checks, (int, np.integer)) \
                 or batch_checks < 0:
             raise ValueError(f'batch_checks must be a non-negative integer, got {batch_checks!r}')
@@ -493,7 +501,7 @@ class RecursiveArmax:
                 elif self._check_due and len(self._record_y) >= self._check_due:
                     self._batch_check()
         if self._refit_due and not self.warm_started and len(self._record_y) >= self._refit_due:
-            self._refit_due *= 2
+            self._refit_due += self._refit_interval
             self._refit_after_change()
         return self.model
 

@@ -92,8 +92,8 @@ class MlIdentifierNode(Node):
         declare(self, 'restart_covariance', DEFAULTS['restart_covariance'],
                 'P = restart_covariance I after such a restart', True, 1e-9, 1e9)
         declare(self, 'refit_samples', DEFAULTS['refit_samples'], 'after a restart, re-fit A '
-                'and B by least squares on this many samples since the change (and again as '
-                'they double); -1 automatic, 0 off', True, -1, 10 ** 7)
+                'and B by least squares on this many samples since the change (and again every '
+                'half as many, until the new warm start); -1 automatic, 0 off', True, -1, 10 ** 7)
         declare(self, 'batch_checks', DEFAULTS['batch_checks'], 'after the warm start, check '
                 'the estimate this many times against the batch ML fit of all the samples so '
                 'far (at 2, 4, 8 ... times the warm-start length) and take the fit if the data '
