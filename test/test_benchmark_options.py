@@ -53,33 +53,27 @@ def test_overrides_are_checked_against_the_chosen_plant_config(parser, capsys):
     assert '--set: config/jet.yaml has no parameter bogus' in capsys.readouterr().err
 
 
-@pytest.mark.parametrize('arguments, message', [
-    (['--jobs', '0'], '--jobs must be at least 1, got 0'),
-    (['--steps', '0'], '--steps and --seeds must be at least 1'),
-    (['--plant', 'armax_example'], "invalid choice: 'armax_example'"),
-    (['--true-model', '--open-loop-fit'], '--true-model and --open-loop-fit exclude each other'),
+@pytest.mark.parametrize('script, arguments, message', [
+    (robot_seeds, ['--jobs', '0'], '--jobs must be at least 1, got 0'),
+    (robot_seeds, ['--steps', '0'], '--steps and --seeds must be at least 1'),
+    (robot_seeds, ['--plant', 'armax_example'], "invalid choice: 'armax_example'"),
+    (robot_seeds, ['--true-model', '--open-loop-fit'],
+     '--true-model and --open-loop-fit exclude each other'),
+    (plant_jumps, ['--jobs', '0'], '--jobs must be at least 1, got 0'),
+    (plant_jumps, ['--seeds', '0'], '--seeds must be at least 1, got 0'),
+    (plant_jumps, ['--set', 'bogus=1'],
+     '--set: config/two_link_robot.yaml has no parameter bogus'),
+    (plant_jumps, ['--variants', 'sideways'], "invalid choice: 'sideways'"),
 ])
-def test_robot_seeds_refuses_bad_options_before_it_runs(capsys, arguments, message):
+def test_a_benchmark_refuses_bad_options_before_it_runs(capsys, script, arguments, message):
     with pytest.raises(SystemExit):
-        robot_seeds.main(arguments)
+        script.main(arguments)
     assert message in capsys.readouterr().err
 
 
 @pytest.mark.parametrize('jobs', [1, 2])
 def test_seeds_run_in_processes_come_back_in_seed_order(jobs):
     assert list(robot_seeds.seed_rows(abs, [-3, 1, -2, 5], jobs)) == [3, 1, 2, 5]
-
-
-@pytest.mark.parametrize('arguments, message', [
-    (['--jobs', '0'], '--jobs must be at least 1, got 0'),
-    (['--seeds', '0'], '--seeds must be at least 1, got 0'),
-    (['--set', 'bogus=1'], '--set: config/two_link_robot.yaml has no parameter bogus'),
-    (['--variants', 'sideways'], "invalid choice: 'sideways'"),
-])
-def test_plant_jumps_refuses_bad_options_before_it_runs(capsys, arguments, message):
-    with pytest.raises(SystemExit):
-        plant_jumps.main(arguments)
-    assert message in capsys.readouterr().err
 
 
 def test_the_jump_trace_follows_the_unstable_mode_from_the_jump(capsys):
