@@ -19,7 +19,7 @@ below the robot config's threshold of 8 it stays), then for each variant
   ``|y|`` and ``|u|``, xi, the spectral radius of the true loop and ``|K_FB|``, and
   for a plant with an unstable real mode its coordinate ``w' x`` (``w`` its left
   eigenvector) over the largest the limits can still pull back, ``L sum_j |w' b_j| /
-  (lambda - 1)``; past 1 the loop is lost whatever the gains;
+  (lambda - 1)``; once that ratio is past +-1 the loop is lost whatever the gains;
 * the self-tuning loop with a jump at step 1500 (the robot config, with its
   change detector), per input limit and seed: whether it tracks again (the
   largest ``|y|`` over the last 500 samples below 1 rad, twice the larger
