@@ -55,10 +55,15 @@ def parameters_for(variant: str, at: int, seed: int, limit: float,
         'u_max': [limit, limit], **(overrides or {})})
 
 
-def old_gains_on_new_plant(variant: str, seed: int, overrides: Optional[dict] = None) -> float:
-    parameters = parameters_for(variant, JUMP, seed, 20.0, overrides)
+def _jump_run(variant: str, seed: int, limit: float, overrides: Optional[dict]):
+    """The parameters, plant and self-tuning controller of a run jumping at ``JUMP``."""
+    parameters = parameters_for(variant, JUMP, seed, limit, overrides)
     plant = build_plant(parameters)
-    controller = build_controller(parameters, plant)
+    return parameters, plant, build_controller(parameters, plant)
+
+
+def old_gains_on_new_plant(variant: str, seed: int, overrides: Optional[dict] = None) -> float:
+    parameters, plant, controller = _jump_run(variant, seed, 20.0, overrides)
     simulate(plant, controller, build_reference(parameters, JUMP, plant.p))
     new = plant.innovations_model(JUMP).innovations_form()
     loop = loop_matrix(new.A_o, new.B_o, new.C_o, controller.model.innovations_form(),
@@ -68,9 +73,7 @@ def old_gains_on_new_plant(variant: str, seed: int, overrides: Optional[dict] = 
 
 def true_model_design(variant: str, seed: int, limit: float, overrides: Optional[dict] = None):
     """The loop with the true model in force (the old one, then the variant's at the jump)."""
-    parameters = parameters_for(variant, JUMP, seed, limit, overrides)
-    plant = build_plant(parameters)
-    controller = build_controller(parameters, plant)
+    parameters, plant, controller = _jump_run(variant, seed, limit, overrides)
     controller.use_fixed_model(plant.innovations_model(0))
     reference = build_reference(parameters, STEPS, plant.p)
     y, u = np.zeros((STEPS, plant.p)), np.zeros((STEPS, plant.m))
@@ -88,9 +91,7 @@ def true_model_design(variant: str, seed: int, limit: float, overrides: Optional
 
 
 def self_tuning(seed: int, variant: str, limit: float, overrides: Optional[dict] = None) -> dict:
-    parameters = parameters_for(variant, JUMP, seed, limit, overrides)
-    plant = build_plant(parameters)
-    controller = build_controller(parameters, plant)
+    parameters, plant, controller = _jump_run(variant, seed, limit, overrides)
     with np.errstate(all='ignore'):
         record = simulate(plant, controller, build_reference(parameters, STEPS, plant.p))
         late = np.abs(record.y[-500:]).max()
@@ -105,9 +106,7 @@ def self_tuning(seed: int, variant: str, limit: float, overrides: Optional[dict]
 def trace(variant: str, seed: int, limit: float, overrides: Optional[dict] = None,
           samples: int = 200, every: int = 5) -> None:
     """Print the run of :func:`self_tuning` from just before the jump (see the module doc)."""
-    parameters = parameters_for(variant, JUMP, seed, limit, overrides)
-    plant = build_plant(parameters)
-    controller = build_controller(parameters, plant)
+    parameters, plant, controller = _jump_run(variant, seed, limit, overrides)
     reference = build_reference(parameters, JUMP + samples, plant.p)
     estimator, mode = controller.estimator, None
     with np.errstate(all='ignore'):

@@ -254,7 +254,6 @@ class RecursiveArmax:
                              f' = {self.order * (self.p + self.m) + self.order}, got '
                              f'{refit_samples!r}')
         self.refit_samples = int(refit_samples)
-        self._refit_interval = -(-self.refit_samples // 2)  # samples between later re-fits
         if isinstance(batch_checks, bool) or not isinstance(batch_checks, (int, np.integer)) \
                 or batch_checks < 0:
             raise ValueError(f'batch_checks must be a non-negative integer, got {batch_checks!r}')
@@ -501,7 +500,7 @@ class RecursiveArmax:
                 elif self._check_due and len(self._record_y) >= self._check_due:
                     self._batch_check()
         if self._refit_due and not self.warm_started and len(self._record_y) >= self._refit_due:
-            self._refit_due += self._refit_interval
+            self._refit_due += -(-self.refit_samples // 2)  # ceil(refit_samples / 2)
             self._refit_after_change()
         return self.model
 

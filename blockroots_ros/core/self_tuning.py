@@ -48,7 +48,7 @@ stays on that branch.
 
 import concurrent.futures
 from dataclasses import dataclass, field
-from typing import Dict, Literal, NamedTuple, Optional, Sequence
+from typing import Dict, Literal, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -476,13 +476,21 @@ class BlockRootController:
         """
         return self._take_choice(self._propose_solvents(model, xi_estimate))
 
-    def _research_due(self, xi_estimate: float) -> bool:
-        """Whether the estimate has become so much more certain that a full search is due."""
+    def _last_search(self, objective: str) -> Optional[Tuple[float, float]]:
+        """``(|K_FB|, xi_hat)`` of the last full search if it was for ``objective``, or None.
+
+        None too for the robust objective, which is never refined.
+        """
         searched = self._searched
-        return (searched is not None and searched[0] == self.solvent_objective
-                and self.solvent_objective != 'robust'
-                and bool(np.isfinite(xi_estimate))
-                and xi_estimate * RESEARCH_CERTAINTY <= searched[2])
+        if objective == 'robust' or searched is None or searched[0] != objective:
+            return None
+        return searched[1], searched[2]
+
+    def _research_due(self, xi_estimate: float, objective: str) -> bool:
+        """Whether the estimate has become so much more certain that a full search is due."""
+        last = self._last_search(objective)
+        return (last is not None and bool(np.isfinite(xi_estimate))
+                and xi_estimate * RESEARCH_CERTAINTY <= last[1])
 
     def _propose_solvents(self, model: ArmaxModel, xi_estimate: float = np.inf
                           ) -> _SolventProposal:
@@ -490,17 +498,16 @@ class BlockRootController:
         generation, objective = self._generation, self.solvent_objective
         form = model.innovations_form()
         eigenvalues = self._desired.eigenvalues
-        in_use, searched = self._solvents, self._searched
+        in_use, last = self._solvents, self._last_search(objective)
         facts = (generation, objective, model.theta, float(xi_estimate))
-        if (objective != 'robust' and searched is not None and searched[0] == objective
-                and not self._research_due(xi_estimate)):
+        if last is not None and not self._research_due(xi_estimate, objective):
             try:
                 choice = minimum_gain_solvents(form.A_o, form.B_o, eigenvalues,
                                                objective=objective, initial=in_use,
                                                refine_only=True)
             except (NotBlockControllableError, DesignError, ValueError):
                 choice = None
-            if choice is not None and choice.gain_norm <= 3 * searched[1]:
+            if choice is not None and choice.gain_norm <= 3 * last[0]:
                 return _SolventProposal(choice, False, None, *facts)
             # else the minimum the search found has moved away: search again
         try:
@@ -536,6 +543,18 @@ class BlockRootController:
             self._pending_choice = self.solvent_executor.submit(self._propose_solvents, model,
                                                                 xi_estimate)
         return None
+
+    def _choose_and_redesign(self, model: ArmaxModel, form: InnovationsForm,
+                             xi_estimate: float) -> None:
+        """:meth:`_choose`, then re-design on the new solvents.
+
+        A failed choice is retried ``rechoose_interval`` steps later, not every step.
+        """
+        chosen = self._choose(model, xi_estimate)
+        if chosen:
+            self.redesign(model, form)
+        elif chosen is not None:
+            self._chosen_at = self.k
 
     def _collect_choice(self, model: ArmaxModel, form: InnovationsForm) -> None:
         """Take a background choice that is done (see ``solvent_executor``)."""
@@ -617,11 +636,7 @@ class BlockRootController:
         solvents used before can need far more gain than the chosen ones.
         """
         if self._needs_choice and self.k - self._chosen_at >= self.rechoose_interval:
-            chosen = self._choose(model, xi_estimate)
-            if chosen:
-                self.redesign(model, form)
-            elif chosen is not None:
-                self._chosen_at = self.k  # a failed choice is retried later
+            self._choose_and_redesign(model, form, xi_estimate)
         # gains designed on a recent estimate only: the last good ones may date from a
         # model long since refuted
         if self.design is not None and self.k - self.design.step < self.design_interval:
@@ -658,13 +673,10 @@ class BlockRootController:
             self._close_if_designed(model, form, status.xi_estimate)
         elif (self.closed_loop and self._needs_choice
               and self.k - self._chosen_at >= self.rechoose_interval
-              and (self._model_moved(model) or self._research_due(status.xi_estimate))):
+              and (self._model_moved(model)
+                   or self._research_due(status.xi_estimate, self.solvent_objective))):
             # the model moved far from the one they fit, or is now known far better
-            chosen = self._choose(model, status.xi_estimate)
-            if chosen:
-                self.redesign(model, form)
-            elif chosen is not None:
-                self._chosen_at = self.k  # a failed choice is retried later, not every step
+            self._choose_and_redesign(model, form, status.xi_estimate)
         self._adapted_step = self.k
 
     def output(self, x: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
