@@ -354,7 +354,7 @@ def test_a_fit_on_an_executor_gives_the_estimates_of_the_fit_in_line(seed, delay
         feed(in_line, y, data.u, k, k + 1)
         feed(deferred, y, data.u, k, k + 1)
         if deferred.fit_pending:
-            if deferred._pending.kind == 'warm_start':
+            if deferred._pending.take == deferred._take_warm_start:
                 assert not deferred.warm_started  # a check runs on a warm-started estimate
             if not executor.held:
                 continue

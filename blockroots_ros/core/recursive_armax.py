@@ -30,7 +30,7 @@ import collections
 import concurrent.futures
 import copy
 import warnings
-from typing import Any, Dict, List, Literal, NamedTuple, Optional, Tuple
+from typing import Any, Callable, Dict, List, Literal, NamedTuple, Optional, Tuple
 
 import numpy as np
 import scipy.stats
@@ -543,7 +543,7 @@ class RecursiveArmax:
     def _warm_start(self) -> None:
         """Replace the state by the batch ML fit of the recorded samples (see ``warmup``)."""
         y, u = self._recorded()
-        self._fit(y, u, 'warm_start', (_warm_start_fit, y, u, self.order, self.dt))
+        self._fit(y, u, self._take_warm_start, (_warm_start_fit, y, u, self.order, self.dt))
 
     def _batch_check(self) -> None:
         """Check the estimate against the batch fit of the record (see ``batch_checks``)."""
@@ -554,29 +554,24 @@ class RecursiveArmax:
         else:  # the last check: the record is no longer needed
             self._check_due = 0
             self._record_y, self._record_u = [], []
-        self._fit(y, u, 'check', (_check_fit, y, u, self.order, self.dt, self.model))
+        self._fit(y, u, self._take_check, (_check_fit, y, u, self.order, self.dt, self.model))
 
-    def _fit(self, y: NDArray, u: NDArray, kind: str, call: tuple) -> None:
-        """Run a batch fit in line and take it, or start it on ``fit_executor``."""
+    def _fit(self, y: NDArray, u: NDArray, take: Callable[[NDArray, NDArray, Any], None],
+             call: tuple) -> None:
+        """Give ``take`` the result of the batch fit ``call``, or start it on ``fit_executor``."""
         if self.fit_executor is None:
-            self._take(kind, y, u, call[0](*call[1:]))
+            take(y, u, call[0](*call[1:]))
             return
         state = copy.deepcopy({name: value for name, value in vars(self).items()
                                if name not in ('fit_executor', '_pending')})
         future = self.fit_executor.submit(*call)
-        self._pending = _PendingFit(future, state, y, u, [], kind)
-
-    def _take(self, kind: str, y: NDArray, u: NDArray, result) -> None:
-        if kind == 'warm_start':
-            self._take_warm_start(y, u, result)
-        else:
-            self._take_check(y, u, result)
+        self._pending = _PendingFit(future, state, y, u, [], take)
 
     def _take_pending_fit(self) -> None:
         """Back to the state at the fit's sample, take the fit, replay the samples since."""
         pending, self._pending = self._pending, None
         vars(self).update(pending.state)
-        self._take(pending.kind, pending.y, pending.u, pending.future.result())
+        pending.take(pending.y, pending.u, pending.future.result())
         for output, control in pending.samples:
             self.update(output, control)
 
@@ -717,14 +712,14 @@ class RecursiveArmax:
 
 
 class _PendingFit(NamedTuple):
-    """A warm-start fit running on the executor, and what taking it needs."""
+    """A batch fit (warm start or check) running on the executor, and what taking it needs."""
 
     future: concurrent.futures.Future
     state: Dict[str, Any]  # the estimator's state at the fit's sample
     y: NDArray
     u: NDArray
     samples: List[Tuple[NDArray, NDArray]]  # (y, u_prev) of the updates since
-    kind: str = 'warm_start'  # or 'check'
+    take: Callable[[NDArray, NDArray, Any], None]  # _take_warm_start or _take_check
 
 
 def _check_fit(y: NDArray, u: NDArray, order: int, dt: float, initial: ArmaxModel):
