@@ -79,7 +79,9 @@ def test_relative_parameter_error():
     ({'A': np.zeros((2, 2, 3))}, ShapeError, r'A must have shape \(l, p, p\)'),
     ({'B': np.zeros((1, 2, 2))}, ShapeError, r'B must have shape \(2, 2, any\)'),
     ({'D': np.full((2, 2, 2), np.nan)}, NonFiniteError, 'D holds 8 NaN'),
-    ({'noise_cov': -np.eye(2)}, ValueError, 'positive semi-definite'),
+    ({'noise_cov': -np.eye(2)}, ValueError, 'positive semi-definite; its smallest eigenvalue '
+     'is -1'),
+    ({'noise_cov': [[1.0, 0.0], [0.0, -1e-9]]}, ValueError, 'smallest eigenvalue is -1e-09'),
     ({'dt': 0.0}, ValueError, 'dt must be a positive'),
 ])
 def test_bad_models(kwargs, error, message):
@@ -87,6 +89,22 @@ def test_bad_models(kwargs, error, message):
     arguments.update(kwargs)
     with pytest.raises(error, match=message):
         ArmaxModel(**arguments)
+
+
+def test_a_singular_noise_covariance_with_round_off_is_accepted(rng):
+    # E' E / N of two collinear residuals of size 1e6 (a diverging loop: fit_armax made
+    # one such at sample 2933 of an unstable_real run): rank one in exact arithmetic, in
+    # floating point an eigenvalue of about -eps |E|^2 / N as often as +eps
+    negative = 0
+    for _ in range(10):
+        residual = 1e6 * rng.standard_normal(500)
+        errors = np.column_stack([residual, 0.7941 * residual])
+        covariance = errors.T @ errors / 500
+        negative += np.linalg.eigvalsh(covariance).min() < 0
+        model = ArmaxModel(np.zeros((2, 2, 2)), np.zeros((2, 2, 2)), np.zeros((2, 2, 2)),
+                           noise_cov=covariance)
+        np.testing.assert_array_equal(model.noise_cov, covariance)
+    assert negative > 0
 
 
 def test_bad_data_shapes():

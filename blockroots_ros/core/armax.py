@@ -18,6 +18,9 @@ from .validation import as_real_array, shape_text
 __all__ = ['ArmaxModel', 'InnovationsForm', 'check_model_dimensions',
            'relative_parameter_error', 'theta_size']
 
+#: A ``noise_cov`` eigenvalue down to this times the largest counts as zero (round-off).
+_PSD_TOLERANCE = 1e-12
+
 
 class InnovationsForm(NamedTuple):
     """Block observable innovations form (eq. 20, 37, 39).
@@ -86,9 +89,14 @@ class ArmaxModel:
         covariance = None
         if noise_cov is not None:
             covariance = as_real_array('noise_cov', noise_cov, (outputs, outputs))
-            if not np.allclose(covariance, covariance.T) or np.linalg.eigvalsh(
-                    covariance).min() < 0:
+            if not np.allclose(covariance, covariance.T):
                 raise ValueError('noise_cov must be symmetric positive semi-definite')
+            eigenvalues = np.linalg.eigvalsh(covariance)
+            # round-off leaves a singular covariance (a residual E' E / N of nearly
+            # collinear outputs) an eigenvalue of about -eps times the largest
+            if eigenvalues.min() < -_PSD_TOLERANCE * max(np.abs(eigenvalues).max(), 1e-300):
+                raise ValueError(f'noise_cov must be symmetric positive semi-definite; its '
+                                 f'smallest eigenvalue is {eigenvalues.min():.3g}')
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f'dt must be a positive number of seconds, got {dt!r}')
         self._set(a_stack, b_stack, d_stack, covariance, float(dt))
