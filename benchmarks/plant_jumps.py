@@ -1,7 +1,7 @@
 """The robot jumping at mid-run to unstable variants and to a non-minimum-phase one.
 
 Run with ``python benchmarks/plant_jumps.py [--seeds 4] [--first 0] [--jobs 1] [--limits 20 60]
-[--variants ...] [--trace SEED] [--refit-samples N] [--saturation clip|scale]
+[--variants ...] [--trace SEED] [--refit-samples N] [--saturation clip|scale|protect_unstable]
 [--set KEY=VALUE ...]``
 (``--jobs N`` runs N seeds at a time in processes; the output is the same). It prints
 the change detector's statistic on runs without a jump (at 30 and 20 dB: how far
@@ -38,6 +38,7 @@ import numpy as np
 from blockroots_ros.config import build_controller, build_plant, build_reference, config_path
 from blockroots_ros.config import load_parameters
 from blockroots_ros.core.armax import relative_parameter_error
+from blockroots_ros.core.saturation import SATURATION_MODES
 from blockroots_ros.core.simulation import closed_loop_matrix, loop_matrix, simulate
 from blockroots_ros.core.simulation import step_metrics
 
@@ -164,8 +165,8 @@ def main(args=None) -> None:
     parser.add_argument('--variants', nargs='+', choices=VARIANTS, default=list(VARIANTS))
     parser.add_argument('--refit-samples', type=int, default=None,
                         help="the identifier's refit_samples (0: no re-fit after a restart)")
-    parser.add_argument('--saturation', choices=('clip', 'scale'), default=None,
-                        help="the controller's saturation (the config's: 'clip')")
+    parser.add_argument('--saturation', choices=SATURATION_MODES, default=None,
+                        help="the controller's saturation (the config's: 'protect_unstable')")
     parser.add_argument('--trace', type=int, default=None, metavar='SEED',
                         help='also print the run of this seed around the jump')
     parser.add_argument('--no-detector-check', action='store_true',

@@ -44,9 +44,13 @@
     excitation_hold: 6
     u_min: [-20.0, -20.0]
     u_max: [20.0, 20.0]
-    # clip each input to its limits, or scale the whole u until it fits (keeps its
-    # direction; benchmarks/plant_jumps.py --saturation scale compares them)
-    saturation: clip
+    # clip | scale | protect_unstable: clip each input, scale the whole u until it fits
+    # (keeps its direction), or scale unless that lets an unstable mode of the model grow,
+    # then take the input that holds the unstable modes back. After a jump to an unstable
+    # or non-minimum-phase robot protect_unstable tracks again on the most seeds
+    # (benchmarks/plant_jumps.py --saturation compares them; the README has the counts).
+    # Without a jump the robot's u never saturates, so the rule does not matter there.
+    saturation: protect_unstable
     design_method: controllable   # controllable | paper (eq. 45 literally; does not place)
     close_loop_xi: 0.005          # close once the estimator's own xi_hat is below this
     reference_amplitude: [0.5, 0.25]   # rad, square waves as in Fig. 5

@@ -173,14 +173,14 @@ def test_a_batch_check_takes_the_robot_out_of_a_wrong_basin(seed, batch_checks):
         assert controller.closed_at is None and record.xi[-1] > 0.5
 
 
-@pytest.mark.parametrize('seed', [0, 3])
+@pytest.mark.parametrize('seed', [0, 3, 13])
 def test_loop_readapts_after_a_jump_to_a_nonminimum_phase_robot(seed):
     """The change detector restarts the identifier a few samples after the jump.
 
     The old gains do not stabilise the new plant (seed 0: loop spectral radius 1.09),
-    so the loop swings, saturated, while the restarted identifier re-fits and warms up again
-    (the last saturated sample 125 and 371 samples after the jump, the largest |y| 63
-    and 19 rad); then it tracks again.
+    so the loop swings, saturated, while the restarted identifier re-fits and warms up again;
+    then it tracks again. With ``saturation: clip`` seed 13 came to rest saturated at
+    355 rad instead, with a good model and a stable linear loop.
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate, step_metrics
@@ -196,15 +196,16 @@ def test_loop_readapts_after_a_jump_to_a_nonminimum_phase_robot(seed):
     assert max(steady) < 0.03
 
 
-@pytest.mark.parametrize('seed', [1, 2])
+@pytest.mark.parametrize('seed', [0, 1, 2])
 def test_loop_readapts_after_a_jump_to_an_unstable_robot(seed):
     """The robot's real pole 0.876 turns unstable (1.02) at step 1500.
 
     The jump moves A by about its own size in the identifier's coordinates, and the
     recursion restarted from P = I does not get there before the loop has left the
-    region the 20 N m can pull back from: both seeds diverge. The least-squares re-fits
-    from 20 samples after the restart on, every 10 samples, get there
-    (benchmarks/plant_jumps.py --seeds 10: the loop tracks again on 9 of 10 seeds).
+    region the 20 N m can pull back from: seeds 1 and 2 diverge. The least-squares re-fits
+    from 20 samples after the restart on, every 10 samples, get there. Seed 0 diverged
+    with them too, with ``saturation: clip``: the clipped u pushed the unstable mode out
+    while it corrected the stable ones. ``protect_unstable`` holds that mode back.
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate, step_metrics
@@ -214,6 +215,7 @@ def test_loop_readapts_after_a_jump_to_an_unstable_robot(seed):
     record = simulate(plant, controller, build_reference(parameters, 3000, 2))
     assert controller.estimator.restarts == 1 and controller.estimator.refits >= 1
     assert controller.estimator.warm_started
+    assert record.final['protected_steps'] > 0
     assert record.final['loop_spectral_radius'] < 1.0
     assert np.abs(record.y[2500:]).max() < 1.0  # the references are 0.5 and 0.25 rad
     steady, _ = step_metrics(record.y, record.r, 2400)
@@ -357,8 +359,9 @@ def test_solvents_chosen_on_an_executor_keep_the_loop_running_until_they_are_in(
         np.testing.assert_allclose(placed, [0.75, 0.8, 0.85, 0.9], atol=1e-8)
 
 
-@pytest.mark.parametrize('saturation', ['clip', 'scale'])
+@pytest.mark.parametrize('saturation', ['clip', 'scale', 'protect_unstable'])
 def test_saturation_clips_each_input_or_scales_the_whole_vector(saturation):
+    """The jet's model is stable, so ``protect_unstable`` scales as ``scale`` does."""
     from blockroots_ros.core.plants import jet
     from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
     model = jet(snr_db=80.0).innovations_model()
@@ -378,7 +381,8 @@ def test_saturation_clips_each_input_or_scales_the_whole_vector(saturation):
         np.testing.assert_allclose(u / np.linalg.norm(u), wanted / np.linalg.norm(wanted),
                                    atol=1e-12)
         assert np.isclose(np.abs(u / [1.0, 2.0]).max(), 1.0)
-    with pytest.raises(ValueError, match="saturation must be 'clip' or 'scale'"):
+    assert controller.counters.protected_steps == 0
+    with pytest.raises(ValueError, match="saturation must be 'clip', 'scale' or 'protect_unst"):
         controller.saturation = 'wrap'
 
 
@@ -510,7 +514,7 @@ def test_paper_method_runs_and_is_reported():
     ({'refit_samples': 2.5}, 'refit_samples must be an integer'),
     ({'batch_checks': -1}, 'batch_checks must be a non-negative integer'),
     ({'batch_checks': 1.5}, 'batch_checks must be a non-negative integer'),
-    ({'saturation': 'wrap'}, "saturation must be 'clip' or 'scale'"),
+    ({'saturation': 'wrap'}, "saturation must be 'clip', 'scale' or 'protect_unstable'"),
     ({'excitation_hold': 0}, 'excitation_hold must be an integer of at least 1'),
     ({'excitation_hold': 2.5}, 'excitation_hold must be an integer of at least 1'),
 ])

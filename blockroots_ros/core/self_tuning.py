@@ -11,7 +11,8 @@ Each :meth:`SelfTuningController.step` does, for the sample ``k``:
    and ``K_FF`` (eq. 48); a design that fails a check is rejected, with its
    reason, and the last good gains are kept;
 4. **control** -- ``u(k) = -K_FB x_bar(k) + K_FF r(k)`` (eq. 43) plus a PRBS
-   dither, clipped to the input limits;
+   dither, limited to the input limits by the ``saturation`` rule
+   (:mod:`~blockroots_ros.core.saturation`);
 5. **predict** -- ``x_bar(k+1) = A_o x_bar + B_o u + L_o e_bar`` (eq. 40).
 
 Start-up rule: the loop stays open, driven by a PRBS of amplitude
@@ -67,6 +68,8 @@ from .matrix_polynomial import monic_coefficients
 from .placement import _controllable_gain, _feedforward_gain, feedback_gain
 from .anfis_identifier import AnfisArmax
 from .recursive_armax import RecursiveArmax
+from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes,
+                         scale_into_limits)
 from .signals import prbs
 from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents
 from .solvents import check_conjugate_closed, check_stable, group_eigenvalues
@@ -81,8 +84,6 @@ __all__ = ['DesiredRoots', 'Design', 'EstimatorStatus', 'AdaptiveBlockObserver',
 REJECTION_REASONS = ('not_block_controllable', 'ill_conditioned', 'design_failed')
 #: ``design_method`` values: eq. 45 on the controllable form, or literally.
 DESIGN_METHODS = ('controllable', 'paper')
-#: ``saturation`` values: clip each input, or scale the whole ``u``.
-SATURATION_MODES = ('clip', 'scale')
 #: ``solvent_objective`` values (see :func:`choose_solvents`).
 SOLVENT_OBJECTIVES = ('robust', 'balanced', 'gain')
 #: A smallest-gain choice searches afresh, instead of refining the solvents in use,
@@ -198,6 +199,7 @@ class _Counters:
     rejected: Dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECTION_REASONS, 0))
     last_rejection: str = ''
     saturated_steps: int = 0
+    protected_steps: int = 0  # saturated steps that took the input protecting unstable modes
     solvent_choices: int = 0
     solvent_searches: int = 0  # the full searches among them (the others refine)
 
@@ -455,6 +457,7 @@ class BlockRootController:
         self.closed_loop = False
         self.closed_at: Optional[int] = None
         self.design: Optional[Design] = None
+        self._unstable_modes: Optional[Tuple[Design, Optional[UnstableModes]]] = None
         self._adapted_step = -1
         self.counters = _Counters()
         self._prbs = prbs(4096, self.m, np.random.default_rng(self.seed))
@@ -712,23 +715,28 @@ class BlockRootController:
             u = -self.design.K @ state + self.design.F @ reference + self._dither * probe  # eq. 43
         else:
             u = self._excitation * self._prbs[(self.k // self._excitation_hold) % samples]
-        clipped = np.clip(u, self.u_min, self.u_max)
-        if np.any(clipped != u):
+        limited = np.clip(u, self.u_min, self.u_max)
+        if np.any(limited != u):
             self.counters.saturated_steps += 1
-            if self.closed_loop and self._saturation == 'scale':
-                clipped = np.clip(u * self._scale_into_limits(u), self.u_min, self.u_max)
+            modes = None
+            if self.closed_loop and self._saturation == 'protect_unstable':
+                modes = self._design_unstable_modes()
+            if modes is not None:
+                limited, protected = protect_unstable_modes(state, u, modes, self.u_min,
+                                                            self.u_max)
+                self.counters.protected_steps += int(protected)
+            elif self.closed_loop and self._saturation != 'clip':
+                limited = scale_into_limits(u, self.u_min, self.u_max)
         self.k += 1
-        return clipped
+        return limited
 
-    def _scale_into_limits(self, u: NDArray) -> float:
-        """The largest ``s`` in [0, 1] with ``s u`` within the limits that contain 0."""
-        scale = 1.0
-        for value, low, high in zip(u, self.u_min, self.u_max):
-            if value > high and high >= 0:
-                scale = min(scale, high / value)
-            elif value < low and low <= 0:
-                scale = min(scale, low / value)
-        return scale
+    def _design_unstable_modes(self) -> Optional[UnstableModes]:
+        """The unstable modes of the model the gains were designed on, once per design."""
+        design = self.design
+        if self._unstable_modes is None or self._unstable_modes[0] is not design:
+            form = design.model.innovations_form()
+            self._unstable_modes = (design, UnstableModes.of(form.A_o, form.B_o))
+        return self._unstable_modes[1]
 
     def control(self, x: ArrayLike, model: ArmaxModel, r: ArrayLike,
                 status: EstimatorStatus, form: Optional[InnovationsForm] = None
@@ -799,14 +807,18 @@ class SelfTuningController:
         --open-loop-fit``). The closed-loop dither stays white.
     u_min, u_max : (m,) array_like
         Input limits; ``u`` is clipped to them.
-    saturation : {'clip', 'scale'}
+    saturation : {'clip', 'scale', 'protect_unstable'}
         How a closed-loop ``u`` beyond the limits is limited: ``'clip'`` (default)
         clips each input; ``'scale'`` shrinks the whole vector until it fits,
         keeping its direction (then clips what limits that exclude 0 still
-        require). On the robot's non-minimum-phase jump ``'scale'`` brought the
-        two seeds of ten that came to rest saturated back to tracking, but on the
-        ``unstable_real`` jump it tracked on 6 seeds of ten against 8
-        (``benchmarks/plant_jumps.py --seeds 10 --saturation scale``, 20 N m).
+        require); ``'protect_unstable'`` scales unless that lets an unstable mode
+        of the model the gains were designed on grow in one step, and then takes
+        the input within the limits that pulls those modes back most
+        (:func:`~blockroots_ros.core.saturation.protect_unstable_modes`). After the
+        robot's jumps (``benchmarks/plant_jumps.py``, seeds 0-89 of
+        ``unstable_real`` and 0-29 of ``nonminimum_phase``, 20 N m) it tracks again
+        on 88 of 90 and 30 of 30, against 73 and 28 with ``'clip'`` and 57 and 30
+        with ``'scale'``.
     design_method : {'controllable', 'paper'}
         Passed to :func:`feedback_gain`; ``'paper'`` is eq. 45 literally and
         does not place the roots.

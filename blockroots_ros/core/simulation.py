@@ -208,6 +208,7 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
                 plant.A, plant.B, plant.C, controller.model.innovations_form(),
                 controller.design.K, controller.design.F)
     record.final['saturated_steps'] = controller.counters.saturated_steps
+    record.final['protected_steps'] = controller.counters.protected_steps
     record.final['solvent_choices'] = controller.counters.solvent_choices
     record.final['solvent_searches'] = controller.counters.solvent_searches
     record.final['identifier_restarts'] = controller.estimator.restarts
@@ -260,9 +261,11 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     ``None`` while the loop is open or unstable), ``desired_poles, achieved_poles``
     (true plant with the final gains), ``pole_error``, ``stable``,
     ``gain_updates, rejected_designs, closed_at, switch_steps``, ``identifier_restarts``
-    (the change detector's), ``saturated_steps``, ``solvent_choices`` and
-    ``solvent_searches`` (the full searches among the choices); these four are ``None``
-    when the record does not say (the ROS demo's).
+    (the change detector's), ``saturated_steps``, ``protected_steps`` (the saturated
+    steps on which ``saturation='protect_unstable'`` took the input that holds the
+    unstable modes back), ``solvent_choices`` and ``solvent_searches`` (the full
+    searches among the choices); these five are ``None`` when the record does not say
+    (the ROS demo's).
     """
     steps = record.y.shape[0]
     third = steps - steps // 3
@@ -294,6 +297,7 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'closed_at': record.closed_at,
         'switch_steps': list(record.switch_steps),
         'saturated_steps': record.final.get('saturated_steps'),
+        'protected_steps': record.final.get('protected_steps'),
         'solvent_choices': record.final.get('solvent_choices'),
         'solvent_searches': record.final.get('solvent_searches'),
         'identifier_restarts': record.final.get('identifier_restarts'),

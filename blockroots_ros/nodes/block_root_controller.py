@@ -73,7 +73,9 @@ class BlockRootControllerNode(Node):
         declare(self, 'close_loop_xi', DEFAULTS['close_loop_xi'],
                 'close the loop once the estimator reports xi_hat below this', False, 0.0, 10.0)
         declare(self, 'saturation', DEFAULTS['saturation'], "a closed-loop u beyond the "
-                "limits: 'clip' each input, or 'scale' the whole vector (keeps its direction)")
+                "limits: 'clip' each input, 'scale' the whole vector (keeps its direction), "
+                "or 'protect_unstable' (scale unless that lets an unstable mode of the model "
+                "grow; then the input that holds the unstable modes back)")
         declare(self, 'seed', DEFAULTS['seed'], 'PRBS seed', True, 0, 2 ** 31)
         declare(self, 'warmup', -1, 'the identifier warm-up (start-up rule minimum); -1 auto',
                 True, -1, 10 ** 7)
