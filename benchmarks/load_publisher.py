@@ -10,7 +10,7 @@ from sensor_msgs.msg import JointState
 from blockroots_ros.nodes.common import LOOP_QOS, vector_message
 
 TOPICS = ('y', 'u', 'r', 'state', 'parameters', 'gains', 'observer_gain')
-SIZES = {'y': 2, 'u': 2, 'r': 2, 'state': 4, 'parameters': 31, 'gains': 17, 'observer_gain': 8}
+SIZES = {'y': 2, 'u': 2, 'r': 2, 'state': 4, 'parameters': 31, 'gains': 19, 'observer_gain': 8}
 
 
 def main():

@@ -181,6 +181,8 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
             stamp_step(m.header.stamp, 0.05), np.array(m.position[:24])), LOOP_QOS)
     assert spin_until(ros_node, lambda: any(g.get('status/closed_loop') for g in
                                             gains.values()), 90), 'the loop never closed'
+    last = gains[max(gains)]
+    assert last['status/saturated_steps'] >= 0 and last['status/protected_steps'] >= 0
 
     client = AsyncParameterClient(ros_node, f'{namespace}/block_root_controller')
     assert client.wait_for_services(10.0)

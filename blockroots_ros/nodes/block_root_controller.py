@@ -2,7 +2,10 @@
 
 Takes ``state(k)``, ``parameters(k)`` and ``r(k)``; publishes ``u(k)`` (efforts)
 and ``gains`` (``K_FB[i,j]``, ``K_FF[i,j]``, ``status/closed_loop``,
-``status/gain_updates`` and the rejected-design counts ``rejected/<reason>``).
+``status/gain_updates``, the rejected-design counts ``rejected/<reason>``, and
+``status/saturated_steps`` and ``status/protected_steps``: the steps whose ``u`` was
+beyond the limits, and those on which ``saturation: protect_unstable`` took the input
+that holds the model's unstable modes back).
 
 In real time (``use_sim_time`` false) solvents are chosen on a worker thread, so
 that a smallest-gain choice (seconds) does not hold up ``u``; the loop keeps its
@@ -104,7 +107,8 @@ class BlockRootControllerNode(Node):
             saturation=self.get_parameter('saturation').value)
         self.gain_names = matrix_names('K_FB', self.m, self.order * self.p) + \
             matrix_names('K_FF', self.m, self.p) + ['status/closed_loop', 'status/gain_updates'] \
-            + [f'rejected/{reason}' for reason in REJECTION_REASONS]
+            + [f'rejected/{reason}' for reason in REJECTION_REASONS] \
+            + ['status/saturated_steps', 'status/protected_steps']
         self.states: Dict[int, np.ndarray] = {}
         self.models: Dict[int, Tuple[ArmaxModel, bool, float, np.ndarray]] = {}
         self.references: Dict[int, np.ndarray] = {}
@@ -203,7 +207,8 @@ class BlockRootControllerNode(Node):
         F = design.F.ravel() if design is not None else np.full(self.m * self.p, np.nan)
         values = np.concatenate([K, F, [float(self.controller.closed_loop),
                                         counters.gain_updates],
-                                 [counters.rejected[r] for r in REJECTION_REASONS]])
+                                 [counters.rejected[r] for r in REJECTION_REASONS],
+                                 [counters.saturated_steps, counters.protected_steps]])
         self.gain_publisher.publish(step, values)
 
 
