@@ -48,6 +48,7 @@ stays on that branch.
 """
 
 import concurrent.futures
+import functools
 from dataclasses import dataclass, field
 from typing import Dict, Literal, NamedTuple, Optional, Sequence, Tuple
 
@@ -175,6 +176,12 @@ class Design:
     F: NDArray
     placed: NDArray
     model: ArmaxModel
+
+    @functools.cached_property
+    def unstable_modes(self) -> Optional[UnstableModes]:
+        """The unstable modes of :attr:`model` (``None`` if none), computed when first asked."""
+        form = self.model.innovations_form()
+        return UnstableModes.of(form.A_o, form.B_o)
 
 
 class _SolventProposal(NamedTuple):
@@ -457,7 +464,6 @@ class BlockRootController:
         self.closed_loop = False
         self.closed_at: Optional[int] = None
         self.design: Optional[Design] = None
-        self._unstable_modes: Optional[Tuple[Design, Optional[UnstableModes]]] = None
         self._adapted_step = -1
         self.counters = _Counters()
         self._prbs = prbs(4096, self.m, np.random.default_rng(self.seed))
@@ -694,7 +700,7 @@ class BlockRootController:
         Returns
         -------
         u : (m,) ndarray
-            Clipped to the input limits.
+            Within the input limits, by the ``saturation`` rule.
         """
         state = as_real_array('x', x, (self.n,))
         reference = as_real_array('r', r, (self.p,))
@@ -720,7 +726,7 @@ class BlockRootController:
             self.counters.saturated_steps += 1
             modes = None
             if self.closed_loop and self._saturation == 'protect_unstable':
-                modes = self._design_unstable_modes()
+                modes = self.design.unstable_modes  # of the model the gains were designed on
             if modes is not None:
                 limited, protected = protect_unstable_modes(state, u, modes, self.u_min,
                                                             self.u_max)
@@ -729,14 +735,6 @@ class BlockRootController:
                 limited = scale_into_limits(u, self.u_min, self.u_max)
         self.k += 1
         return limited
-
-    def _design_unstable_modes(self) -> Optional[UnstableModes]:
-        """The unstable modes of the model the gains were designed on, once per design."""
-        design = self.design
-        if self._unstable_modes is None or self._unstable_modes[0] is not design:
-            form = design.model.innovations_form()
-            self._unstable_modes = (design, UnstableModes.of(form.A_o, form.B_o))
-        return self._unstable_modes[1]
 
     def control(self, x: ArrayLike, model: ArmaxModel, r: ArrayLike,
                 status: EstimatorStatus, form: Optional[InnovationsForm] = None
@@ -806,7 +804,7 @@ class SelfTuningController:
         6, against 32 with a white PRBS (``benchmarks/robot_seeds.py
         --open-loop-fit``). The closed-loop dither stays white.
     u_min, u_max : (m,) array_like
-        Input limits; ``u`` is clipped to them.
+        Input limits; ``u`` is kept within them by the ``saturation`` rule.
     saturation : {'clip', 'scale', 'protect_unstable'}
         How a closed-loop ``u`` beyond the limits is limited: ``'clip'`` (default)
         clips each input; ``'scale'`` shrinks the whole vector until it fits,
