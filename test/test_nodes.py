@@ -226,20 +226,39 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
     assert switched.successful  # ANFIS is a runtime parameter
 
     new_poles = [0.6, 0.55, 0.5, 0.45]
+    # the gains of sample k are designed on parameters(k - estimate_delay)
+    delay = load_parameters(config_path('two_link_robot'))['estimate_delay']
+
+    def placed_poles(step):
+        K = np.array([gains[step][n] for n in matrix_names('K_FB', 2, 4)]).reshape(2, 4)
+        form = ArmaxModel.from_theta(models[step - delay], 2, 2, 2).innovations_form()
+        return np.sort(np.linalg.eigvals(form.A_o - form.B_o @ K).real)
+
+    placing = {}  # step: whether its gains place the new poles, once both are in
+
+    def first_with_new_poles(after):
+        for k in sorted(set(gains) - set(placing)):
+            if k > after and k - delay in models:
+                placing[k] = np.allclose(placed_poles(k), sorted(new_poles), rtol=0.0,
+                                         atol=1e-6)
+        return next((k for k in sorted(placing) if placing[k]), None)
+
     changed_at = max(gains)
+    old_poles = [0.7, 0.75, 0.8, 0.85]
+    # the check below can tell the old poles from the new ones
+    assert any(np.allclose(placed_poles(k), old_poles, rtol=0.0, atol=1e-6) for k in gains
+               if k - delay in models and gains[k]['status/closed_loop'])
     accepted = call(ros_node, client.set_parameters(
         [double_array('desired_poles_real', new_poles)])).results[0]
     assert accepted.successful
-    later = changed_at + 50
-    # the gains of sample k are designed on parameters(k - estimate_delay)
-    designed_on = later - load_parameters(config_path('two_link_robot'))['estimate_delay']
-    assert spin_until(ros_node, lambda: later in gains and designed_on in models, 30)
-    K = np.array([gains[later][n] for n in matrix_names('K_FB', 2, 4)]).reshape(2, 4)
-    form = ArmaxModel.from_theta(models[designed_on], 2, 2, 2).innovations_form()
-    placed = np.sort(np.linalg.eigvals(form.A_o - form.B_o @ K).real)
-    np.testing.assert_allclose(placed, sorted(new_poles), atol=1e-6)
+    # the loop steps in lockstep as fast as it can, so the newest gains this node has taken
+    # can be many samples behind the controller's: wait for the first that place the new poles
+    assert spin_until(ros_node, lambda: first_with_new_poles(changed_at) is not None, 60), \
+        'no gains placed the new poles within 60 s'
+    moved_at = first_with_new_poles(changed_at)
     before = np.array([gains[changed_at][n] for n in matrix_names('K_FB', 2, 4)])
-    assert np.abs(K.ravel() - before).max() > 1e-3  # new gains were published
+    after = np.array([gains[moved_at][n] for n in matrix_names('K_FB', 2, 4)])
+    assert np.abs(after - before).max() > 1e-3  # new gains were published
 
 
 @pytest.mark.parametrize('name', EXECUTABLES)
