@@ -22,6 +22,9 @@ For each SNR it runs the robot's self-tuning loop (``config/two_link_robot.yaml`
 e.g. ``--design desired_poles_real=[0.9,0.87,0.72,0.67]`` (poles next to the open
 loop's) or ``--design solvent_choice=gain``; the run and the bound stay the config's.
 It shows how much of the pole error another choice of poles or solvents would remove.
+``--fresh-search`` also designs on the run's final estimate with solvents searched
+afresh for each objective (``robust``, ``balanced``, ``gain``) and prints ``|K_FB|`` and
+the pole error of each on the true plant.
 
 Run: ``python benchmarks/pole_accuracy.py [--steps 3000] [--snr 20 30 60 80]
 [--seed N] [--plant jet] [--design KEY=VALUE ...]`` (about 15 s here for the robot;
@@ -41,10 +44,22 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
 from blockroots_ros.config import config_path, load_parameters  # noqa: E402
 from blockroots_ros.core import ArmaxModel, parameter_error_bound  # noqa: E402
-from blockroots_ros.core.simulation import simulate, summarize  # noqa: E402
+from blockroots_ros.core.self_tuning import (SOLVENT_OBJECTIVES,  # noqa: E402
+                                             BlockRootController, _spectrum_distance)
+from blockroots_ros.core.simulation import simulate, state_feedback_poles, summarize  # noqa
 
 from jet_identifiability import drawn_pole_errors  # noqa: E402  (same folder)
 from robot_seeds import parse_overrides  # noqa: E402  (same folder)
+
+
+def fresh_design(model: ArmaxModel, desired, objective: str):
+    """``K_FB`` on ``model`` with solvents searched afresh by ``objective``, or None."""
+    controller = BlockRootController(model.outputs, model.inputs, model.order, desired,
+                                     max_gain_norm=np.inf, solvent_objective=objective)
+    if not controller.choose_solvents(model):
+        return None
+    result = controller.redesign(model)
+    return None if result is None else result.K
 
 
 def design_with(controller):
@@ -67,6 +82,9 @@ def main(args=None) -> int:
     parser.add_argument('--draws', type=int, default=40)
     parser.add_argument('--design', action='append', default=[], metavar='KEY=VALUE',
                         help='a config parameter of the design on the drawn models')
+    parser.add_argument('--fresh-search', action='store_true',
+                        help="also design on the run's final estimate with solvents searched "
+                        'afresh for each objective')
     options = parser.parse_args(args)
     design_overrides = parse_overrides(parser, options.design, '--design')
     config = config_path(options.plant)
@@ -105,6 +123,15 @@ def main(args=None) -> int:
               f'{bound.xi:>9.2g} {np.trace(bound.covariance[a_b, a_b]) / norm:>9.2g} '
               f'{np.median(errors):>13.2g} {np.percentile(errors, 90):>8.2g} '
               f'{np.mean(errors > 1e-3):>7.1%}', flush=True)
+        if options.fresh_search:
+            for objective in SOLVENT_OBJECTIVES:
+                K = fresh_design(controller.controller.design.model, designer.desired,
+                                 objective)
+                error = np.inf if K is None else _spectrum_distance(
+                    state_feedback_poles(truth, K), designer.desired.eigenvalues)
+                print(f'{"":>6} fresh {objective!r} search on the final estimate: |K_FB| '
+                      f'{np.linalg.norm(K) if K is not None else np.inf:.3g}, pole error '
+                      f'{error:.2g}', flush=True)
     return 0
 
 
