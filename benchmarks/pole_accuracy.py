@@ -24,7 +24,7 @@ loop's) or ``--design solvent_choice=gain``; the run and the bound stay the conf
 It shows how much of the pole error another choice of poles or solvents would remove.
 ``--fresh-search`` also designs on the run's final estimate with solvents searched
 afresh for each objective (``robust``, ``balanced``, ``gain``) and prints ``|K_FB|`` and
-the pole error of each on the true plant.
+the pole error of each on the true plant, beside those of the run's own final design.
 
 Run: ``python benchmarks/pole_accuracy.py [--steps 3000] [--snr 20 30 60 80]
 [--seed N] [--plant jet] [--design KEY=VALUE ...]`` (about 15 s here for the robot;
@@ -110,6 +110,7 @@ def main(args=None) -> int:
         summary = summarize(record)
         truth = plant.innovations_model(options.steps - 1)
         bound = parameter_error_bound(truth, record.y, record.u)
+        final = controller.controller.design  # before the draws below re-design on theirs
         designer = controller if not design_overrides else build_controller(load_parameters(
             config, {**run_overrides, **design_overrides}), plant)
         errors = drawn_pole_errors(truth, bound.covariance, designer.desired.eigenvalues,
@@ -124,8 +125,10 @@ def main(args=None) -> int:
               f'{np.median(errors):>13.2g} {np.percentile(errors, 90):>8.2g} '
               f'{np.mean(errors > 1e-3):>7.1%}', flush=True)
         if options.fresh_search:
+            print(f'{"":>6} the run\'s own solvents, final design: |K_FB| '
+                  f'{np.linalg.norm(final.K):.3g}, pole error {pole_error:.2g}', flush=True)
             for objective in SOLVENT_OBJECTIVES:
-                K = fresh_design(controller.controller.design.model, designer.desired,
+                K = fresh_design(final.model, designer.desired,
                                  objective)
                 error = np.inf if K is None else _spectrum_distance(
                     state_feedback_poles(truth, K), designer.desired.eigenvalues)
