@@ -1,7 +1,7 @@
-"""MCAP logger under load: the loop's seven topics at 1 kHz each for 60 s.
+"""MCAP logger under load: the loop's eight topics at 1 kHz each for 60 s.
 
 Run with ``python benchmarks/bench_mcap.py`` (``make bench`` runs it too). A separate
-process publishes ``y, u, r, state, parameters, gains, observer_gain`` at
+process publishes ``y, u, r, state, innovation, parameters, gains, observer_gain`` at
 ``--rate`` Hz each; the ``mcap_logger`` process records them. It prints the
 messages published and logged per topic, and the logger's CPU share (user +
 system time from /proc over the wall time, in % of one core).
@@ -17,6 +17,7 @@ import time
 import uuid
 
 from bench_loop import cpu_seconds  # this folder is on sys.path when run as a script
+from load_publisher import TOPICS
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -35,8 +36,8 @@ def main():
         path = os.path.join(folder, 'load.mcap')
         logger = subprocess.Popen([executable('mcap_logger'), '--ros-args', '-r',
                                    f'__ns:={namespace}', '-p', f'path:={path}', '-p',
-                                   'topics:=["y", "u", "r", "state", "parameters", "gains", '
-                                   '"observer_gain"]'])
+                                   'topics:=[' + ', '.join(f'"{topic}"' for topic in TOPICS)
+                                   + ']'])
         publisher = subprocess.Popen([sys.executable, os.path.join(HERE, 'load_publisher.py'),
                                       namespace, str(options.rate), str(options.seconds), '1'],
                                      stdout=subprocess.PIPE, text=True)
@@ -50,7 +51,7 @@ def main():
         published, elapsed = output.split()
         facts = summary(path)
         print(f'published {published} messages per topic in {float(elapsed):.1f} s '
-              f'({int(published) / float(elapsed):.0f} Hz per topic, 7 topics)')
+              f'({int(published) / float(elapsed):.0f} Hz per topic, {len(TOPICS)} topics)')
         lost = 0
         for topic, fact in sorted(facts.items()):
             lost += int(published) - fact['count']

@@ -1,4 +1,4 @@
-"""Publisher of bench_mcap.py: the loop's seven topics at RATE Hz each for SECONDS."""
+"""Publisher of bench_mcap.py: the loop's eight topics at RATE Hz each for SECONDS."""
 
 import sys
 import time
@@ -9,8 +9,9 @@ from sensor_msgs.msg import JointState
 
 from blockroots_ros.nodes.common import LOOP_QOS, vector_message
 
-TOPICS = ('y', 'u', 'r', 'state', 'parameters', 'gains', 'observer_gain')
-SIZES = {'y': 2, 'u': 2, 'r': 2, 'state': 4, 'parameters': 31, 'gains': 19, 'observer_gain': 8}
+TOPICS = ('y', 'u', 'r', 'state', 'innovation', 'parameters', 'gains', 'observer_gain')
+SIZES = {'y': 2, 'u': 2, 'r': 2, 'state': 4, 'innovation': 2, 'parameters': 31, 'gains': 19,
+         'observer_gain': 8}
 
 
 def main():

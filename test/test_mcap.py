@@ -20,7 +20,7 @@ from blockroots_ros.mcap_io import (  # noqa: E402
     summary,
 )
 
-LOOP = ('y', 'u', 'r', 'state', 'parameters', 'gains', 'observer_gain')
+LOOP = ('y', 'u', 'r', 'state', 'innovation', 'parameters', 'gains', 'observer_gain')
 
 
 @pytest.fixture(scope='module')

@@ -162,8 +162,8 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
     from blockroots_ros.nodes.common import LOOP_QOS, matrix_names, named_values, stamp_step
 
     namespace, _ = running_loop
-    expected = {f'{namespace}/{topic}' for topic in ('y', 'u', 'r', 'state', 'parameters',
-                                                     'gains', 'observer_gain')}
+    expected = {f'{namespace}/{topic}' for topic in ('y', 'u', 'r', 'state', 'innovation',
+                                                     'parameters', 'gains', 'observer_gain')}
     assert spin_until(ros_node, lambda: expected <= {
         name for name, _ in ros_node.get_topic_names_and_types()}, 30)
     types = dict(ros_node.get_topic_names_and_types())

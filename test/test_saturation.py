@@ -119,6 +119,19 @@ def test_among_equal_holds_the_nearest_input_to_u_is_taken():
     np.testing.assert_allclose(result.u, [-0.55, -1.5], atol=1e-5)
 
 
+@pytest.mark.parametrize('term, protected, expected', [
+    (None, False, [-0.2, 2.0]),  # z(k+1) = 0.55 - 0.2 = 0.35 <= z(k) = 0.5: scaled u stands
+    ([0.3, 0.0], True, [-0.85, 2.0]),  # 0.55 + 0.3 - 0.2 = 0.65 > 0.5: u_1 holds z at 0
+    ([-0.3, 0.0], False, [-0.2, 2.0]),  # 0.05: the innovation pulls z back itself
+])
+def test_the_innovation_term_is_part_of_the_prediction(term, protected, expected):
+    # x_bar(k+1) = A x + B u + L_o e(k) (eq. 40); the unstable mode is z = x_1
+    modes = UnstableModes.of(np.diag([1.1, 0.5]), np.eye(2))
+    result = protect_unstable_modes([0.5, 0.0], [-0.4, 4.0], modes, LOW, HIGH, term)
+    assert result.protected == protected
+    np.testing.assert_allclose(result.u, expected, atol=1e-5)
+
+
 def test_bad_shapes_are_named():
     A = np.diag([1.1, 0.5])
     with pytest.raises(ShapeError, match=r'A must be a square matrix, got shape \(2, 3\)'):
@@ -130,3 +143,5 @@ def test_bad_shapes_are_named():
         protect_unstable_modes(np.zeros(3), [0.0, 0.0], modes, LOW, HIGH)
     with pytest.raises(ShapeError, match=r'u_max must have shape \(2,\), got \(3,\)'):
         protect_unstable_modes(np.zeros(2), [0.0, 0.0], modes, LOW, [1.0, 1.0, 1.0])
+    with pytest.raises(ShapeError, match=r'innovation_term must have shape \(2,\), got \(1,\)'):
+        protect_unstable_modes(np.zeros(2), [0.0, 0.0], modes, LOW, HIGH, [1.0])

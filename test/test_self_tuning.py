@@ -386,6 +386,34 @@ def test_saturation_clips_each_input_or_scales_the_whole_vector(saturation):
         controller.saturation = 'wrap'
 
 
+def test_protect_unstable_predicts_with_the_innovation(rng):
+    """``output(x, r, e)`` hands ``L_o e`` of the step's model to the rule (eq. 40)."""
+    from blockroots_ros.core.saturation import protect_unstable_modes
+    from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
+    parameters = load_parameters(ROBOT, {'schedule': ['unstable_real@1']})
+    model = build_plant(parameters).innovations_model(1)  # after the jump
+    form = model.innovations_form()
+    limits = np.array([20.0, 20.0])
+
+    with_e, without_e = (BlockRootController(
+        2, 2, 2, DesiredRoots.from_eigenvalues([0.85, 0.8, 0.75, 0.7], 2), dither=0.0,
+        u_min=-limits, u_max=limits, saturation='protect_unstable') for _ in range(2))
+    differed = 0
+    for _ in range(40):
+        x, e = 2.0 * rng.standard_normal(4), 2.0 * rng.standard_normal(2)
+        for controller in (with_e, without_e):
+            controller.adapt(model, EstimatorStatus(True, 0.0))
+            assert controller.closed_loop and controller.design.unstable_modes is not None
+        wanted = -with_e.design.K @ x  # r = 0
+        expected = wanted if np.all(np.abs(wanted) <= limits) else protect_unstable_modes(
+            x, wanted, with_e.design.unstable_modes, -limits, limits, form.L_o @ e).u
+        u = with_e.output(x, np.zeros(2), e)
+        np.testing.assert_allclose(u, expected, atol=1e-12)
+        differed += not np.allclose(u, without_e.output(x, np.zeros(2)), atol=1e-9)
+    print(f'the innovation changed u on {differed} of 40 draws')
+    assert differed >= 3  # the innovation changes the input on some of these draws
+
+
 @pytest.mark.parametrize('hold', [1, 3, 6])
 def test_excitation_hold_holds_each_open_loop_level_but_not_the_dither(hold):
     from blockroots_ros.core.plants import jet

@@ -135,15 +135,18 @@ class ProtectedInput(NamedTuple):
 
 
 def protect_unstable_modes(x: ArrayLike, u: ArrayLike, modes: UnstableModes,
-                           u_min: ArrayLike, u_max: ArrayLike) -> ProtectedInput:
+                           u_min: ArrayLike, u_max: ArrayLike,
+                           innovation_term: Optional[ArrayLike] = None) -> ProtectedInput:
     """``saturation='protect_unstable'``: a ``u`` within limits that keeps ``z`` from growing.
 
-    The scaled ``u`` (:func:`scale_into_limits`) stands if the noise-free
-    ``z(k+1) = W A x + W B u`` is no longer than ``z(k) = W x``. Otherwise the
-    input is the bounded least-squares solution of
-    ``min |W A x + W B v|^2 + rho^2 |v - u|^2`` over ``u_min <= v <= u_max``,
-    with ``rho = PROTECT_TIE_BREAK |W B|``: the input that pulls the unstable
-    modes back most and, among those that do so equally, the nearest to ``u``.
+    With ``c = A x + L_o e`` (the observer's prediction of eq. 40 without the
+    input; ``L_o e = 0`` if ``innovation_term`` is not given), the scaled ``u``
+    (:func:`scale_into_limits`) stands if ``z(k+1) = W c + W B u`` is no longer
+    than ``z(k) = W x``. Otherwise the input is the bounded least-squares
+    solution of ``min |W c + W B v|^2 + rho^2 |v - u|^2`` over
+    ``u_min <= v <= u_max``, with ``rho = PROTECT_TIE_BREAK |W B|``: the input
+    that pulls the unstable modes back most and, among those that do so
+    equally, the nearest to ``u``.
 
     Parameters
     ----------
@@ -154,6 +157,10 @@ def protect_unstable_modes(x: ArrayLike, u: ArrayLike, modes: UnstableModes,
     modes : UnstableModes
         Of the model the gains were designed on.
     u_min, u_max : (m,) array_like
+    innovation_term : (n,) array_like, optional
+        ``L_o e(k)``, what the innovation of step ``k`` adds to ``x_bar(k+1)``
+        (eq. 40). After a plant change the innovations are large, and leaving
+        them out mispredicts ``z(k+1)`` just when the rule matters.
 
     Returns
     -------
@@ -165,6 +172,9 @@ def protect_unstable_modes(x: ArrayLike, u: ArrayLike, modes: UnstableModes,
     high = as_real_array('u_max', u_max, wanted.shape, finite=False)
     scaled = scale_into_limits(wanted, low, high)
     drift = modes.WA @ state
+    if innovation_term is not None:
+        drift = drift + modes.W @ as_real_array('innovation_term', innovation_term,
+                                                state.shape)
     if np.linalg.norm(drift + modes.WB @ scaled) <= np.linalg.norm(modes.W @ state):
         return ProtectedInput(scaled, False)
     tie_break = PROTECT_TIE_BREAK * np.linalg.norm(modes.WB) * np.eye(wanted.size)

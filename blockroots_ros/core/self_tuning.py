@@ -465,6 +465,7 @@ class BlockRootController:
         self.closed_at: Optional[int] = None
         self.design: Optional[Design] = None
         self._adapted_step = -1
+        self._step_form: Optional[InnovationsForm] = None  # of the model adapt() took
         self.counters = _Counters()
         self._prbs = prbs(4096, self.m, np.random.default_rng(self.seed))
         self.desired = self._desired
@@ -674,6 +675,7 @@ class BlockRootController:
             raise StepOrderError(f'adapt() was already called for step {self.k}; call '
                                  'output() to finish the step')
         form = model.innovations_form() if form is None else form
+        self._step_form = form  # its L_o for the innovation term of output()
         self._collect_choice(model, form)
         if self._redesign_now or self.k % self.design_interval == 0:
             if self.redesign(model, form) is not None:
@@ -688,7 +690,8 @@ class BlockRootController:
             self._choose_and_redesign(model, form, status.xi_estimate)
         self._adapted_step = self.k
 
-    def output(self, x: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
+    def output(self, x: ArrayLike, r: ArrayLike, innovation: Optional[ArrayLike] = None
+               ) -> NDArray[np.float64]:
         """The state half of :meth:`control`: ``u(k)`` after :meth:`adapt` (eq. 43).
 
         Parameters
@@ -696,6 +699,11 @@ class BlockRootController:
         x : (n,) array_like
             ``x_bar(k)`` from the observer.
         r : (p,) array_like
+        innovation : (p,) array_like, optional
+            The observer's ``e_bar(k) = y(k) - C_o x_bar(k)`` (eq. 40). Only
+            ``saturation='protect_unstable'`` uses it, to predict ``x_bar(k+1)``
+            with ``L_o e_bar(k)`` (see :func:`~blockroots_ros.core.saturation.
+            protect_unstable_modes`); without it that term is taken as zero.
 
         Returns
         -------
@@ -704,17 +712,20 @@ class BlockRootController:
         """
         state = as_real_array('x', x, (self.n,))
         reference = as_real_array('r', r, (self.p,))
+        error = None if innovation is None else as_real_array('innovation', innovation,
+                                                               (self.p,))
         if not self.adapted:
             raise StepOrderError(f'call adapt() with the model of step {self.k} before '
                                  'output()')
-        return self._finish(state, reference)
+        return self._finish(state, reference, error)
 
     @property
     def adapted(self) -> bool:
         """Whether :meth:`adapt` has run for the current step (``output`` is due)."""
         return self._adapted_step == self.k
 
-    def _finish(self, state: NDArray, reference: NDArray) -> NDArray[np.float64]:
+    def _finish(self, state: NDArray, reference: NDArray, innovation: Optional[NDArray]
+                ) -> NDArray[np.float64]:
         samples = self._prbs.shape[0]
         if self.closed_loop:
             probe = self._prbs[self.k % samples]
@@ -728,8 +739,9 @@ class BlockRootController:
             if self.closed_loop and self._saturation == 'protect_unstable':
                 modes = self.design.unstable_modes  # of the model the gains were designed on
             if modes is not None:
+                term = None if innovation is None else self._step_form.L_o @ innovation
                 limited, protected = protect_unstable_modes(state, u, modes, self.u_min,
-                                                            self.u_max)
+                                                            self.u_max, term)
                 self.counters.protected_steps += int(protected)
             elif self.closed_loop and self._saturation != 'clip':
                 limited = scale_into_limits(u, self.u_min, self.u_max)
@@ -737,8 +749,8 @@ class BlockRootController:
         return limited
 
     def control(self, x: ArrayLike, model: ArmaxModel, r: ArrayLike,
-                status: EstimatorStatus, form: Optional[InnovationsForm] = None
-                ) -> NDArray[np.float64]:
+                status: EstimatorStatus, form: Optional[InnovationsForm] = None,
+                innovation: Optional[ArrayLike] = None) -> NDArray[np.float64]:
         """``u(k)`` from ``x_bar(k)``, the model and reference of step ``k`` (eq. 43).
 
         The same as :meth:`adapt` then :meth:`output`.
@@ -753,11 +765,15 @@ class BlockRootController:
         status : EstimatorStatus
         form : InnovationsForm, optional
             ``model.innovations_form()`` if already computed.
+        innovation : (p,) array_like, optional
+            ``e_bar(k)``, as for :meth:`output`.
         """
         state = as_real_array('x', x, (self.n,))  # checked before adapt() changes anything
         reference = as_real_array('r', r, (self.p,))
+        error = None if innovation is None else as_real_array('innovation', innovation,
+                                                               (self.p,))
         self.adapt(model, status, form)
-        return self._finish(state, reference)
+        return self._finish(state, reference, error)
 
 
 class SelfTuningController:
@@ -1004,7 +1020,8 @@ class SelfTuningController:
             corrected = output - self.identifier.correction  # the ANFIS part, if enabled
         model = self.model  # with estimate_delay 1 (k > 0): the estimate after y(k-1)
         x = self.observer.correct(corrected, model)  # 2. observe (eq. 40)
-        u = self.controller.control(x, model, r, self.status, self.observer.form)  # 3.-4.
+        u = self.controller.control(x, model, r, self.status, self.observer.form,  # 3.-4.
+                                    self.observer.innovation)
         self.observer.predict(u)  # 5. x_bar(k+1)
         if identify_later:
             self.identifier.update(output, self.u)  # 1. after u(k) is out: y(k), u(k-1)

@@ -1,9 +1,11 @@
 """``block_observer``: the adaptive block observer (eq. 39-40).
 
 Takes ``y(k)`` and ``parameters(k)`` (``parameters(k-1)`` with ``estimate_delay``
-1), publishes ``state`` = ``x_bar(k)`` (names ``x1 .. xn``) and ``observer_gain`` =
-``L_o = D_hat - A_hat`` (names ``L_o[i,j]``), then takes ``u(k)`` to predict
-``x_bar(k+1)``.
+1), publishes ``innovation`` = ``e_bar(k) = y(k) - C_o x_bar(k)`` (names ``e1 ..
+ep``; zero for a lost ``y(k)``), ``state`` = ``x_bar(k)`` (names ``x1 .. xn``) and
+``observer_gain`` = ``L_o = D_hat - A_hat`` (names ``L_o[i,j]``), then takes ``u(k)``
+to predict ``x_bar(k+1)``. The controller needs the innovation for its
+``protect_unstable`` saturation rule.
 """
 
 from typing import Dict, Optional
@@ -101,6 +103,8 @@ class BlockObserverNode(Node):
         self.next_correct = 0
         self.predicted_to = 0  # x_bar is the prediction for this step
         self._drop = DropCounter(self)
+        self.innovation_publisher = LoopPublisher(
+            self, 'innovation', [f'e{i + 1}' for i in range(self.p)], self.dt)
         self.state_publisher = LoopPublisher(self, 'state', self.state_names, self.dt)
         self.gain_publisher = LoopPublisher(self, 'observer_gain', self.gain_names, self.dt)
         loop_subscription(self, 'y', self.on_output)
@@ -142,6 +146,7 @@ class BlockObserverNode(Node):
                 correction = np.zeros(self.p)
             # y minus the identifier's ANFIS correction (zero when it is off)
             x = self.observer.correct(self.outputs.pop(step) - correction, model)
+            self.innovation_publisher.publish(step, self.observer.innovation)  # eq. 40
             self.state_publisher.publish(step, x)
             self.gain_publisher.publish(step, self.observer.form.L_o.ravel())
             self.next_correct = step + 1

@@ -1,6 +1,7 @@
 """``block_root_controller``: block-root feedback and feedforward (eq. 43-48).
 
-Takes ``state(k)``, ``parameters(k)`` and ``r(k)``; publishes ``u(k)`` (efforts)
+Takes ``state(k)``, ``innovation(k)`` (the observer's ``e_bar(k)``, for the
+``protect_unstable`` rule), ``parameters(k)`` and ``r(k)``; publishes ``u(k)`` (efforts)
 and ``gains`` (``K_FB[i,j]``, ``K_FF[i,j]``, ``status/closed_loop``,
 ``status/gain_updates``, the rejected-design counts ``rejected/<reason>``, and
 ``status/saturated_steps`` and ``status/protected_steps``: the steps whose ``u`` was
@@ -112,6 +113,7 @@ class BlockRootControllerNode(Node):
         self.states: Dict[int, np.ndarray] = {}
         self.models: Dict[int, Tuple[ArmaxModel, bool, float, np.ndarray]] = {}
         self.references: Dict[int, np.ndarray] = {}
+        self.innovations: Dict[int, np.ndarray] = {}
         self.next_step = 0
         self._gains_sent = False
         self._drop = DropCounter(self)
@@ -119,6 +121,7 @@ class BlockRootControllerNode(Node):
         self.u_publisher = LoopPublisher(self, 'u', self.input_names, self.dt, field='effort')
         self.gain_publisher = LoopPublisher(self, 'gains', self.gain_names, self.dt)
         loop_subscription(self, 'state', self.on_state)
+        loop_subscription(self, 'innovation', self.on_innovation)
         loop_subscription(self, 'parameters', self.on_parameters)
         loop_subscription(self, 'r', self.on_reference)
 
@@ -172,6 +175,11 @@ class BlockRootControllerNode(Node):
         if take_parameters(self, message, self.models):
             self._process()
 
+    def on_innovation(self, message: Optional[WireSample]) -> None:
+        """``innovation(k)``, the observer's ``e_bar(k)``."""
+        if take_vector(message, self.p, self.dt, self._drop, 'innovation', self.innovations):
+            self._process()
+
     def on_reference(self, message: Optional[WireSample]) -> None:
         """``r(k)``."""
         if take_vector(message, self.p, self.dt, self._drop, 'r', self.references):
@@ -188,11 +196,13 @@ class BlockRootControllerNode(Node):
                 model, ready, xi_estimate, _ = self.models.pop(step)
                 self.controller.adapt(model, EstimatorStatus(ready, xi_estimate))
                 self._gains_sent = False
-            if not (step in self.states and step in self.references):
+            if not (step in self.states and step in self.innovations
+                    and step in self.references):
                 if not self._gains_sent:  # off the critical path while x_bar(k) is on its way
                     self._publish_gains(step)
                 return
-            u = self.controller.output(self.states.pop(step), self.references.pop(step))
+            u = self.controller.output(self.states.pop(step), self.references.pop(step),
+                                       self.innovations.pop(step))
             self.u_publisher.publish(step, u)
             if not self._gains_sent:
                 self._publish_gains(step)
