@@ -828,10 +828,11 @@ class SelfTuningController:
         require); ``'protect_unstable'`` scales unless that lets an unstable mode
         of the model the gains were designed on grow in one step, and then takes
         the input within the limits that pulls those modes back most
-        (:func:`~blockroots_ros.core.saturation.protect_unstable_modes`). After the
-        robot's jumps (``benchmarks/plant_jumps.py``, seeds 0-89 of
+        (:func:`~blockroots_ros.core.saturation.protect_unstable_modes`; it
+        predicts with the observer's innovation when :meth:`output` gets it). After
+        the robot's jumps (``benchmarks/plant_jumps.py``, seeds 0-89 of
         ``unstable_real`` and 0-29 of ``nonminimum_phase``, 20 N m) it tracks again
-        on 88 of 90 and 30 of 30, against 73 and 28 with ``'clip'`` and 57 and 30
+        on 89 of 90 and 30 of 30, against 73 and 28 with ``'clip'`` and 57 and 30
         with ``'scale'``.
     design_method : {'controllable', 'paper'}
         Passed to :func:`feedback_gain`; ``'paper'`` is eq. 45 literally and
