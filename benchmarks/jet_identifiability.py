@@ -64,17 +64,21 @@ def drawn_pole_errors(model: ArmaxModel, covariance, poles, design, draws: int, 
     return np.array(errors)
 
 
+def fresh_design(model: ArmaxModel, desired: DesiredRoots, objective: str):
+    """``K_FB`` on ``model`` with solvents searched afresh by ``objective``, or None."""
+    controller = BlockRootController(model.outputs, model.inputs, model.order, desired,
+                                     max_gain_norm=np.inf, solvent_objective=objective)
+    if not controller.choose_solvents(model):
+        return None
+    result = controller.redesign(model)
+    return None if result is None else result.K
+
+
 def gain_and_pole_error(model: ArmaxModel, covariance, poles, objective: str, draws: int,
                         rng):
     """``|K_FB|`` on ``model`` and the median, worst pole error of designs on draws."""
     def design(on):
-        controller = BlockRootController(2, 2, model.order,
-                                         DesiredRoots.from_eigenvalues(poles, 2),
-                                         max_gain_norm=np.inf, solvent_objective=objective)
-        if not controller.choose_solvents(on):
-            return None
-        result = controller.redesign(on)
-        return None if result is None else result.K
+        return fresh_design(on, DesiredRoots.from_eigenvalues(poles, 2), objective)
 
     K = design(model)
     errors = drawn_pole_errors(model, covariance, poles, design, draws, rng)

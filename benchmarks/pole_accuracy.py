@@ -44,22 +44,11 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
 from blockroots_ros.config import config_path, load_parameters  # noqa: E402
 from blockroots_ros.core import ArmaxModel, parameter_error_bound  # noqa: E402
-from blockroots_ros.core.self_tuning import (SOLVENT_OBJECTIVES,  # noqa: E402
-                                             BlockRootController, _spectrum_distance)
+from blockroots_ros.core.self_tuning import SOLVENT_OBJECTIVES, _spectrum_distance  # noqa
 from blockroots_ros.core.simulation import simulate, state_feedback_poles, summarize  # noqa
 
-from jet_identifiability import drawn_pole_errors  # noqa: E402  (same folder)
+from jet_identifiability import drawn_pole_errors, fresh_design  # noqa: E402  (same folder)
 from robot_seeds import parse_overrides  # noqa: E402  (same folder)
-
-
-def fresh_design(model: ArmaxModel, desired, objective: str):
-    """``K_FB`` on ``model`` with solvents searched afresh by ``objective``, or None."""
-    controller = BlockRootController(model.outputs, model.inputs, model.order, desired,
-                                     max_gain_norm=np.inf, solvent_objective=objective)
-    if not controller.choose_solvents(model):
-        return None
-    result = controller.redesign(model)
-    return None if result is None else result.K
 
 
 def design_with(controller):
@@ -128,8 +117,7 @@ def main(args=None) -> int:
             print(f'{"":>6} the run\'s own solvents, final design: |K_FB| '
                   f'{np.linalg.norm(final.K):.3g}, pole error {pole_error:.2g}', flush=True)
             for objective in SOLVENT_OBJECTIVES:
-                K = fresh_design(final.model, designer.desired,
-                                 objective)
+                K = fresh_design(final.model, designer.desired, objective)
                 error = np.inf if K is None else _spectrum_distance(
                     state_feedback_poles(truth, K), designer.desired.eigenvalues)
                 print(f'{"":>6} fresh {objective!r} search on the final estimate: |K_FB| '
