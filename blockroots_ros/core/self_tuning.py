@@ -710,14 +710,20 @@ class BlockRootController:
         u : (m,) ndarray
             Within the input limits, by the ``saturation`` rule.
         """
+        signals = self._checked_signals(x, r, innovation)
+        if not self.adapted:
+            raise StepOrderError(f'call adapt() with the model of step {self.k} before '
+                                 'output()')
+        return self._finish(*signals)
+
+    def _checked_signals(self, x: ArrayLike, r: ArrayLike, innovation: Optional[ArrayLike]
+                         ) -> Tuple[NDArray, NDArray, Optional[NDArray]]:
+        """``x``, ``r`` and ``innovation`` (if given) as float arrays of their shapes."""
         state = as_real_array('x', x, (self.n,))
         reference = as_real_array('r', r, (self.p,))
         error = None if innovation is None else as_real_array('innovation', innovation,
                                                                (self.p,))
-        if not self.adapted:
-            raise StepOrderError(f'call adapt() with the model of step {self.k} before '
-                                 'output()')
-        return self._finish(state, reference, error)
+        return state, reference, error
 
     @property
     def adapted(self) -> bool:
@@ -768,12 +774,9 @@ class BlockRootController:
         innovation : (p,) array_like, optional
             ``e_bar(k)``, as for :meth:`output`.
         """
-        state = as_real_array('x', x, (self.n,))  # checked before adapt() changes anything
-        reference = as_real_array('r', r, (self.p,))
-        error = None if innovation is None else as_real_array('innovation', innovation,
-                                                               (self.p,))
+        signals = self._checked_signals(x, r, innovation)  # before adapt() changes anything
         self.adapt(model, status, form)
-        return self._finish(state, reference, error)
+        return self._finish(*signals)
 
 
 class SelfTuningController:
