@@ -53,6 +53,7 @@
     saturation: protect_unstable
     design_method: controllable   # controllable | paper (eq. 45 literally; does not place)
     close_loop_xi: 0.005          # close once the estimator's own xi_hat is below this
+                                  # (at once if a fitted estimate is surely unstable)
     reference_amplitude: [0.5, 0.25]   # rad, square waves as in Fig. 5
     reference_period: 600              # steps (30 s)
     reference_start: 0

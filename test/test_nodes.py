@@ -137,6 +137,32 @@ def test_four_processes_reproduce_the_offline_engine(tmp_path, estimate_delay):
     assert (tmp_path / 'report.png').stat().st_size > 10000
 
 
+def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
+    """Robot seed 122's loop is still open at the jump to ``unstable_real`` at step 1500;
+    the controller closes it on the first re-fit, which it knows from the identifier's
+    ``status/fitted``. Without that value on the wire the loop would stay open (and the
+    run part from the offline engine's) while the arm swings out."""
+    from blockroots_ros.demo import run_demo
+    steps = 1600
+    text = pathlib.Path(config_path('two_link_robot')).read_text()
+    params_file = tmp_path / 'robot.yaml'
+    params_file.write_text(text.replace('    seed: 0\n', "    seed: 122\n"
+                                        "    schedule: ['unstable_real@1500']\n", 1))
+    summary = run_demo(steps, str(tmp_path), str(params_file), namespace=unique_namespace(),
+                       progress=False)
+    parameters = load_parameters(str(params_file))
+    assert parameters['seed'] == 122 and parameters['schedule'] == ['unstable_real@1500']
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    record = simulate(plant, controller, build_reference(parameters, steps, plant.p), steps)
+    assert 1500 < record.closed_at < steps
+    signals = np.load(tmp_path / 'signals.npz')
+    np.testing.assert_array_equal(signals['y'], record.y)
+    np.testing.assert_array_equal(signals['u'], record.u)
+    assert summary['closed_at'] == record.closed_at
+    assert summary['exit_codes'] == [0, 0, 0, 0]
+
+
 @pytest.fixture
 def running_loop(tmp_path):
     from blockroots_ros.demo import start_nodes

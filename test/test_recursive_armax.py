@@ -204,14 +204,18 @@ def test_a_restart_refits_a_and_b_by_least_squares_on_the_samples_since(seed):
             theta_before, refits_before = estimator.theta, estimator.refits
             estimator.update(y[k], previous)
             previous = data.u[k]
+            if k == 1999:
+                assert estimator.warm_started and estimator.fitted
             if restart is None and estimator.restarts:
                 restart = k
                 gain_before = theta_before[16:] - theta_before[:8]  # D - A
+                assert not estimator.fitted  # the recursion restarted from P = I
             if estimator.refits > refits_before:
                 refitted_at[k - restart + 1] = estimator.theta.copy()  # samples since
         runs[refit] = (estimator, restart, refitted_at)
+    assert not runs[0][0].fitted  # no re-fit and no new warm start yet
     estimator, restart, refitted_at = runs[20]
-    assert 2000 <= restart < 2020 and not estimator.warm_started
+    assert 2000 <= restart < 2020 and not estimator.warm_started and estimator.fitted
     assert list(refitted_at) == list(range(20, 2100 - restart + 1, 10))
     for samples in (20, max(refitted_at)):
         # the fit, done here independently:

@@ -414,6 +414,49 @@ def test_protect_unstable_predicts_with_the_innovation(rng):
     assert differed >= 3  # the innovation changes the input on some of these draws
 
 
+@pytest.mark.parametrize('unstable, xi_estimate, closes', [
+    (True, 0.3, True),  # the estimator is sure the open loop diverges: close now
+    (False, 0.3, False),  # not sure: wait for close_loop_xi as before
+    (False, 0.004, True),
+])
+def test_an_estimate_unstable_beyond_its_error_bars_closes_the_loop(unstable, xi_estimate,
+                                                                   closes):
+    """An open loop cannot wait on a plant the estimator is sure diverges."""
+    from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
+    model = build_plant(load_parameters(ROBOT, {'schedule': ['unstable_real@1']})
+                        ).innovations_model(1)
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(
+        [0.85, 0.8, 0.75, 0.7], 2), close_loop_xi=0.005)
+    status = EstimatorStatus(ready=not unstable, xi_estimate=xi_estimate, unstable=unstable)
+    for _ in range(3):
+        controller.control(np.zeros(4), model, np.zeros(2), status)
+    assert controller.closed_loop == closes
+    assert (controller.closed_at == 0) if closes else controller.closed_at is None
+
+
+def test_an_unstable_jump_before_the_loop_closed_is_caught():
+    """Robot seed 122 is still open loop at the jump to ``unstable_real`` at step 1500.
+
+    Its own estimate ``xi_hat`` (0.52 % at step 1499) is above the config's 0.5 %, so the
+    loop has not closed, and waiting for the restarted estimator's ``xi_hat`` on a plant
+    that diverges open loop lost it (22 rad by step 1695, then diverged). The re-fits after
+    the restart are unstable, and the loop closes once one is so beyond its error bars.
+    """
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate, step_metrics
+    parameters = load_parameters(ROBOT, {'seed': 122, 'schedule': ['unstable_real@1500']})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    record = simulate(plant, controller, build_reference(parameters, 3000, 2))
+    estimator = controller.estimator
+    assert not record.closed[1499] and controller.closed_at > 1500  # open at the jump
+    assert estimator.restarts == 1 and estimator.refits >= 1
+    assert controller.closed_at < 1560  # 1540 here, 6 samples after the first re-fit
+    assert np.abs(record.y[2500:]).max() < 1.0  # the references are 0.5 and 0.25 rad
+    steady, _ = step_metrics(record.y, record.r, 2400)
+    assert max(steady) < 0.03
+
+
 @pytest.mark.parametrize('hold', [1, 3, 6])
 def test_excitation_hold_holds_each_open_loop_level_but_not_the_dither(hold):
     from blockroots_ros.core.plants import jet

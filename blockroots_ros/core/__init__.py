@@ -32,7 +32,7 @@ from .exceptions import (
     SingularVandermondeError,
     UnstableRootsError,
 )
-from .identifiability import ParameterErrorBound, parameter_error_bound
+from .identifiability import ParameterErrorBound, instability_evidence, parameter_error_bound
 from .kalman import KalmanFilter, KalmanGain, kalman_gain
 from .polynomial_filter import (
     inverse_polynomial_filter,
@@ -102,6 +102,7 @@ __all__ = [
     'UnstableRootsError',
     'ParameterErrorBound',
     'parameter_error_bound',
+    'instability_evidence',
     'KalmanFilter',
     'KalmanGain',
     'kalman_gain',

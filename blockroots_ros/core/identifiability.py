@@ -15,18 +15,23 @@ Maximum likelihood reaches the bound as the data grow (Ljung, *System
 Identification*, ch. 9), and the recursive ML estimator tends to the batch one.
 A bound above a target ``xi`` therefore says that no identifier can meet the
 target on such data: the plant, its noise and the excitation have to change.
+
+:func:`instability_evidence` asks the converse question of an estimate with its
+covariance: does it show, beyond its error bars, that the plant is unstable?
 """
 
 from typing import NamedTuple
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .armax import ArmaxModel
+from .armax import ArmaxModel, theta_size
 from .armax_fit import _jacobian, _parameter_covariance, check_fit_data
 from .exceptions import InsufficientDataError, ShapeError
+from .validation import as_real_array
 
-__all__ = ['ParameterErrorBound', 'parameter_error_bound']
+__all__ = ['ParameterErrorBound', 'parameter_error_bound', 'instability_evidence']
 
 
 class ParameterErrorBound(NamedTuple):
@@ -106,3 +111,62 @@ def parameter_error_bound(model: ArmaxModel, y: ArrayLike, u: ArrayLike) -> Para
         xi=float(np.sum(variances) / (theta @ theta)),  # E[xi] >= trace(F^-1) / |theta|^2
         covariance=result.covariance, information=result.information,
         condition=result.condition, worst_share=float(variances.max() / np.sum(variances)))
+
+
+def instability_evidence(model: ArmaxModel, covariance: ArrayLike) -> float:
+    """How many standard deviations the outermost root of ``A(z)`` lies outside the unit circle.
+
+    For each root ``z`` of ``A`` (an eigenvalue of the block observable ``A_o``,
+    eq. 20), the first-order change of ``z`` with the coefficients is
+    ``dz = w^H dA_o v / (w^H v)`` (``v, w`` its right and left eigenvectors), so
+    ``|z|`` has the standard deviation ``sigma = sqrt(h' P_A h)`` with
+    ``h = Re(conj(z) / |z| dz / dtheta_A)`` and ``P_A`` the covariance of ``A``'s
+    entries of ``theta``.
+
+    Parameters
+    ----------
+    model : ArmaxModel
+        The estimate.
+    covariance : (d, d) array_like
+        Its covariance, in the order of ``model.theta`` (eq. 42); only the block
+        of ``A``'s entries is used.
+
+    Returns
+    -------
+    float
+        The largest ``(|z| - 1) / sigma`` over the roots: well above 1 (the
+        self-tuner's start-up rule asks for ``UNSTABLE_EVIDENCE``, 4), the
+        estimate is unstable beyond its error bars; negative when every root is
+        inside the unit circle. ``inf`` for a root outside with ``sigma`` 0.
+
+    Raises
+    ------
+    ShapeError
+        If ``covariance`` is not ``(d, d)`` for this model.
+    """
+    p, order = model.outputs, model.order
+    size = theta_size(p, model.inputs, order)
+    covariance = as_real_array('covariance', covariance, (size, size))
+    a_size = order * p * p
+    P_A = covariance[:a_size, :a_size]
+    A_o = model.innovations_form().A_o
+    n = A_o.shape[0]
+    try:
+        roots, left, right = scipy.linalg.eig(A_o, left=True, right=True)
+    except (np.linalg.LinAlgError, ValueError) as error:
+        raise np.linalg.LinAlgError('the roots of A could not be computed') from error
+    evidence = -np.inf
+    for index, root in enumerate(roots):
+        w, v = left[:, index], right[:, index]
+        # A_o[i p + r, n - p + c] = -A_(l - i)[r, c]: dz / dA_lag[r, c] for lag = 0 .. l - 1
+        rows = np.conj(w).reshape(order, p)[::-1]  # [lag, r] = conj(w[(l - 1 - lag) p + r])
+        gradient = -rows[:, :, None] * v[n - p:][None, None, :] / np.vdot(w, v)
+        modulus = abs(root)
+        h = np.real(np.conj(root) / modulus * gradient).ravel() if modulus > 0 else \
+            np.zeros(a_size)
+        sigma = float(np.sqrt(max(h @ P_A @ h, 0.0)))
+        if sigma > 0:
+            evidence = max(evidence, (modulus - 1.0) / sigma)
+        elif modulus > 1.0:
+            evidence = np.inf
+    return float(evidence)

@@ -190,6 +190,9 @@ class RecursiveArmax:
     provisional : bool
         The estimate comes from a warm-start fit put off for a root of ``D``
         at the boundary (see ``warmup``); false once one is taken.
+    fitted : bool
+        The estimate comes from a batch fit since the last (re)start: the warm
+        start, a provisional one or a re-fit after a change.
     warmup_retries : int
         Warm-start fits put off for lack of data.
     restarts : int
@@ -341,6 +344,7 @@ class RecursiveArmax:
         self.last_prediction_error = np.zeros(self.p)
         self.warm_started = False
         self.provisional = False
+        self._refitted = False  # a re-fit after a change has set the estimate
         self._warmup_due = self.warmup
         self._record_y = []
         self._record_u = []
@@ -373,6 +377,15 @@ class RecursiveArmax:
         """``D_i - A_i`` of ``theta``, shape (l, p, p): ``L_o`` of eq. 39 by blocks."""
         A, _, D = _split(theta, self.p, self.m, self.order)
         return D - A
+
+    @property
+    def fitted(self) -> bool:
+        """Whether the estimate comes from a batch fit of this recursion's samples.
+
+        True after the warm start, a put-off (``provisional``) warm start or a
+        re-fit after a detected change, until the next restart.
+        """
+        return bool(self.warm_started or self.provisional or self._refitted)
 
     @property
     def covariance(self) -> NDArray[np.float64]:
@@ -690,6 +703,7 @@ class RecursiveArmax:
         self._e_history[:] = residuals[::-1][:order]
         self._psi_history[:] = 0.0
         self._model = None
+        self._refitted = True
         self.refits += 1
 
     def _d_radius(self, theta: NDArray) -> float:

@@ -28,6 +28,14 @@ these hold, and is closed for good at that step:
   chosen on that estimate first, and while no design passes the choice is
   tried again every ``rechoose_interval`` steps.
 
+An estimate that comes from a batch fit (the warm start, a put-off warm start
+or a re-fit after a detected change) and whose ``A`` has a root more than
+``UNSTABLE_EVIDENCE`` standard deviations outside the unit circle
+(:func:`instability_evidence`; ``EstimatorStatus.unstable``) stands in for the
+second condition: the open loop then diverges, so waiting for ``xi_hat`` would
+only let the state grow past what the input limits can bring back (the robot
+jumping to an unstable plant before its loop had closed).
+
 Solvents: given solvents (or eigenvalues with latent vectors) are used as
 they are. Given only eigenvalues, the controller uses the unit-vector
 solvents until the estimate is ready to close the loop, then chooses the
@@ -65,8 +73,10 @@ from .exceptions import (
     SingularVandermondeError,
     StepOrderError,
 )
+from .identifiability import instability_evidence
 from .matrix_polynomial import monic_coefficients
 from .placement import _controllable_gain, _feedforward_gain, feedback_gain
+from .polynomial_filter import spectral_radius
 from .anfis_identifier import AnfisArmax
 from .recursive_armax import RecursiveArmax
 from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes,
@@ -79,7 +89,8 @@ from .validation import as_real_array, check_choice
 
 __all__ = ['DesiredRoots', 'Design', 'EstimatorStatus', 'AdaptiveBlockObserver',
            'BlockRootController', 'SelfTuningController', 'REJECTION_REASONS',
-           'DESIGN_METHODS', 'SATURATION_MODES', 'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY']
+           'DESIGN_METHODS', 'SATURATION_MODES', 'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY',
+           'UNSTABLE_EVIDENCE']
 
 #: The reasons a design is rejected, as counted in ``rejected_designs``.
 REJECTION_REASONS = ('not_block_controllable', 'ill_conditioned', 'design_failed')
@@ -90,6 +101,10 @@ SOLVENT_OBJECTIVES = ('robust', 'balanced', 'gain')
 #: A smallest-gain choice searches afresh, instead of refining the solvents in use,
 #: once the estimator's ``xi_hat`` is this many times smaller than at the last search.
 RESEARCH_CERTAINTY = 2.0
+#: The start-up rule closes the loop on a fitted estimate whose outermost root of ``A``
+#: lies this many standard deviations outside the unit circle (robot seed 31 at 20 dB,
+#: whose plant is stable, had an early estimate at 2.4).
+UNSTABLE_EVIDENCE = 4.0
 
 
 @dataclass(frozen=True)
@@ -221,10 +236,17 @@ class EstimatorStatus:
         The estimator has made its warm start (or needs none).
     xi_estimate : float
         ``trace(P) / |theta|^2``, its own estimate of its relative error.
+    unstable : bool
+        The estimate comes from a batch fit of the samples since the last
+        (re)start (:attr:`RecursiveArmax.fitted`) and its ``A`` has a root more
+        than ``UNSTABLE_EVIDENCE`` standard deviations outside the unit circle
+        (:func:`instability_evidence` with ``P``). The start-up rule then closes
+        the loop without waiting for ``xi_estimate``.
     """
 
     ready: bool
     xi_estimate: float
+    unstable: bool = False
 
     @classmethod
     def of(cls, estimator: RecursiveArmax) -> 'EstimatorStatus':
@@ -232,7 +254,10 @@ class EstimatorStatus:
         theta = estimator.theta
         norm = float(theta @ theta)
         xi = float(np.trace(estimator.P) / norm) if norm > 0 else float('inf')
-        return cls(bool(estimator.warm_started or estimator.warmup == 0), xi)
+        model = estimator.model
+        unstable = (estimator.fitted and spectral_radius(model.A) > 1.0
+                    and instability_evidence(model, estimator.P) > UNSTABLE_EVIDENCE)
+        return cls(bool(estimator.warm_started or estimator.warmup == 0), xi, bool(unstable))
 
 
 class AdaptiveBlockObserver:
@@ -633,9 +658,12 @@ class BlockRootController:
         return bool(grown or change > self.rechoose_change * np.linalg.norm(theta))
 
     def _estimate_ready(self, status: EstimatorStatus) -> bool:
-        """The start-up rule's conditions on the data and the estimate."""
-        return (self.k >= self.min_open_loop_steps and status.ready
-                and status.xi_estimate <= self.close_loop_xi)
+        """The start-up rule's conditions on the data and the estimate (module notes)."""
+        if self.k < self.min_open_loop_steps:
+            return False
+        if status.ready and status.xi_estimate <= self.close_loop_xi:
+            return True
+        return status.unstable  # an open loop that diverges cannot wait for xi_hat
 
     def _close_if_designed(self, model: ArmaxModel, form: InnovationsForm,
                            xi_estimate: float) -> None:
@@ -843,7 +871,8 @@ class SelfTuningController:
     design_interval : int
         Re-design every this many steps.
     close_loop_xi : float
-        Start-up rule threshold on ``xi_hat``.
+        Start-up rule threshold on ``xi_hat`` (not applied to a fitted estimate
+        that is unstable beyond its error bars, see the module notes).
     min_open_loop_steps : int, optional
         Start-up rule minimum; the estimator's warm-start length by default.
     max_gain_norm : float

@@ -15,7 +15,7 @@ from rclpy.node import Node
 
 from ..config import DEFAULTS
 from ..core.armax import ArmaxModel, theta_size
-from ..core.self_tuning import AdaptiveBlockObserver
+from ..core.self_tuning import AdaptiveBlockObserver, EstimatorStatus
 from .common import (
     DropCounter,
     LoopPublisher,
@@ -62,7 +62,7 @@ def take_parameters(node, message: Optional[WireSample], into: Dict[int, tuple])
 
 
 def model_from_message(message: WireSample, outputs: int, inputs: int, order: int):
-    """``(ArmaxModel, ready, xi_estimate, correction)`` from decoded ``parameters``, or ``None``.
+    """``(ArmaxModel, EstimatorStatus, correction)`` from decoded ``parameters``, or ``None``.
 
     The values are taken by name when the names are not exactly ours in our order.
     """
@@ -81,7 +81,8 @@ def model_from_message(message: WireSample, outputs: int, inputs: int, order: in
         return None
     model = ArmaxModel.from_theta(theta, outputs, inputs, order)
     status = ordered[size + outputs * outputs:]
-    return model, bool(status[0]), float(status[1]), np.array(status[3:3 + outputs])
+    return (model, EstimatorStatus(bool(status[0]), float(status[1]), bool(status[3])),
+            np.array(status[4:4 + outputs]))
 
 
 class BlockObserverNode(Node):
@@ -136,7 +137,7 @@ class BlockObserverNode(Node):
                 self.predicted_to = step
             if step not in self.outputs or step not in self.models:
                 return
-            model, _, _, correction = self.models.pop(step)
+            model, _, correction = self.models.pop(step)
             if self.estimate_delay and np.any(correction != 0.0):
                 # parameters(k-1) carry the correction of y(k-1), not of y(k)
                 if not self._correction_ignored:

@@ -23,7 +23,7 @@ from ..config import DEFAULTS, ConfigError, desired_roots
 from ..core.armax import ArmaxModel
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import (DESIGN_METHODS, REJECTION_REASONS, SATURATION_MODES,
-                                 SOLVENT_OBJECTIVES, BlockRootController, EstimatorStatus)
+                                 SOLVENT_OBJECTIVES, BlockRootController)
 from ..core.validation import check_choice
 from .block_observer import declare_estimate_delay, take_parameters
 from .common import (
@@ -75,7 +75,8 @@ class BlockRootControllerNode(Node):
         declare(self, 'design_method', DEFAULTS['design_method'],
                 "'controllable' or 'paper' (eq. 45 literally; does not place the roots)")
         declare(self, 'close_loop_xi', DEFAULTS['close_loop_xi'],
-                'close the loop once the estimator reports xi_hat below this', False, 0.0, 10.0)
+                'close the loop once the estimator reports xi_hat below this (at once when it '
+                'reports status/unstable)', False, 0.0, 10.0)
         declare(self, 'saturation', DEFAULTS['saturation'], "a closed-loop u beyond the "
                 "limits: 'clip' each input, 'scale' the whole vector (keeps its direction), "
                 "or 'protect_unstable' (scale unless that lets an unstable mode of the model "
@@ -193,8 +194,8 @@ class BlockRootControllerNode(Node):
             if not self.controller.adapted:  # the controller's step is next_step
                 if step not in self.models:
                     return
-                model, ready, xi_estimate, _ = self.models.pop(step)
-                self.controller.adapt(model, EstimatorStatus(ready, xi_estimate))
+                model, status, _ = self.models.pop(step)
+                self.controller.adapt(model, status)
                 self._gains_sent = False
             if not (step in self.states and step in self.innovations
                     and step in self.references):

@@ -3,7 +3,9 @@
 Publishes ``parameters`` for every sample: theta in eq. 42's order (names
 ``A1[1,1]`` ..), the innovation covariance (``noise_cov[i,j]``) and the
 estimator's status (``status/ready``, ``status/xi_estimate``,
-``status/skipped_samples``).
+``status/skipped_samples``, ``status/unstable``: whether the estimate is a batch
+fit whose open loop is unstable beyond its error bars, which the controller's
+start-up rule needs).
 
 In real time (``use_sim_time`` false) the warm-start fits run on a worker
 thread, so that a fit (up to seconds) does not hold up ``parameters``; the
@@ -43,7 +45,7 @@ from .joint_state_wire import WireSample
 
 __all__ = ['MlIdentifierNode', 'parameter_names', 'main']
 
-STATUS_NAMES = ['status/ready', 'status/xi_estimate', 'status/skipped_samples']
+STATUS_NAMES = ['status/ready', 'status/xi_estimate', 'status/skipped_samples', 'status/unstable']
 
 
 def correction_names(outputs: int):
@@ -202,7 +204,8 @@ class MlIdentifierNode(Node):
                     'fit of the samples so far')
             status = EstimatorStatus.of(self.estimator)
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [
-                float(status.ready), status.xi_estimate, self.estimator.skipped_samples],
+                float(status.ready), status.xi_estimate, self.estimator.skipped_samples,
+                float(status.unstable)],
                 self.identifier.correction])
             self.publisher.publish(step, values)
             self.next_step = step + 1
