@@ -139,9 +139,10 @@ def test_four_processes_reproduce_the_offline_engine(tmp_path, estimate_delay):
 
 def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
     """Robot seed 122's loop is still open at the jump to ``unstable_real`` at step 1500;
-    the controller closes it on the first re-fit, which it knows from the identifier's
-    ``status/fitted``. Without that value on the wire the loop would stay open (and the
-    run part from the offline engine's) while the arm swings out."""
+    the controller closes it once a re-fit is unstable beyond its error bars, which it
+    knows from the identifier's ``status/unstable``. Without that value on the wire the
+    loop would stay open (and the run part from the offline engine's) while the arm swings
+    out."""
     from blockroots_ros.demo import run_demo
     steps = 1600
     text = pathlib.Path(config_path('two_link_robot')).read_text()

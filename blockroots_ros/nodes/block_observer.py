@@ -28,7 +28,7 @@ from .common import (
     valid_message,
 )
 from .joint_state_wire import WireSample
-from .ml_identifier import declare_shape, parameter_names
+from .ml_identifier import STATUS_NAMES, declare_shape, parameter_names
 
 __all__ = ['BlockObserverNode', 'model_from_message', 'declare_estimate_delay', 'take_parameters',
            'main']
@@ -80,9 +80,12 @@ def model_from_message(message: WireSample, outputs: int, inputs: int, order: in
     if not valid_message(theta, size):
         return None
     model = ArmaxModel.from_theta(theta, outputs, inputs, order)
-    status = ordered[size + outputs * outputs:]
-    return (model, EstimatorStatus(bool(status[0]), float(status[1]), bool(status[3])),
-            np.array(status[4:4 + outputs]))
+    status = dict(zip(STATUS_NAMES, ordered[size + outputs * outputs:]))
+    correction_start = size + outputs * outputs + len(STATUS_NAMES)
+    return (model, EstimatorStatus(bool(status['status/ready']),
+                                   float(status['status/xi_estimate']),
+                                   bool(status['status/unstable'])),
+            np.array(ordered[correction_start:correction_start + outputs]))
 
 
 class BlockObserverNode(Node):

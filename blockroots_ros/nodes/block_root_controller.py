@@ -23,7 +23,7 @@ from ..config import DEFAULTS, ConfigError, desired_roots
 from ..core.armax import ArmaxModel
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import (DESIGN_METHODS, REJECTION_REASONS, SATURATION_MODES,
-                                 SOLVENT_OBJECTIVES, BlockRootController)
+                                 SOLVENT_OBJECTIVES, BlockRootController, EstimatorStatus)
 from ..core.validation import check_choice
 from .block_observer import declare_estimate_delay, take_parameters
 from .common import (
@@ -112,7 +112,7 @@ class BlockRootControllerNode(Node):
             + [f'rejected/{reason}' for reason in REJECTION_REASONS] \
             + ['status/saturated_steps', 'status/protected_steps']
         self.states: Dict[int, np.ndarray] = {}
-        self.models: Dict[int, Tuple[ArmaxModel, bool, float, np.ndarray]] = {}
+        self.models: Dict[int, Tuple[ArmaxModel, EstimatorStatus, np.ndarray]] = {}
         self.references: Dict[int, np.ndarray] = {}
         self.innovations: Dict[int, np.ndarray] = {}
         self.next_step = 0
