@@ -102,29 +102,40 @@ def test_colcon_build_into_a_temporary_workspace(tmp_path, ros_node):
             raise
 
 
-@pytest.mark.parametrize('estimate_delay', [1, 0])
-def test_four_processes_reproduce_the_offline_engine(tmp_path, estimate_delay):
+def nodes_against_engine(tmp_path, params_file, steps):
+    """Run the four nodes (``run_demo``) and the offline engine on one config.
+
+    Checks that they agree sample for sample (``y``, ``u``, the closing step) and that
+    every node exited cleanly; returns the parameters, the nodes' summary and the
+    engine's record.
+    """
     from blockroots_ros.demo import run_demo
-    steps = 900
-    params_file = config_path('two_link_robot')
-    if estimate_delay != load_parameters(params_file)['estimate_delay']:
-        text = pathlib.Path(params_file).read_text()
-        params_file = tmp_path / 'robot.yaml'
-        params_file.write_text(text.replace('estimate_delay: 1', 'estimate_delay: 0'))
-        params_file = str(params_file)
-    summary = run_demo(steps, str(tmp_path), params_file, namespace=unique_namespace(),
+    summary = run_demo(steps, str(tmp_path), str(params_file), namespace=unique_namespace(),
                        progress=False)
-    parameters = load_parameters(params_file)
-    assert parameters['estimate_delay'] == estimate_delay
+    parameters = load_parameters(str(params_file))
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     record = simulate(plant, controller, build_reference(parameters, steps, plant.p), steps)
     signals = np.load(tmp_path / 'signals.npz')
     np.testing.assert_array_equal(signals['y'], record.y)
     np.testing.assert_array_equal(signals['u'], record.u)
-    assert summary['closed_at'] == record.closed_at is not None
-    assert summary['gain_updates'] == record.gain_updates
+    assert summary['closed_at'] == record.closed_at
     assert summary['exit_codes'] == [0, 0, 0, 0]
+    return parameters, summary, record
+
+
+@pytest.mark.parametrize('estimate_delay', [1, 0])
+def test_four_processes_reproduce_the_offline_engine(tmp_path, estimate_delay):
+    steps = 900
+    params_file = config_path('two_link_robot')
+    if estimate_delay != load_parameters(params_file)['estimate_delay']:
+        text = pathlib.Path(params_file).read_text()
+        params_file = tmp_path / 'robot.yaml'
+        params_file.write_text(text.replace('estimate_delay: 1', 'estimate_delay: 0'))
+    parameters, summary, record = nodes_against_engine(tmp_path, params_file, steps)
+    assert parameters['estimate_delay'] == estimate_delay
+    assert record.closed_at is not None
+    assert summary['gain_updates'] == record.gain_updates
     for key in ('loop_rate_hz', 'latency_ms_p50', 'latency_ms_p99'):
         assert summary[key] > 0
     # the plant's own final report on /diagnostics
@@ -143,25 +154,14 @@ def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
     knows from the identifier's ``status/unstable``. Without that value on the wire the
     loop would stay open (and the run part from the offline engine's) while the arm swings
     out."""
-    from blockroots_ros.demo import run_demo
     steps = 1600
     text = pathlib.Path(config_path('two_link_robot')).read_text()
     params_file = tmp_path / 'robot.yaml'
     params_file.write_text(text.replace('    seed: 0\n', "    seed: 122\n"
                                         "    schedule: ['unstable_real@1500']\n", 1))
-    summary = run_demo(steps, str(tmp_path), str(params_file), namespace=unique_namespace(),
-                       progress=False)
-    parameters = load_parameters(str(params_file))
+    parameters, _, record = nodes_against_engine(tmp_path, params_file, steps)
     assert parameters['seed'] == 122 and parameters['schedule'] == ['unstable_real@1500']
-    plant = build_plant(parameters)
-    controller = build_controller(parameters, plant)
-    record = simulate(plant, controller, build_reference(parameters, steps, plant.p), steps)
     assert 1500 < record.closed_at < steps
-    signals = np.load(tmp_path / 'signals.npz')
-    np.testing.assert_array_equal(signals['y'], record.y)
-    np.testing.assert_array_equal(signals['u'], record.u)
-    assert summary['closed_at'] == record.closed_at
-    assert summary['exit_codes'] == [0, 0, 0, 0]
 
 
 @pytest.fixture
