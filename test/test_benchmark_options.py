@@ -10,6 +10,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 import plant_jumps  # noqa: E402
 import pole_accuracy  # noqa: E402
 import robot_seeds  # noqa: E402
+import solvent_search  # noqa: E402
 
 
 @pytest.fixture
@@ -64,6 +65,8 @@ def test_overrides_are_checked_against_the_chosen_plant_config(parser, capsys):
     (plant_jumps, ['--set', 'bogus=1'],
      '--set: config/two_link_robot.yaml has no parameter bogus'),
     (plant_jumps, ['--variants', 'sideways'], "invalid choice: 'sideways'"),
+    (solvent_search, ['--searches', '0'], '--searches must be at least 1, got 0'),
+    (solvent_search, ['--starts', '1', '-1'], '--starts must not be negative, got -1'),
 ])
 def test_a_benchmark_refuses_bad_options_before_it_runs(capsys, script, arguments, message):
     with pytest.raises(SystemExit):
@@ -85,3 +88,12 @@ def test_the_jump_trace_follows_the_unstable_mode_from_the_jump(capsys):
     ratios = [float(line.rsplit(' ', 1)[1]) for line in lines[1:]]
     assert abs(ratios[0]) < 0.05 and all(abs(ratio) < 1.0 for ratio in ratios)
     assert all('re-fit(s)' in line and 'xi ' in line for line in lines)
+
+
+def test_the_search_benchmark_counts_the_searches_that_miss(capsys):
+    """On the jet's own model the fixed starts find the smallest gain: no search misses."""
+    assert solvent_search.main(['--own-model', '--searches', '2', '--starts', '0']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "jet seed 14: the plant's own model"
+    assert lines[1].startswith('starts 0: |K_FB| 2.49 / 2.49 / 2.49')
+    assert '0 of 2 searches missed (seeds none)' in lines[1]

@@ -75,6 +75,32 @@ def test_jet_loop_is_stable_tracks_and_places_its_poles():
     assert summary['pole_error'] < 1e-3
 
 
+def test_jet_loop_closes_on_solvents_that_need_about_the_plants_own_smallest_gain():
+    """Jet seed 14 closes its loop at step 1199 with a full solvent search on its estimate
+    (xi 3.9e-4). The unit-vector, plant and in-use starts of that search give ``|K_FB|``
+    324 at best there, and L-BFGS from a random start reaches the smallest-gain branch
+    (2.9) only now and then: with one random start per grouping, 6 of 20 search seeds
+    missed it, seed 14 among them (210; the loop then hit the input limits at every
+    reference step for 1200 samples), and with ``SEARCH_STARTS`` (4) none did
+    (``benchmarks/solvent_search.py``). The bound is the plant's own smallest gain.
+    """
+    parameters = load_parameters(JET, {'seed': 14})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    reference = np.tile([0.5, 0.25], (1300, 1))
+    with np.errstate(all='ignore'):
+        for k in range(1300):
+            u = controller.step(plant.output(), reference[k])
+            if controller.closed_loop:
+                break
+            plant.step(u)
+    assert controller.closed_loop and controller.counters.solvent_searches == 1
+    own = plant.innovations_model(controller.closed_at).innovations_form()
+    smallest = minimum_gain_solvents(own.A_o, own.B_o, controller.desired.eigenvalues,
+                                     objective='gain').gain_norm
+    assert np.linalg.norm(controller.design.K) < 1.5 * smallest
+
+
 def test_jet_estimate_converges_while_its_warm_start_is_put_off():
     """The jet, seed 6: every warm-start fit up to sample 1199 has a root of ``D`` at the
     stability boundary, so the loop stays open until then. The recursion goes on from

@@ -16,6 +16,19 @@ def jet_form():
     return jet(snr_db=80.0).innovations_model().innovations_form()
 
 
+@pytest.fixture(scope='module')
+def jet_choice(jet_form):
+    """The smallest-gain solvents of the jet's model (a full search, seconds)."""
+    return minimum_gain_solvents(jet_form.A_o, jet_form.B_o, JET_POLES, objective='gain')
+
+
+@pytest.fixture(scope='module')
+def other_choice(jet_form):
+    """Solvents for other eigenvalues (one random start per grouping is enough here)."""
+    return minimum_gain_solvents(jet_form.A_o, jet_form.B_o, [0.9, 0.8, 0.7, 0.6],
+                                 objective='gain', starts=1)
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(11)
@@ -25,9 +38,9 @@ def _gain_norm(A, B, solvents):
     return float(np.linalg.norm(feedback_gain(A, B, solvents)))
 
 
-def test_a_start_from_the_solvents_in_use_keeps_their_gain(jet_form):
+def test_a_start_from_the_solvents_in_use_keeps_their_gain(jet_form, jet_choice):
     A, B = jet_form.A_o, jet_form.B_o
-    best = minimum_gain_solvents(A, B, JET_POLES, objective='gain')
+    best = jet_choice
     # one grouping and no random start: a subset of the starts above, so never better
     # (on some CPUs it misses the best branch by a factor of ten, on others it finds it)
     narrow = minimum_gain_solvents(A, B, JET_POLES, objective='gain', max_groupings=1, starts=0)
@@ -42,9 +55,9 @@ def test_a_start_from_the_solvents_in_use_keeps_their_gain(jet_form):
 
 @pytest.mark.parametrize('relative_change', [1e-4, 1e-3, 1e-2])
 def test_a_new_choice_on_a_moved_model_needs_no_more_gain_than_keeping_the_solvents(
-        jet_form, rng, relative_change):
+        jet_form, jet_choice, rng, relative_change):
     A, B = jet_form.A_o, jet_form.B_o
-    chosen = minimum_gain_solvents(A, B, JET_POLES, objective='gain')
+    chosen = jet_choice
     moved_A = A * (1 + relative_change * rng.standard_normal(A.shape))
     moved_B = B * (1 + relative_change * rng.standard_normal(B.shape))
     kept = _gain_norm(moved_A, moved_B, chosen.solvents)
@@ -55,12 +68,11 @@ def test_a_new_choice_on_a_moved_model_needs_no_more_gain_than_keeping_the_solve
                                rtol=1e-6)
 
 
-def test_solvents_with_other_eigenvalues_are_ignored(jet_form):
+def test_solvents_with_other_eigenvalues_are_ignored(jet_form, other_choice):
     A, B = jet_form.A_o, jet_form.B_o
-    other = minimum_gain_solvents(A, B, [0.9, 0.8, 0.7, 0.6], objective='gain')
-    without = minimum_gain_solvents(A, B, JET_POLES, objective='gain')
-    with_other = minimum_gain_solvents(A, B, JET_POLES, objective='gain',
-                                       initial=other.solvents)
+    without = minimum_gain_solvents(A, B, JET_POLES, objective='gain', starts=1)
+    with_other = minimum_gain_solvents(A, B, JET_POLES, objective='gain', starts=1,
+                                       initial=other_choice.solvents)
     np.testing.assert_allclose(with_other.solvents, without.solvents, rtol=0, atol=0)
 
 
@@ -73,9 +85,9 @@ def test_initial_solvents_of_the_wrong_shape_are_refused(jet_form):
                               initial=np.zeros((2, 3, 3)))
 
 
-def test_refine_only_follows_a_moved_model_from_the_solvents_in_use(jet_form, rng):
+def test_refine_only_follows_a_moved_model_from_the_solvents_in_use(jet_form, jet_choice, rng):
     A, B = jet_form.A_o, jet_form.B_o
-    chosen = minimum_gain_solvents(A, B, JET_POLES, objective='gain')
+    chosen = jet_choice
     moved_A = A * (1 + 1e-3 * rng.standard_normal(A.shape))
     kept = _gain_norm(moved_A, B, chosen.solvents)
     refined = minimum_gain_solvents(moved_A, B, JET_POLES, objective='gain',
@@ -86,10 +98,10 @@ def test_refine_only_follows_a_moved_model_from_the_solvents_in_use(jet_form, rn
     np.testing.assert_allclose(np.sort(placed.real), sorted(JET_POLES), atol=1e-8)
 
 
-def test_refine_only_needs_solvents_of_the_requested_eigenvalues(jet_form):
+def test_refine_only_needs_solvents_of_the_requested_eigenvalues(jet_form, other_choice):
     A, B = jet_form.A_o, jet_form.B_o
     with pytest.raises(DesignError, match='refine_only needs initial solvents'):
         minimum_gain_solvents(A, B, JET_POLES, refine_only=True)
-    other = minimum_gain_solvents(A, B, [0.9, 0.8, 0.7, 0.6], objective='gain')
     with pytest.raises(DesignError, match='requested eigenvalues'):
-        minimum_gain_solvents(A, B, JET_POLES, initial=other.solvents, refine_only=True)
+        minimum_gain_solvents(A, B, JET_POLES, initial=other_choice.solvents,
+                              refine_only=True)

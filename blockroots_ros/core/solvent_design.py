@@ -24,7 +24,17 @@ from .matrix_polynomial import VANDERMONDE_CONDITION_LIMIT, _vandermonde
 from .solvents import _PAIR_TOLERANCE, check_conjugate_closed, group_eigenvalues
 from .validation import as_real_array, as_square_matrix, check_choice
 
-__all__ = ['SolventChoice', 'minimum_gain_solvents', 'robust_solvents', 'choose_solvents']
+__all__ = ['SEARCH_STARTS', 'SolventChoice', 'minimum_gain_solvents', 'robust_solvents',
+           'choose_solvents']
+
+#: Random starts per grouping in a full search of :func:`minimum_gain_solvents`. Its cost
+#: has many local minima. On the estimate jet seed 14 closes its loop on (step 1199, xi
+#: 3.9e-4) the unit-vector, plant and in-use starts give ``|K_FB|`` 324 at best, against
+#: 2.9 at the smallest. With one random start per grouping 6 of 20 search seeds missed that one,
+#: the run's own seed among them (210: its loop then ran into the input limits at every
+#: reference step for 1200 samples); with four none did (``benchmarks/solvent_search.py``;
+#: on the plant's own model every start reaches its 2.5).
+SEARCH_STARTS = 4
 
 
 class SolventChoice(NamedTuple):
@@ -242,7 +252,7 @@ def _plant_start(evaluator_A: NDArray, evaluator: _GainEvaluator, groups) -> NDA
 
 
 def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
-                          starts: int = 1, seed: int = 0, max_groupings: int = 6,
+                          starts: int = SEARCH_STARTS, seed: int = 0, max_groupings: int = 6,
                           objective: str = 'balanced', initial: Optional[ArrayLike] = None,
                           refine_only: bool = False) -> SolventChoice:
     """Solvents with the given eigenvalues that minimise ``|K_FB|_F`` for ``(A, B)``.
@@ -256,7 +266,7 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
         The closed-loop eigenvalues, closed under conjugation.
     starts : int
         Random starts per grouping, besides the plant's latent vectors and
-        unit vectors.
+        unit vectors (``SEARCH_STARTS`` by default; see there).
     seed : int
     max_groupings : int
         How many groupings of the eigenvalues into solvents to try.
@@ -398,8 +408,9 @@ def choose_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
     """Solvents for ``eigenvalues`` on ``(A, B)`` by ``objective``.
 
     ``'robust'`` -- :func:`robust_solvents` (fast, well-conditioned, the default);
-    ``'gain'`` and ``'balanced'`` -- :func:`minimum_gain_solvents` (seconds), which
-    also starts from ``initial``, the solvents in use.
+    ``'gain'`` and ``'balanced'`` -- :func:`minimum_gain_solvents` with
+    ``SEARCH_STARTS`` random starts per grouping (seconds), which also starts from
+    ``initial``, the solvents in use.
     """
     if objective == 'robust':
         return robust_solvents(A, B, eigenvalues)
