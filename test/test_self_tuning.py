@@ -319,7 +319,9 @@ def test_a_choice_searches_again_once_the_estimate_is_known_far_better():
     jet_model = jet(snr_db=80.0).innovations_model()
     theta = jet_model.theta.copy()
     ab_size = 2 * 2 * (2 + 2)  # l p (p + m): the A, B part of theta
-    theta[:ab_size] *= 1 + 1e-2 * np.random.default_rng(1).standard_normal(ab_size)
+    # a rough model whose smallest-gain branch (29.7) is not the true model's: refined
+    # onto the true model it needs 64.5, under three times 29.7, so the refinement keeps it
+    theta[:ab_size] *= 1 + 1e-2 * np.random.default_rng(3).standard_normal(ab_size)
     rough = ArmaxModel.from_theta(theta, 2, 2, 2)
     controller = BlockRootController(
         2, 2, 2, DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2),
@@ -337,7 +339,7 @@ def test_a_choice_searches_again_once_the_estimate_is_known_far_better():
     found = gain_on(jet_model)
     assert found < 3.0  # the model's own smallest gain, 2.49
     # it started from the solvents in use too, so it never needs more than keeping them
-    # (kept is 72 on an AMD EPYC with OpenBLAS's Haswell kernel; where a local search
+    # (kept is 64.5 on an AMD EPYC with OpenBLAS's Haswell kernel; where a local search
     # ends moves with the CPU, so that figure is not asserted)
     assert found <= kept * (1 + 1e-6)
     # a choice with no xi_hat (or an infinite one) never counts as more certain
