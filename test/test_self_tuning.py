@@ -80,8 +80,8 @@ def test_jet_loop_closes_on_solvents_that_need_about_the_plants_own_smallest_gai
     (xi 3.9e-4). The unit-vector, plant and in-use starts of that search give ``|K_FB|``
     324 at best there, and L-BFGS from a random start reaches the smallest-gain branch
     (2.9) only now and then: with one random start per grouping, 6 of 20 search seeds
-    missed it, seed 14 among them (210; the loop then hit the input limits at every
-    reference step for 1200 samples), and with ``SEARCH_STARTS`` (4) none did
+    missed it, seed 14 among them (210; the loop then hit the input limits at each
+    reference step from sample 1200 to 2100), and with ``SEARCH_STARTS`` (4) none did
     (``benchmarks/solvent_search.py``). The bound is the plant's own smallest gain.
     """
     parameters = load_parameters(JET, {'seed': 14})

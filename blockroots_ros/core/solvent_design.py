@@ -30,10 +30,10 @@ __all__ = ['SEARCH_STARTS', 'SolventChoice', 'minimum_gain_solvents', 'robust_so
 #: Random starts per grouping in a full search of :func:`minimum_gain_solvents`. Its cost
 #: has many local minima. On the estimate jet seed 14 closes its loop on (step 1199, xi
 #: 3.9e-4) the unit-vector, plant and in-use starts give ``|K_FB|`` 324 at best, against
-#: 2.9 at the smallest. With one random start per grouping 6 of 20 search seeds missed that one,
-#: the run's own seed among them (210: its loop then ran into the input limits at every
-#: reference step for 1200 samples); with four none did (``benchmarks/solvent_search.py``;
-#: on the plant's own model every start reaches its 2.5).
+#: 2.9 at the smallest. With one random start per grouping 6 of 20 search seeds missed
+#: that one, the run's own seed among them (210: its loop then ran into the input limits
+#: at each reference step from sample 1200 to 2100); with four none did
+#: (``benchmarks/solvent_search.py``; on the plant's own model every start reaches its 2.5).
 SEARCH_STARTS = 4
 
 
