@@ -27,10 +27,11 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
-from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
-from blockroots_ros.config import config_path, load_parameters  # noqa: E402
+from blockroots_ros.config import build_reference  # noqa: E402
 from blockroots_ros.core.armax import relative_parameter_error  # noqa: E402
 from blockroots_ros.core.solvent_design import SEARCH_STARTS, minimum_gain_solvents  # noqa
+
+from robot_seeds import _setup  # noqa: E402  (same folder: a config's plant and controller)
 
 #: A search misses when it stops this many times above the smallest gain found.
 MISS_FACTOR = 2.0
@@ -42,9 +43,7 @@ def closing_model(seed: int, max_steps: int = 3000):
     Returns ``(model, solvents, step, xi, eigenvalues)``; ``xi`` is against the plant's
     own innovations model at that step.
     """
-    parameters = load_parameters(config_path('jet'), {'seed': seed})
-    plant = build_plant(parameters)
-    self_tuning = build_controller(parameters, plant)
+    parameters, plant, self_tuning = _setup(seed, None, None, 'jet')
     controller = self_tuning.controller
     reference = build_reference(parameters, max_steps, plant.p)
     with np.errstate(all='ignore'):
@@ -75,10 +74,9 @@ def main(args=None) -> int:
     if min(options.starts) < 0:
         parser.error(f'--starts must not be negative, got {min(options.starts)}')
     if options.own_model:
-        parameters = load_parameters(config_path('jet'), {'seed': options.seed})
-        plant = build_plant(parameters)
+        _, plant, self_tuning = _setup(options.seed, None, None, 'jet')
         model, in_use = plant.innovations_model(), None
-        eigenvalues = build_controller(parameters, plant).controller.desired.eigenvalues
+        eigenvalues = self_tuning.controller.desired.eigenvalues
         print(f"jet seed {options.seed}: the plant's own model")
     else:
         model, in_use, step, xi, eigenvalues = closing_model(options.seed)
