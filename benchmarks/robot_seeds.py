@@ -2,7 +2,7 @@
 
 Run with ``python benchmarks/robot_seeds.py [--plant two_link_robot|jet] [--seeds 40]
 [--first 0] [--steps 1000] [--snr DB] [--jobs 1] [--set KEY=VALUE ...]
-[--true-model | --open-loop-fit]``. ``--plant`` picks the shipped config
+[--true-model | --open-loop-fit | --own-data-fit]``. ``--plant`` picks the shipped config
 (``config/<plant>.yaml``; the robot by default) and ``--snr`` overrides its noise (the
 robot's is 30 dB, the jet's 80 dB). ``--set`` overrides a parameter of that config, e.g.
 ``--set dither=0.5``; ``--true-model`` designs with the plant's own model instead, which
@@ -10,8 +10,11 @@ shows what the noise alone does to the steady-state error; ``--open-loop-fit`` r
 loop but fits Algorithm 2 in batch to ``--steps`` samples of the controller's open-loop
 start-up input alone (the config's amplitude and hold), started at the plant's own
 model: the xi of an identifier that spends the whole budget open loop and finds the
-best optimum, which bounds what the self-tuner can reach. ``--jobs N`` runs N seeds at a
-time in separate processes; the output is the same, in seed order.
+best optimum, which bounds what the self-tuner can reach. ``--own-data-fit`` runs the
+loop and then fits Algorithm 2 in batch to that run's own ``--steps`` samples (open and
+closed loop), also started at the plant's own model: what the best optimum of the data
+the self-tuner did collect gives, against what its recursion reached. ``--jobs N`` runs
+N seeds at a time in separate processes; the output is the same, in seed order.
 
 For each seed it runs the self-tuning loop and prints xi at the last step against the
 plant's own innovations ARMAX, split into its ``A, B`` part (what the design uses) and
@@ -113,14 +116,20 @@ def open_loop_fit(seed: int, steps: int, snr_db: Optional[float],
 
 
 def one_seed(seed: int, steps: int, snr_db: Optional[float], overrides: Optional[dict] = None,
-             true_model: bool = False, plant_name: str = 'two_link_robot') -> dict:
-    """One self-tuning run of ``steps`` samples: its errors, closing step and pole error."""
+             true_model: bool = False, plant_name: str = 'two_link_robot',
+             own_data_fit: bool = False) -> dict:
+    """One self-tuning run of ``steps`` samples: its errors, closing step and pole error.
+
+    With ``own_data_fit`` the row also holds ``fit_xi``, the xi of the batch ML fit of
+    the run's own samples started at the plant's own model.
+    """
     parameters, plant, controller = _setup(seed, snr_db, overrides, plant_name)
     if true_model:  # the design with the plant's own model from the start, never adapted
         controller.use_fixed_model(plant.innovations_model())
     reference = build_reference(parameters, steps, plant.p)
     with np.errstate(all='ignore'):
-        summary = summarize(simulate(plant, controller, reference))
+        record = simulate(plant, controller, reference)
+        summary = summarize(record)
     true_theta = plant.innovations_model(steps - 1).theta
     estimate = controller.model.theta if true_model else controller.estimator.theta
     row = _errors(estimate, true_theta, controller)
@@ -131,6 +140,12 @@ def one_seed(seed: int, steps: int, snr_db: Optional[float], overrides: Optional
                static_error=_worst(summary['static_error'] or []),
                overshoot=_worst(summary['overshoot']),
                pole_error=np.nan if summary['pole_error'] is None else summary['pole_error'])
+    if own_data_fit:
+        truth = plant.innovations_model(steps - 1)
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore')
+            fit = fit_armax(record.y, record.u, controller.order, initial=truth, dt=plant.dt)
+        row['fit_xi'] = _errors(fit.model.theta, true_theta, controller)['xi']
     return row
 
 
@@ -179,9 +194,15 @@ def main(args=None) -> None:
     parser.add_argument('--open-loop-fit', action='store_true',
                         help='no loop: the batch ML fit of --steps open-loop samples, started '
                         "at the plant's own model")
+    parser.add_argument('--own-data-fit', action='store_true',
+                        help="also the batch ML fit of each run's own samples, started at the "
+                        "plant's own model")
     options = parser.parse_args(args)
-    if options.true_model and options.open_loop_fit:
-        parser.error('--true-model and --open-loop-fit exclude each other')
+    chosen = [name for name in ('true_model', 'open_loop_fit', 'own_data_fit')
+              if getattr(options, name)]
+    if len(chosen) > 1:
+        parser.error(' and '.join('--' + name.replace('_', '-') for name in chosen)
+                     + ' exclude each other')
     if options.jobs < 1:
         parser.error(f'--jobs must be at least 1, got {options.jobs}')
     if options.steps < 1 or options.seeds < 1:
@@ -193,12 +214,14 @@ def main(args=None) -> None:
         return
     run = functools.partial(one_seed, steps=options.steps, snr_db=options.snr,
                             overrides=overrides, true_model=options.true_model,
-                            plant_name=options.plant)
+                            plant_name=options.plant, own_data_fit=options.own_data_fit)
     rows = []
     early = options.steps > 1000
     for seed, row in zip(seeds, seed_rows(run, seeds, options.jobs)):
         rows.append(row)
         at_1000 = f', xi(1000) {row["xi_1000"]:.3g}' if early else ''
+        if options.own_data_fit:
+            at_1000 += f', fit of its own samples {row["fit_xi"]:.3g}'
         print(f'seed {seed:2d}: xi({options.steps}) {row["xi"]:.3g} (A, B {row["xi_ab"]:.3g}, '
               f'D {row["xi_d"]:.3g}){at_1000}, closed at {row["closed_at"]}, {row["retries"]} '
               f'warm-start retries, own estimate {row["xi_estimate"]:.3g}, steady-state '
@@ -230,6 +253,11 @@ def _report_runs(options, rows, early: bool) -> None:
           f'worst steady-state error {_percent(steady)} (noise-free {_percent(static)}), '
           f'worst overshoot {_percent(overshoot)}; poles within {POLE_TOLERANCE:g} on '
           f'{int(np.sum(poles <= POLE_TOLERANCE))}; median pole error {median_pole:.2g}')
+    if options.own_data_fit:
+        fits = [row['fit_xi'] for row in rows]
+        print(f"batch ML fits of the runs' own {options.steps} samples: below 1 % on "
+              f'{sum(value < 0.01 for value in fits)} of {options.seeds}; median '
+              f'{np.median(fits):.3g}, mean {np.mean(fits):.3g}')
 
 
 def _report_open_loop_fits(options, overrides: dict, seeds) -> None:

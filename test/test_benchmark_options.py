@@ -60,6 +60,8 @@ def test_overrides_are_checked_against_the_chosen_plant_config(parser, capsys):
     (robot_seeds, ['--plant', 'armax_example'], "invalid choice: 'armax_example'"),
     (robot_seeds, ['--true-model', '--open-loop-fit'],
      '--true-model and --open-loop-fit exclude each other'),
+    (robot_seeds, ['--own-data-fit', '--true-model'],
+     '--true-model and --own-data-fit exclude each other'),
     (plant_jumps, ['--jobs', '0'], '--jobs must be at least 1, got 0'),
     (plant_jumps, ['--seeds', '0'], '--seeds must be at least 1, got 0'),
     (plant_jumps, ['--set', 'bogus=1'],
@@ -77,6 +79,17 @@ def test_a_benchmark_refuses_bad_options_before_it_runs(capsys, script, argument
 @pytest.mark.parametrize('jobs', [1, 2])
 def test_seeds_run_in_processes_come_back_in_seed_order(jobs):
     assert list(robot_seeds.seed_rows(abs, [-3, 1, -2, 5], jobs)) == [3, 1, 2, 5]
+
+
+def test_the_fit_of_a_runs_own_samples_is_reported_beside_the_run(capsys):
+    """Seed 1 drifts to xi 0.8 % by sample 1000; the best fit of its own samples does not."""
+    robot_seeds.main(['--seeds', '1', '--first', '1', '--own-data-fit'])
+    seed_line, summary, fits = capsys.readouterr().out.splitlines()
+    run_xi = float(seed_line.split('xi(1000) ')[1].split()[0])
+    fit_xi = float(seed_line.split('fit of its own samples ')[1].split(',')[0])
+    assert fit_xi < 0.1 * run_xi
+    assert 'of 1; median xi(1000)' in summary
+    assert fits.startswith("batch ML fits of the runs' own 1000 samples: below 1 % on 1 of 1")
 
 
 def test_the_jump_trace_follows_the_unstable_mode_from_the_jump(capsys):
