@@ -53,7 +53,7 @@ def test_poles_approach_the_design_once_xi_is_small(seed, snr_db, bound):
     At 80 dB xi ends below 2e-4 and the pole error is 8e-5 to 1.7e-4 (the issue's
     1e-3); it scales with the noise amplitude: 8.2e-4 at 60 dB, 1e-2 to 0.3 at the
     default 30 dB, where xi never gets that small (the robot's poles are very sensitive to
-    its A and B coefficients; see the README's known limits).
+    its A and B coefficients; see docs/known_limits.md).
     """
     summary = run(load_parameters(ROBOT, {'seed': seed, 'snr_db': snr_db}), 3000)
     assert summary['stable']

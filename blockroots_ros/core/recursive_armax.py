@@ -144,7 +144,7 @@ class RecursiveArmax:
         re-fits each time the samples doubled: xi 0.36 % just after the re-fit
         on 80 samples, 7.1 % thirty samples later). Re-fitting that way, the
         loop tracked again on 57 of seeds 0-89 with 20 N m, against 73 with a
-        re-fit every 10 samples (``benchmarks/plant_jumps.py``, README).
+        re-fit every 10 samples (``benchmarks/plant_jumps.py``, docs/known_limits.md).
     fit_executor : concurrent.futures.Executor, optional
         Run the warm-start fits there (they take up to seconds, which a
         real-time loop cannot wait for). Until a fit is in, the recursion goes
