@@ -14,7 +14,8 @@ import numpy as np
 
 from .core.exceptions import ConfigError
 from .core.plants import PLANT_NAMES, StateSpacePlant, make_plant
-from .core.self_tuning import DesiredRoots, SelfTuningController
+from .core.recursive_armax import BATCH_CHECK_LEVEL
+from .core.self_tuning import UNSTABLE_EVIDENCE, DesiredRoots, SelfTuningController
 from .core.simulation import square_wave
 
 __all__ = ['DEFAULTS', 'load_parameters', 'config_path', 'desired_roots', 'build_plant',
@@ -48,6 +49,8 @@ DEFAULTS: Dict[str, Any] = {
     'restart_covariance': 1.0,
     'refit_samples': -1,
     'batch_checks': 3,
+    'batch_check_level': 0.999,
+    'unstable_evidence': 4.0,
     'saturation': 'clip',
     'reference_amplitude': [0.5, 0.25],
     'reference_period': 600,
@@ -196,6 +199,8 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             restart_covariance=float(parameters.get('restart_covariance', 1.0)),
             refit_samples=_refit_samples(parameters),
             batch_checks=parameters.get('batch_checks', 3),
+            batch_check_level=parameters.get('batch_check_level', BATCH_CHECK_LEVEL),
+            unstable_evidence=parameters.get('unstable_evidence', UNSTABLE_EVIDENCE),
             saturation=str(parameters.get('saturation', 'clip')),
             excitation_hold=parameters.get('excitation_hold', 1))
     except ValueError as error:

@@ -35,6 +35,12 @@
     # samples so far, at 2, 4 and 8 times the warm start's samples, and replaced by it when
     # the likelihood-ratio test rejects it (a warm start in a wrong basin). 0 is off.
     batch_checks: 3
+    # The test's level: the chi-square quantile (d = 24 degrees of freedom) the statistic
+    # must exceed, 51.2 at 0.999. 0 takes every likelier fit (docs/known_limits.md).
+    batch_check_level: 0.999
+    # The loop closes without waiting for close_loop_xi on a fitted estimate whose A has a
+    # root this many standard deviations outside the unit circle (an unstable plant).
+    unstable_evidence: 4.0
     dither: 0.1                   # closed-loop PRBS amplitude, N m
     excitation: 1.0               # open-loop start-up PRBS amplitude, N m
     # Samples each level of that PRBS is held (its clock period): the same amplitude and

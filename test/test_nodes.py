@@ -252,6 +252,20 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
                                            bool_value=True))])).results[0]
     assert switched.successful  # ANFIS is a runtime parameter
 
+    def double(name, number):
+        return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                         double_value=number))
+
+    level, evidence = call(ros_node, identifier.describe_parameters(
+        ['batch_check_level', 'unstable_evidence'])).descriptors
+    assert not level.read_only and not evidence.read_only
+    assert level.floating_point_range[0].to_value < 1.0 and 'chi-square' in level.description
+    refused = call(ros_node, identifier.set_parameters([double('batch_check_level', 1.5)]))
+    assert not refused.results[0].successful  # beyond its range
+    kept = call(ros_node, identifier.set_parameters([double('batch_check_level', 0.999),
+                                                      double('unstable_evidence', 4.0)]))
+    assert all(result.successful for result in kept.results)  # the config's values again
+
     new_poles = [0.6, 0.55, 0.5, 0.45]
     # the gains of sample k are designed on parameters(k - estimate_delay)
     delay = load_parameters(config_path('two_link_robot'))['estimate_delay']

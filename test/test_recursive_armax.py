@@ -2,6 +2,7 @@ import concurrent.futures
 
 import numpy as np
 import pytest
+import scipy.stats
 
 from blockroots_ros.core import (
     ArmaxModel,
@@ -126,6 +127,51 @@ def test_a_batch_check_replaces_only_an_estimate_the_data_reject(rng):
     for estimator in (honest, off):
         feed(estimator, data.y, data.u, 480, 700)
     np.testing.assert_array_equal(honest.theta, off.theta)
+
+
+@pytest.mark.parametrize('level', [0.9, 0.999, 0.99999])
+def test_batch_check_threshold_is_the_chi_square_quantile_of_its_level(level):
+    estimator = RecursiveArmax(2, 2, 2, batch_check_level=level)
+    d = estimator.dimension
+    assert d == 24
+    np.testing.assert_allclose(estimator.check_threshold, scipy.stats.chi2.ppf(level, d),
+                               rtol=1e-12)
+    # the chi-square tail beyond the threshold is 1 - level
+    np.testing.assert_allclose(scipy.stats.chi2.sf(estimator.check_threshold, d), 1 - level,
+                               rtol=1e-9)
+    estimator.batch_check_level = 0.0
+    assert estimator.check_threshold == 0.0
+
+
+def test_batch_check_level_0_takes_a_likelier_fit_the_default_level_keeps_out(rng):
+    """The same warm-started estimate, checked at 480 samples at levels 0.999 and 0.
+
+    At 0.999 the statistic is below the threshold (51.2) and the estimate stays; at level
+    0, set between updates, any fit likelier than the estimate replaces it.
+    """
+    data = example2_data(rng, samples=480)
+    default, eager = (RecursiveArmax(2, 2, 2, warmup=240) for _ in range(2))
+    for estimator in (default, eager):
+        feed(estimator, data.y, data.u, 0, 240)
+    eager.batch_check_level = 0.0  # a run-time change, as the node's parameter makes it
+    for estimator in (default, eager):
+        feed(estimator, data.y, data.u, 240, 480)
+    statistic = default.last_check_statistic
+    print(f'statistic {statistic:.3g}, thresholds {default.check_threshold:.3g} and 0')
+    assert eager.last_check_statistic == statistic
+    assert 0.0 < statistic < default.check_threshold
+    assert default.batch_replacements == 0 and eager.batch_replacements == 1
+    assert not np.allclose(default.theta, eager.theta, rtol=0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize('level', [-0.1, 1.0, 1.5, float('nan'), True, '0.9', None])
+def test_bad_batch_check_levels_are_refused(level):
+    with pytest.raises(ValueError, match=r'batch_check_level must be a number in \[0, 1\)'):
+        RecursiveArmax(2, 2, 2, batch_check_level=level)
+    estimator = RecursiveArmax(2, 2, 2)
+    with pytest.raises(ValueError, match='batch_check_level'):
+        estimator.batch_check_level = level
+    assert estimator.batch_check_level == 0.999  # nothing changed
 
 
 @pytest.mark.parametrize('batch_checks', [-1, 1.5, None, True])

@@ -462,6 +462,38 @@ def test_an_estimate_unstable_beyond_its_error_bars_closes_the_loop(unstable, xi
     assert (controller.closed_at == 0) if closes else controller.closed_at is None
 
 
+def test_unstable_evidence_is_the_level_at_which_a_fitted_estimate_counts_as_unstable(rng):
+    """``status.unstable`` holds exactly when the fitted estimate's evidence exceeds the level.
+
+    The estimator is warm-started on 240 open-loop samples of the robot's
+    ``unstable_real`` variant; its evidence (:func:`instability_evidence` with ``P``) is
+    compared with levels below and above it, through the engine's ``unstable_evidence``.
+    """
+    from blockroots_ros.core.identifiability import instability_evidence
+    from blockroots_ros.core.self_tuning import EstimatorStatus
+    model = build_plant(load_parameters(ROBOT, {'schedule': ['unstable_real@1']})
+                        ).innovations_model(1)
+    u = rng.choice([-1.0, 1.0], size=(240, 2))
+    e = rng.multivariate_normal(np.zeros(2), model.noise_cov, size=240)
+    y = model.simulate(u, e)
+    engines = {level: SelfTuningController(2, 2, 2, DesiredRoots.from_eigenvalues(
+        [0.85, 0.8, 0.75, 0.7], 2), warmup=240, unstable_evidence=level)
+        for level in (1.0, 1e6)}
+    for engine in engines.values():
+        for k in range(240):
+            engine.estimator.update(y[k], u[k - 1] if k else np.zeros(2))
+    estimator = engines[1.0].estimator
+    evidence = instability_evidence(estimator.model, estimator.P)
+    print(f'evidence {evidence:.3g} standard deviations')
+    assert estimator.fitted and 4.0 < evidence < 1e6
+    assert engines[1.0].status.unstable and not engines[1e6].status.unstable
+    for level in (evidence / 2, evidence * 2):
+        assert EstimatorStatus.of(estimator, level).unstable == (evidence > level)
+    assert EstimatorStatus.of(estimator).unstable  # the default level, 4
+    with pytest.raises(ValueError, match='unstable_evidence must be a positive number'):
+        EstimatorStatus.of(estimator, -1.0)
+
+
 def test_an_unstable_jump_before_the_loop_closed_is_caught():
     """Robot seed 122 is still open loop at the jump to ``unstable_real`` at step 1500.
 
@@ -613,6 +645,10 @@ def test_paper_method_runs_and_is_reported():
     ({'refit_samples': 2.5}, 'refit_samples must be an integer'),
     ({'batch_checks': -1}, 'batch_checks must be a non-negative integer'),
     ({'batch_checks': 1.5}, 'batch_checks must be a non-negative integer'),
+    ({'batch_check_level': 1.0}, r'batch_check_level must be a number in \[0, 1\)'),
+    ({'batch_check_level': -0.5}, r'batch_check_level must be a number in \[0, 1\)'),
+    ({'unstable_evidence': 0.0}, 'unstable_evidence must be a positive number'),
+    ({'unstable_evidence': float('inf')}, 'unstable_evidence must be a positive number'),
     ({'saturation': 'wrap'}, "saturation must be 'clip', 'scale' or 'protect_unstable'"),
     ({'excitation_hold': 0}, 'excitation_hold must be an integer of at least 1'),
     ({'excitation_hold': 2.5}, 'excitation_hold must be an integer of at least 1'),

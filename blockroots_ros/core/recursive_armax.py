@@ -43,7 +43,7 @@ from .exceptions import InsufficientDataError, ShapeError
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array, check_choice
 
-__all__ = ['RecursiveArmax']
+__all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax']
 
 _MINIMUM_PHASE_RADIUS = 0.995
 #: A warm-start fit is retried with more data while its D has a root beyond this radius
@@ -59,8 +59,8 @@ _WARMUP_TRIES = 10
 #: Random restarts of the warm-start fit (see fit_armax), against local minima.
 _WARMUP_RESTARTS = 8
 #: A batch check replaces the estimate when the likelihood-ratio statistic is beyond this
-#: quantile of chi^2 with d degrees of freedom (see batch_checks).
-_CHECK_LEVEL = 0.999
+#: quantile of chi^2 with d degrees of freedom (the default of batch_check_level).
+BATCH_CHECK_LEVEL = 0.999
 
 
 class RecursiveArmax:
@@ -161,13 +161,14 @@ class RecursiveArmax:
         samples since the start: at twice the warm start's samples, then at each
         doubling. (Not after a restart: on Example 2 after a jump, whose record
         begins mid-stream, the statistic grew to 30-113 by 1920 samples, and
-        the fit, though likelier, had the larger xi.) The fit replaces the estimate only if
-        the data reject the estimate: if the likelihood-ratio statistic
-        ``(N - l) log(det Lambda_estimate / det Lambda_fit)`` exceeds the
-        99.9 % point of chi-square with ``d`` degrees of freedom (51.2 for the
-        robot's ``d = 24``). A warm-start fit can converge in a wrong basin of
-        the likelihood, and the recursion started there stays in it: on the
-        robot at 30 dB (seeds 15, 16 and 19 of 0-39) the warm start of 240
+        the fit, though likelier, had the larger xi.) The fit replaces the
+        estimate only if the data reject the estimate: if the likelihood-ratio
+        statistic ``(N - l) log(det Lambda_estimate / det Lambda_fit)``
+        exceeds the ``batch_check_level`` point of chi-square with ``d``
+        degrees of freedom (99.9 % by default: 51.2 for the robot's
+        ``d = 24``). A warm-start fit can converge in a wrong basin of the
+        likelihood, and the recursion started there stays in it: on the robot
+        at 30 dB (seeds 15, 16 and 19 of 0-39) the warm start of 240
         samples converged to xi 2 to 3, the loop never closed, and the check
         at 480 samples gave statistics of 129 to 287 and xi of 0.03 % to 0.2 %
         at sample 1000; on the other seeds it stayed between 2 and 36 but one
@@ -175,6 +176,14 @@ class RecursiveArmax:
         0.13 %, while the plant's own model scores 12: the estimate is close in
         ``|theta|`` but off in well-determined directions). The samples are
         kept until the last check. ``0`` turns the checks off.
+    batch_check_level : float
+        The chi-square quantile in ``[0, 1)`` the checks' statistic must exceed
+        for the fit to replace the estimate (``BATCH_CHECK_LEVEL``, 0.999); the
+        false-alarm rate of a check when the estimate is the true model and the
+        fit is the exact likelihood maximum. ``0`` takes every fit that is
+        likelier than the estimate and whose ``D`` has its roots inside 0.98
+        (docs/known_limits.md has what that did on the robot). May change
+        between updates.
 
     Attributes
     ----------
@@ -218,7 +227,7 @@ class RecursiveArmax:
                  change_window: int = 20, restart_covariance: float = 1.0,
                  refit_samples: Optional[int] = None,
                  fit_executor: Optional[concurrent.futures.Executor] = None,
-                 batch_checks: int = 3):
+                 batch_checks: int = 3, batch_check_level: float = BATCH_CHECK_LEVEL):
         self.fit_executor = fit_executor
         self._pending: Optional[_PendingFit] = None
         for name, value in (('p', p), ('m', m), ('order', order)):
@@ -261,7 +270,7 @@ class RecursiveArmax:
                 or batch_checks < 0:
             raise ValueError(f'batch_checks must be a non-negative integer, got {batch_checks!r}')
         self.batch_checks = int(batch_checks)
-        self._check_threshold = float(scipy.stats.chi2.ppf(_CHECK_LEVEL, self.dimension))
+        self.batch_check_level = batch_check_level
         self._build_index()
         self.reset()
 
@@ -285,6 +294,24 @@ class RecursiveArmax:
         if not (0.5 <= value <= 1.0):
             raise ValueError(f'forgetting must lie in [0.5, 1], got {value!r}')
         self._set('_forgetting', float(value))
+
+    @property
+    def batch_check_level(self) -> float:
+        """The batch checks' chi-square level (see the class doc); may change between updates."""
+        return self._batch_check_level
+
+    @batch_check_level.setter
+    def batch_check_level(self, value: float) -> None:
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+                or not 0.0 <= value < 1.0:
+            raise ValueError(f'batch_check_level must be a number in [0, 1), got {value!r}')
+        self._set('_batch_check_level', float(value))
+        self._set('_check_threshold', float(scipy.stats.chi2.ppf(value, self.dimension)))
+
+    @property
+    def check_threshold(self) -> float:
+        """The likelihood-ratio statistic a batch check's fit must exceed to be taken."""
+        return self._check_threshold
 
     @property
     def change_threshold(self) -> Optional[float]:

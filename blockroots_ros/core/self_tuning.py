@@ -30,8 +30,8 @@ these hold, and is closed for good at that step:
 
 An estimate that comes from a batch fit (the warm start, a put-off warm start
 or a re-fit after a detected change) and whose ``A`` has a root more than
-``UNSTABLE_EVIDENCE`` standard deviations outside the unit circle
-(:func:`instability_evidence`; ``EstimatorStatus.unstable``) stands in for the
+``unstable_evidence`` (``UNSTABLE_EVIDENCE``, 4) standard deviations outside the
+unit circle (:func:`instability_evidence`; ``EstimatorStatus.unstable``) stands in for the
 second condition: the open loop then diverges, so waiting for ``xi_hat`` would
 only let the state grow past what the input limits can bring back (the robot
 jumping to an unstable plant before its loop had closed).
@@ -78,7 +78,7 @@ from .matrix_polynomial import monic_coefficients
 from .placement import _controllable_gain, _feedforward_gain, feedback_gain
 from .polynomial_filter import spectral_radius
 from .anfis_identifier import AnfisArmax
-from .recursive_armax import RecursiveArmax
+from .recursive_armax import BATCH_CHECK_LEVEL, RecursiveArmax
 from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes,
                          scale_into_limits)
 from .signals import prbs
@@ -226,6 +226,15 @@ class _Counters:
     solvent_searches: int = 0  # the full searches among them (the others refine)
 
 
+def check_unstable_evidence(value: float) -> float:
+    """``value`` as a float if it is a valid ``unstable_evidence`` (positive, finite)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not (np.isfinite(value) and value > 0):
+        raise ValueError(f'unstable_evidence must be a positive number of standard deviations, '
+                         f'got {value!r}')
+    return float(value)
+
+
 @dataclass(frozen=True)
 class EstimatorStatus:
     """What the controller needs to know of the identifier for the start-up rule.
@@ -239,7 +248,7 @@ class EstimatorStatus:
     unstable : bool
         The estimate comes from a batch fit of the samples since the last
         (re)start (:attr:`RecursiveArmax.fitted`) and its ``A`` has a root more
-        than ``UNSTABLE_EVIDENCE`` standard deviations outside the unit circle
+        than ``unstable_evidence`` standard deviations outside the unit circle
         (:func:`instability_evidence` with ``P``). The start-up rule then closes
         the loop without waiting for ``xi_estimate``.
     """
@@ -249,14 +258,24 @@ class EstimatorStatus:
     unstable: bool = False
 
     @classmethod
-    def of(cls, estimator: RecursiveArmax) -> 'EstimatorStatus':
-        """The status of a :class:`RecursiveArmax`."""
+    def of(cls, estimator: RecursiveArmax,
+           unstable_evidence: float = UNSTABLE_EVIDENCE) -> 'EstimatorStatus':
+        """The status of a :class:`RecursiveArmax`.
+
+        Parameters
+        ----------
+        estimator : RecursiveArmax
+        unstable_evidence : float
+            Standard deviations outside the unit circle from which a fitted
+            estimate counts as ``unstable`` (``UNSTABLE_EVIDENCE``, 4, by default).
+        """
+        unstable_evidence = check_unstable_evidence(unstable_evidence)
         theta = estimator.theta
         norm = float(theta @ theta)
         xi = float(np.trace(estimator.P) / norm) if norm > 0 else float('inf')
         model = estimator.model
         unstable = (estimator.fitted and spectral_radius(model.A) > 1.0
-                    and instability_evidence(model, estimator.P) > UNSTABLE_EVIDENCE)
+                    and instability_evidence(model, estimator.P) > unstable_evidence)
         return cls(bool(estimator.warm_started or estimator.warmup == 0), xi, bool(unstable))
 
 
@@ -837,6 +856,13 @@ class SelfTuningController:
     batch_checks : int
         The identifier's checks of its estimate against a batch ML fit after
         the warm start; see :class:`RecursiveArmax`.
+    batch_check_level : float
+        The chi-square level in ``[0, 1)`` those checks' statistic must exceed
+        (``BATCH_CHECK_LEVEL``, 0.999); see :class:`RecursiveArmax`.
+    unstable_evidence : float
+        The start-up rule closes the loop on a fitted estimate whose ``A`` has a
+        root more than this many standard deviations outside the unit circle
+        (``UNSTABLE_EVIDENCE``, 4; :attr:`EstimatorStatus.unstable`).
     dither : float or (m,) array_like
         Amplitude of the PRBS added to ``u`` once the loop is closed.
     excitation : float or (m,) array_like
@@ -922,6 +948,8 @@ class SelfTuningController:
                  anfis: bool = False, estimate_delay: int = 0,
                  change_threshold: Optional[float] = None, restart_covariance: float = 1.0,
                  refit_samples: Optional[int] = None, batch_checks: int = 3,
+                 batch_check_level: float = BATCH_CHECK_LEVEL,
+                 unstable_evidence: float = UNSTABLE_EVIDENCE,
                  saturation: Literal['clip', 'scale'] = 'clip', excitation_hold: int = 1):
         if estimate_delay not in (0, 1):
             raise ValueError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
@@ -940,7 +968,9 @@ class SelfTuningController:
                                         change_threshold=change_threshold,
                                         restart_covariance=restart_covariance,
                                         refit_samples=refit_samples,
-                                        batch_checks=batch_checks)
+                                        batch_checks=batch_checks,
+                                        batch_check_level=batch_check_level)
+        self.unstable_evidence = unstable_evidence
         self.identifier = AnfisArmax(self.estimator, enabled=anfis)
         if min_open_loop_steps is None:
             min_open_loop_steps = 0 if method == 'fixed' else self.estimator.warmup
@@ -1005,11 +1035,20 @@ class SelfTuningController:
         return self._fixed_model if self._method == 'fixed' else self.estimator.model
 
     @property
+    def unstable_evidence(self) -> float:
+        """The start-up rule's level for ``status.unstable``; may change between steps."""
+        return self._unstable_evidence
+
+    @unstable_evidence.setter
+    def unstable_evidence(self, value: float) -> None:
+        self._unstable_evidence = check_unstable_evidence(value)
+
+    @property
     def status(self) -> EstimatorStatus:
         """The identifier's status for the start-up rule."""
         if self._method == 'fixed':
             return EstimatorStatus(True, 0.0)
-        return EstimatorStatus.of(self.estimator)
+        return EstimatorStatus.of(self.estimator, self.unstable_evidence)
 
     @property
     def xi_estimate(self) -> float:

@@ -100,6 +100,13 @@ class MlIdentifierNode(Node):
                 'the estimate this many times against the batch ML fit of all the samples so '
                 'far (at 2, 4, 8 ... times the warm-start length) and take the fit if the data '
                 'reject the estimate; 0 is off', True, 0, 64)
+        declare(self, 'batch_check_level', DEFAULTS['batch_check_level'], 'the chi-square '
+                "level the batch checks' likelihood-ratio statistic must exceed for the fit "
+                'to replace the estimate; 0 takes every likelier fit', False, 0.0, 0.999999)
+        declare(self, 'unstable_evidence', DEFAULTS['unstable_evidence'], 'status/unstable '
+                '(the controller then closes the loop without waiting for close_loop_xi) when '
+                'a fitted estimate has a root of A this many standard deviations outside the '
+                'unit circle', False, 1e-3, 1e3)
         warmup = self.get_parameter('warmup').value
         refit_samples = self.get_parameter('refit_samples').value
         self.estimator = RecursiveArmax(
@@ -110,6 +117,7 @@ class MlIdentifierNode(Node):
             restart_covariance=self.get_parameter('restart_covariance').value,
             refit_samples=None if refit_samples < 0 else refit_samples,
             batch_checks=self.get_parameter('batch_checks').value,
+            batch_check_level=self.get_parameter('batch_check_level').value,
             # real time: the warm-start fits (up to seconds) run off the loop
             fit_executor=None if self.get_parameter('use_sim_time').value else
             DaemonExecutor('warm_start_fit'))
@@ -144,10 +152,13 @@ class MlIdentifierNode(Node):
                 self.estimator.change_threshold = changed['change_threshold'] or None
             if 'anfis' in changed:
                 self.identifier.enabled = bool(changed['anfis'])
+            if 'batch_check_level' in changed:
+                self.estimator.batch_check_level = changed['batch_check_level']
 
         ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None,
-                              'anfis': lambda v: None, 'change_threshold': lambda v: None},
-                       apply)
+                              'anfis': lambda v: None, 'change_threshold': lambda v: None,
+                              'batch_check_level': lambda v: None,
+                              'unstable_evidence': lambda v: None}, apply)
 
     def on_output(self, message: Optional[WireSample]) -> None:
         """``y(k)``: queue it until ``u(k-1)`` is known."""
@@ -202,7 +213,8 @@ class MlIdentifierNode(Node):
                     f'y({step}): the batch check rejected the estimate (likelihood-ratio '
                     f'statistic {self.estimator.last_check_statistic:.3g}) and took the batch '
                     'fit of the samples so far')
-            status = EstimatorStatus.of(self.estimator)
+            status = EstimatorStatus.of(self.estimator,
+                                        self.get_parameter('unstable_evidence').value)
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [
                 float(status.ready), status.xi_estimate, self.estimator.skipped_samples,
                 float(status.unstable)],
