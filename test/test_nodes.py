@@ -153,7 +153,9 @@ def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
     the controller closes it once a re-fit is unstable beyond its error bars, which it
     knows from the identifier's ``status/unstable``. Without that value on the wire the
     loop would stay open (and the run part from the offline engine's) while the arm swings
-    out."""
+    out. Once closed, the config's ``protect_unstable`` rule takes its protecting input on
+    some saturated steps; that input predicts with the observer's innovation, which the
+    controller node gets from the ``innovation`` topic, so the match covers that path too."""
     steps = 1600
     text = pathlib.Path(config_path('two_link_robot')).read_text()
     params_file = tmp_path / 'robot.yaml'
@@ -162,6 +164,8 @@ def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
     parameters, _, record = nodes_against_engine(tmp_path, params_file, steps)
     assert parameters['seed'] == 122 and parameters['schedule'] == ['unstable_real@1500']
     assert 1500 < record.closed_at < steps
+    assert parameters['saturation'] == 'protect_unstable'
+    assert record.final['protected_steps'] > 0  # 8 of 34 saturated steps here
 
 
 @pytest.fixture
