@@ -44,7 +44,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
 from blockroots_ros.config import config_path, load_parameters  # noqa: E402
 from blockroots_ros.core import ArmaxModel, parameter_error_bound  # noqa: E402
-from blockroots_ros.core.self_tuning import SOLVENT_OBJECTIVES, _spectrum_distance  # noqa
+from blockroots_ros.core.block_root_controller import (  # noqa: E402
+    SOLVENT_OBJECTIVES, _spectrum_distance)
 from blockroots_ros.core.simulation import simulate, state_feedback_poles, summarize  # noqa
 
 from jet_identifiability import drawn_pole_errors, fresh_design  # noqa: E402  (same folder)

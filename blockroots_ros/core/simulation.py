@@ -7,9 +7,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import relative_parameter_error
+from .block_root_controller import _spectrum_distance
 from .exceptions import DesignError
 from .plants import StateSpacePlant
-from .self_tuning import SelfTuningController, _spectrum_distance
+from .self_tuning import SelfTuningController
 
 __all__ = ['square_wave', 'SimulationRecord', 'simulate', 'summarize', 'closed_loop_matrix',
            'loop_matrix', 'reference_dc_gain', 'state_feedback_poles', 'static_error',
