@@ -94,6 +94,14 @@ def _errors(estimate, true_theta, controller) -> dict:
             'class': 'ok' if xi < 0.01 else 'local minimum' if xi > 0.5 else 'drift'}
 
 
+def _fit_from_truth(y, u, truth, controller, dt: float) -> dict:
+    """``_errors`` of the batch ML fit (Algorithm 2) of ``y, u`` started at ``truth``."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        fit = fit_armax(y, u, controller.order, initial=truth, dt=dt)
+    return _errors(fit.model.theta, truth.theta, controller)
+
+
 def open_loop_fit(seed: int, steps: int, snr_db: Optional[float],
                   overrides: Optional[dict] = None, plant_name: str = 'two_link_robot'
                   ) -> dict:
@@ -107,10 +115,7 @@ def open_loop_fit(seed: int, steps: int, snr_db: Optional[float],
     u = np.array([controller.control(state, truth, reference, not_ready)
                   for _ in range(steps)])
     y = plant.run(u)
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore')
-        fit = fit_armax(y, u, controller.order, initial=truth, dt=plant.dt)
-    row = _errors(fit.model.theta, truth.theta, controller)
+    row = _fit_from_truth(y, u, truth, controller, plant.dt)
     row['peak_output'] = float(np.abs(y).max())
     return row
 
@@ -130,9 +135,9 @@ def one_seed(seed: int, steps: int, snr_db: Optional[float], overrides: Optional
     with np.errstate(all='ignore'):
         record = simulate(plant, controller, reference)
         summary = summarize(record)
-    true_theta = plant.innovations_model(steps - 1).theta
+    truth = plant.innovations_model(steps - 1)
     estimate = controller.model.theta if true_model else controller.estimator.theta
-    row = _errors(estimate, true_theta, controller)
+    row = _errors(estimate, truth.theta, controller)
     row.update(closed_at=controller.closed_at, retries=controller.estimator.warmup_retries,
                xi_estimate=controller.xi_estimate, xi_1000=summary['xi_1000'],
                stable=summary['stable'],
@@ -141,11 +146,7 @@ def one_seed(seed: int, steps: int, snr_db: Optional[float], overrides: Optional
                overshoot=_worst(summary['overshoot']),
                pole_error=np.nan if summary['pole_error'] is None else summary['pole_error'])
     if own_data_fit:
-        truth = plant.innovations_model(steps - 1)
-        with warnings.catch_warnings():
-            warnings.simplefilter('ignore')
-            fit = fit_armax(record.y, record.u, controller.order, initial=truth, dt=plant.dt)
-        row['fit_xi'] = _errors(fit.model.theta, true_theta, controller)['xi']
+        row['fit_xi'] = _fit_from_truth(record.y, record.u, truth, controller, plant.dt)['xi']
     return row
 
 

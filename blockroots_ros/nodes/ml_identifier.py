@@ -25,7 +25,7 @@ from rclpy.node import Node
 from ..config import DEFAULTS
 from ..core.anfis_identifier import AnfisArmax
 from ..core.recursive_armax import RecursiveArmax
-from ..core.self_tuning import EstimatorStatus
+from ..core.estimator_status import EstimatorStatus, check_unstable_evidence
 from ..core.validation import check_choice
 from .common import (
     DaemonExecutor,
@@ -121,6 +121,7 @@ class MlIdentifierNode(Node):
             # real time: the warm-start fits (up to seconds) run off the loop
             fit_executor=None if self.get_parameter('use_sim_time').value else
             DaemonExecutor('warm_start_fit'))
+        self.unstable_evidence = self.get_parameter('unstable_evidence').value
         self._restarts_reported = 0
         self._replacements_reported = 0
         self.identifier = AnfisArmax(self.estimator, enabled=self.get_parameter('anfis').value)
@@ -154,6 +155,8 @@ class MlIdentifierNode(Node):
                 self.identifier.enabled = bool(changed['anfis'])
             if 'batch_check_level' in changed:
                 self.estimator.batch_check_level = changed['batch_check_level']
+            if 'unstable_evidence' in changed:
+                self.unstable_evidence = check_unstable_evidence(changed['unstable_evidence'])
 
         ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None,
                               'anfis': lambda v: None, 'change_threshold': lambda v: None,
@@ -213,8 +216,7 @@ class MlIdentifierNode(Node):
                     f'y({step}): the batch check rejected the estimate (likelihood-ratio '
                     f'statistic {self.estimator.last_check_statistic:.3g}) and took the batch '
                     'fit of the samples so far')
-            status = EstimatorStatus.of(self.estimator,
-                                        self.get_parameter('unstable_evidence').value)
+            status = EstimatorStatus.of(self.estimator, self.unstable_evidence)
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [
                 float(status.ready), status.xi_estimate, self.estimator.skipped_samples,
                 float(status.unstable)],
