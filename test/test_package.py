@@ -64,3 +64,14 @@ def test_lint_is_clean():
     result = subprocess.run([sys.executable, '-m', 'ruff', 'check', '.'], cwd=ROOT,
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_core_exports_its_public_names_once():
+    import blockroots_ros.core as core
+
+    assert len(core.__all__) == len(set(core.__all__))
+    assert [name for name in core.__all__ if not hasattr(core, name)] == []
+    # the engine and the plants come from the package itself, as the README's examples do
+    for name in ('SelfTuningController', 'DesiredRoots', 'two_link_robot', 'choose_solvents',
+                 'simulate', 'StateSpacePlant'):
+        assert name in core.__all__

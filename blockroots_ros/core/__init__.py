@@ -58,6 +58,26 @@ from .solvents import (
     solvent_eigenvalues,
     solvents_from_eigenvalues,
 )
+from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents, robust_solvents
+from .desired_roots import DesiredRoots
+from .block_observer import AdaptiveBlockObserver
+from .block_root_controller import BlockRootController, Design
+from .estimator_status import EstimatorStatus
+from .self_tuning import SelfTuningController
+from .anfis import Anfis
+from .anfis_identifier import AnfisArmax
+from .plants import (
+    PlantSwitch,
+    StateSpacePlant,
+    armax_example,
+    jet,
+    load_plant_file,
+    make_plant,
+    robot_variant,
+    two_link_robot,
+    zero_order_hold,
+)
+from .simulation import SimulationRecord, simulate, square_wave, summarize
 
 __all__ = [
     'ArmaxModel',
@@ -121,4 +141,29 @@ __all__ = [
     'solvent',
     'solvent_eigenvalues',
     'solvents_from_eigenvalues',
+    'SolventChoice',
+    'choose_solvents',
+    'minimum_gain_solvents',
+    'robust_solvents',
+    'DesiredRoots',
+    'AdaptiveBlockObserver',
+    'BlockRootController',
+    'Design',
+    'EstimatorStatus',
+    'SelfTuningController',
+    'Anfis',
+    'AnfisArmax',
+    'PlantSwitch',
+    'StateSpacePlant',
+    'armax_example',
+    'jet',
+    'load_plant_file',
+    'make_plant',
+    'robot_variant',
+    'two_link_robot',
+    'zero_order_hold',
+    'SimulationRecord',
+    'simulate',
+    'square_wave',
+    'summarize',
 ]

@@ -47,6 +47,7 @@ __all__ = [
     'armax_example',
     'plant_from_config',
     'load_plant_file',
+    'robot_variant',
     'zero_order_hold',
 ]
 
