@@ -1,7 +1,7 @@
 """How a plant's start-up and identification fare over many seeds, not just the demo's.
 
-Run with ``python benchmarks/robot_seeds.py [--plant two_link_robot|jet] [--seeds 40]
-[--first 0] [--steps 1000] [--snr DB] [--jobs 1] [--set KEY=VALUE ...]
+Run with ``python benchmarks/robot_seeds.py [--plant two_link_robot|jet|quadruple_tank]
+[--seeds 40] [--first 0] [--steps 1000] [--snr DB] [--jobs 1] [--set KEY=VALUE ...]
 [--true-model | --open-loop-fit | --own-data-fit]``. ``--plant`` picks the shipped config
 (``config/<plant>.yaml``; the robot by default) and ``--snr`` overrides its noise (the
 robot's is 30 dB, the jet's 80 dB). ``--set`` overrides a parameter of that config, e.g.
@@ -53,7 +53,7 @@ from blockroots_ros.core.self_tuning import EstimatorStatus
 from blockroots_ros.core.simulation import simulate, summarize
 
 #: The shipped configs this script runs (``--plant``).
-PLANTS = ('two_link_robot', 'jet')
+PLANTS = ('two_link_robot', 'jet', 'quadruple_tank')
 #: A run's poles count as placed within this distance of the desired ones.
 POLE_TOLERANCE = 1e-3
 

@@ -18,7 +18,8 @@ from .core.recursive_armax import BATCH_CHECK_LEVEL
 from .core.self_tuning import UNSTABLE_EVIDENCE, DesiredRoots, SelfTuningController
 from .core.simulation import square_wave
 
-__all__ = ['DEFAULTS', 'load_parameters', 'config_path', 'desired_roots', 'build_plant',
+__all__ = ['DEFAULTS', 'load_parameters', 'config_path', 'shipped_file', 'plant_file_path',
+           'desired_roots', 'build_plant', 'check_sample_time',
            'build_controller', 'build_reference', 'finite_numbers', 'ConfigError']
 
 
@@ -58,9 +59,8 @@ DEFAULTS: Dict[str, Any] = {
 }
 
 
-def config_path(plant: str) -> str:
-    """The shipped parameter file for a plant: the installed share folder, else the source tree."""
-    name = f'{plant}.yaml'
+def shipped_file(name: str) -> str:
+    """A file of the package's ``config/``: in the installed share folder, else the source tree."""
     try:
         from ament_index_python.packages import get_package_share_directory
         candidate = os.path.join(get_package_share_directory('blockroots_ros'), 'config', name)
@@ -70,6 +70,24 @@ def config_path(plant: str) -> str:
         pass  # not installed, or no ament index in this environment: use the source tree
     return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
                         name)
+
+
+def config_path(plant: str) -> str:
+    """The shipped parameter file for a plant (:func:`shipped_file` of ``<plant>.yaml``)."""
+    return shipped_file(f'{plant}.yaml')
+
+
+def plant_file_path(name: str) -> str:
+    """The plant file that ``plant`` names.
+
+    The path as given if that file exists, or if it has a folder; else the shipped file
+    of that name in ``config/`` (``quadruple_tank_plant.yaml``), so that a parameter
+    file can name a shipped plant file from any working directory.
+    """
+    if os.path.isfile(name) or os.path.isabs(name) or os.path.dirname(name):
+        return name
+    shipped = shipped_file(name)
+    return shipped if os.path.isfile(shipped) else name
 
 
 def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = None
@@ -154,6 +172,7 @@ def build_plant(parameters: Mapping) -> StateSpacePlant:
     elif name == 'two_link_arm':
         options.update(snr_db=float(parameters['snr_db']), schedule=schedule)
     elif name.endswith(('.yaml', '.yml')):
+        name = plant_file_path(name)
         options.update(snr_db=float(parameters['snr_db']))
     else:
         raise ConfigError(f'unknown plant {name!r}; choose one of {", ".join(PLANT_NAMES)} or '
@@ -164,6 +183,26 @@ def build_plant(parameters: Mapping) -> StateSpacePlant:
         raise
     except ValueError as error:
         raise ConfigError(f'plant {name}: {error}') from error
+
+
+def check_sample_time(parameters: Mapping, plant: StateSpacePlant) -> None:
+    """Refuse a ``sample_time`` that is not the plant's own ``T``.
+
+    The nodes stamp sample ``k`` at ``k T`` with their ``sample_time`` and match the
+    loop's messages by those stamps, so a plant with another ``T`` (the robot's 0.05 s,
+    Example 2's 1 s, a plant file's ``dt``; the jet is sampled at ``sample_time``) would
+    stall the loop.
+
+    Raises
+    ------
+    ConfigError
+        Naming both times.
+    """
+    sample_time = float(parameters['sample_time'])
+    if not np.isclose(sample_time, plant.dt, rtol=1e-9, atol=0.0):
+        raise ConfigError(f'sample_time is {sample_time:g} s but the plant {plant.name} has '
+                          f'T = {plant.dt:g} s; every node stamps sample k at k T, so set '
+                          f'sample_time: {plant.dt!r} in the parameter file')
 
 
 def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningController:

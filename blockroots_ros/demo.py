@@ -79,8 +79,10 @@ class LoopMonitor:
     """A node that records ``y, r, u, parameters, gains`` and ``true_parameters``."""
 
     def __init__(self, node, steps: int, sample_time: float, outputs: int, inputs: int,
-                 order: int, progress: bool = True, subscribe: bool = True):
+                 order: int, progress: bool = True, subscribe: bool = True,
+                 plant_name: str = 'two_link_robot'):
         self.node = node
+        self.plant_name = plant_name
         self.steps, self.dt = steps, sample_time
         self.p, self.m, self.order = outputs, inputs, order
         self.n = outputs * order
@@ -226,7 +228,7 @@ class LoopMonitor:
         last = self.gains.get(self.steps - 1, {})
         closed_steps = np.flatnonzero(closed)
         record = SimulationRecord(
-            plant='two_link_robot', dt=self.dt, desired_poles=np.array([]), y=self.y, u=self.u,
+            plant=self.plant_name, dt=self.dt, desired_poles=np.array([]), y=self.y, u=self.u,
             r=self.r, xi=xi, closed=closed, pole_steps=np.array(pole_steps),
             achieved_poles=np.array(poles), gain_updates=int(last.get('status/gain_updates', 0)),
             rejected_designs={reason: int(last.get(f'rejected/{reason}', 0))
@@ -313,7 +315,8 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     """Run the 4-process demo; write and return the summary."""
     import rclpy
 
-    from .config import config_path, desired_roots, load_parameters
+    from .config import build_plant, check_sample_time, config_path, desired_roots
+    from .config import load_parameters
     from .core.simulation import summarize
     from .plots import write_run
 
@@ -323,14 +326,16 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     if seed is not None:
         parameters['seed'] = seed
         extra = {name: ['-p', f'seed:={seed}'] for name in NODE_EXECUTABLES}
+    plant = build_plant(parameters)  # the monitor reads the loop as the nodes do
+    check_sample_time(parameters, plant)
     os.makedirs(out, exist_ok=True)
     rclpy.init()
     node = rclpy.create_node('demo_monitor', namespace=namespace)
     # the monitor's y reader is the plant's last one (y_subscribers below), so the loop
     # cannot start before the monitor subscribes, which it does once the logger records
     # every loop topic: nothing is published before the logger can see it
-    monitor = LoopMonitor(node, steps, 0.05, 2, 2, int(parameters['order']), progress,
-                          subscribe=False)
+    monitor = LoopMonitor(node, steps, plant.dt, plant.p, plant.m, int(parameters['order']),
+                          progress, subscribe=False, plant_name=plant.name)
     mcap_path = os.path.join(out, 'run.mcap')
     if os.path.exists(mcap_path):
         os.remove(mcap_path)
@@ -391,12 +396,12 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     if not monitor.complete:
         raise RuntimeError(f'the loop did not finish {steps} steps in {timeout:g} s')
     record = monitor.record()
-    record.desired_poles = desired_roots(parameters, 2, int(parameters['order'])).eigenvalues
+    record.desired_poles = desired_roots(parameters, plant.m, int(parameters['order'])).eigenvalues
     summary = summarize(record, {'seed': int(parameters['seed']), 'processes': 4,
                                  'exit_codes': codes, 'message_counts': monitor.counts,
                                  'plant_diagnostics': monitor.plant_diagnostics,
                                  'mcap': mcap_path, **loop_timing(monitor)})
-    write_run(record, summary, out, 'two_link_robot: 4 ROS 2 processes in lockstep')
+    write_run(record, summary, out, f'{plant.name}: 4 ROS 2 processes in lockstep')
     np.savez_compressed(os.path.join(out, 'signals.npz'), y=record.y, u=record.u, r=record.r,
                         xi=record.xi)
     return summary
@@ -417,7 +422,7 @@ def main(args: Optional[List[str]] = None) -> int:
               'machine', file=sys.stderr)
     try:
         summary = run_demo(options.steps, options.out, options.params_file, seed=options.seed)
-    except (RuntimeError, FileNotFoundError) as error:
+    except (RuntimeError, FileNotFoundError, ValueError) as error:  # ValueError: ConfigError
         print(f'error: {error}', file=sys.stderr)
         return 1
     keys = ('xi_1000', 'xi_final', 'tracking_rms', 'steady_state_error', 'static_error',

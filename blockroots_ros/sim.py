@@ -13,6 +13,7 @@ from typing import List, Optional
 
 from .config import ConfigError, build_controller, build_plant, build_reference, config_path
 from .config import load_parameters
+from .core.plants import PLANT_NAMES
 from .core.simulation import simulate, summarize
 from .plots import write_run
 
@@ -45,7 +46,8 @@ def main(args: Optional[List[str]] = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--plant', default='two_link_robot',
-                        help='two_link_robot, jet, armax_example or a plant .yaml file')
+                        help='two_link_robot, jet, armax_example, two_link_arm, a shipped '
+                             'config such as quadruple_tank, or a plant .yaml file')
     parser.add_argument('--steps', type=int, default=3000)
     parser.add_argument('--seed', type=int, default=None)
     parser.add_argument('--out', default=None, help='folder for report.png and summary.json')
@@ -65,10 +67,14 @@ def main(args: Optional[List[str]] = None) -> int:
         path = config_path(options.plant)
         if not os.path.isfile(path):
             path = None
+    plant = options.plant
+    if options.config is not None and plant == 'two_link_robot':
+        plant = None  # the default: the given parameter file's plant
+    elif path is not None and plant not in PLANT_NAMES and not plant.endswith(('.yaml', '.yml')):
+        plant = None  # a shipped config such as quadruple_tank names its plant file itself
     try:
         parameters = load_parameters(path, {
-            'plant': options.plant if options.config is None or options.plant != 'two_link_robot'
-            else None,
+            'plant': plant,
             'seed': options.seed, 'snr_db': options.snr, 'identifier_method': options.method,
             'schedule': options.schedule, 'estimate_delay': options.estimate_delay})
         run(parameters, options.steps, options.out, quiet=False)

@@ -3,6 +3,7 @@
   ros__parameters:
     plant: armax_example
     order: 2
+    sample_time: 1.0              # Example 2's T; every node stamps sample k at k T
     seed: 0
     snr_db: 20.0
     desired_poles_real: [0.6, 0.5, 0.4, 0.3]

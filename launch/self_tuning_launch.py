@@ -43,7 +43,8 @@ def generate_launch_description():
     """The launch description ``ros2 launch`` calls."""
     return LaunchDescription([
         DeclareLaunchArgument('plant', default_value='two_link_robot',
-                              description='two_link_robot, jet or armax_example'),
+                              description='two_link_robot, jet, armax_example, two_link_arm '
+                                          'or quadruple_tank'),
         DeclareLaunchArgument('params_file', default_value='',
                               description='parameter file; default config/<plant>.yaml'),
         DeclareLaunchArgument('namespace', default_value='blockroots'),

@@ -68,7 +68,7 @@ def test_launch_file_is_installed_and_parses():
     text = path.read_text()
     for name in EXECUTABLES[:4]:
         assert f"executable='{name}'" in text
-    for plant in ('two_link_robot', 'jet', 'armax_example'):
+    for plant in ('two_link_robot', 'jet', 'armax_example', 'two_link_arm', 'quadruple_tank'):
         assert (path.parent.parent / 'config' / f'{plant}.yaml').is_file()
 
 
@@ -146,6 +146,18 @@ def test_four_processes_reproduce_the_offline_engine(tmp_path, estimate_delay):
     assert 0 < float(health['round_trip_ms_p50']) <= float(health['round_trip_ms_p99'])
     assert float(health['step_rate_hz']) > 0
     assert (tmp_path / 'report.png').stat().st_size > 10000
+
+
+@pytest.mark.parametrize('config, steps', [('armax_example', 400), ('quadruple_tank', 700)])
+def test_four_processes_run_plants_of_other_sample_times(tmp_path, config, steps):
+    """Example 2 (T = 1 s) and the quadruple tank's plant file (T = 5 s) through the nodes.
+
+    Every node stamps sample k at k T with its ``sample_time``; until the shipped
+    armax_example config set it to 1 s, its loop stalled at the second sample.
+    """
+    parameters, summary, record = nodes_against_engine(tmp_path, config_path(config), steps)
+    assert summary['plant'] == record.plant == config
+    assert record.closed_at is not None and summary['stable']
 
 
 def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
@@ -377,6 +389,42 @@ def test_plant_simulator_runs_the_nonlinear_arm(ros_node):
         process.send_signal(signal.SIGINT)
         output, _ = process.communicate(timeout=10)
     assert 'two_link_arm' in output and list(received[0].name) == ['theta1', 'theta2']
+
+
+@pytest.mark.parametrize('config, sample_time, refused', [
+    ('armax_example', '0.05', 'sample_time is 0.05 s but the plant armax_example has T = 1 s'),
+    ('quadruple_tank', '5.0', None)])
+def test_plant_simulator_stamps_with_its_plants_own_sample_time(ros_node, config, sample_time,
+                                                                refused):
+    """The nodes match messages by their stamps ``k T``; another T would stall the loop.
+
+    The quadruple tank is a plant file (``config/quadruple_tank_plant.yaml``, T = 5 s) that
+    its parameter file names from the share folder.
+    """
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import executable
+    from blockroots_ros.nodes.common import LOOP_QOS, stamp_step
+    namespace = unique_namespace()
+    process = subprocess.Popen([executable('plant_simulator'), '--ros-args', '--params-file',
+                                config_path(config), '-r', f'__ns:={namespace}', '-p',
+                                f'sample_time:={sample_time}', '-p', 'wait_for_subscribers:=1',
+                                '-p', 'lockstep_timeout:=0.01'],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    received = []
+    ros_node.create_subscription(JointState, f'{namespace}/y', received.append, LOOP_QOS)
+    try:
+        if refused:
+            output, _ = process.communicate(timeout=60)
+            assert process.returncode == 2 and refused in output
+            return
+        assert spin_until(ros_node, lambda: len(received) >= 5, 30)
+    finally:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+            process.communicate(timeout=10)
+    steps = [stamp_step(message.header.stamp, float(sample_time)) for message in received[:5]]
+    assert steps == list(range(5))
 
 
 def test_real_time_plant_keeps_its_period_and_reports_it(ros_node):

@@ -179,3 +179,46 @@ def test_switch_steps_must_increase():
     with pytest.raises(ValueError, match='increasing'):
         type(plant)(plant.A, plant.B, plant.C, plant.G, plant.H, 0.05,
                     schedule=[PlantSwitch(5), PlantSwitch(5)])
+
+
+@pytest.mark.parametrize('changed', ['A', 'B', 'AB'])
+def test_a_continuous_plant_files_schedule_is_sampled_with_it(tmp_path, changed):
+    """The switch's matrices are continuous-time, sampled by zero-order hold like the plant's.
+
+    Changing ``A`` alone changes the sampled ``B`` too; scipy is the oracle.
+    """
+    A = np.array([[-0.5, 1.0], [0.0, -2.0]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[1.0, 0.0]])
+    A_new = np.array([[-0.2, 1.0], [0.0, -1.0]]) if 'A' in changed else A
+    B_new = np.array([[0.5], [2.0]]) if 'B' in changed else B
+    entry = {'step': 3, 'label': 'new'}
+    if 'A' in changed:
+        entry['A'] = A_new.tolist()
+    if 'B' in changed:
+        entry['B'] = B_new.tolist()
+    plant = plant_from_config({'type': 'state_space', 'continuous': True, 'dt': 0.1,
+                               'A': A.tolist(), 'B': B.tolist(), 'C': C.tolist(),
+                               'schedule': [entry]})
+    for regime_A, regime_B, steps in ((A, B, 0), (A_new, B_new, 3)):
+        for _ in range(steps - plant.k):
+            plant.step([0.0])
+        sampled = scipy.signal.cont2discrete((regime_A, regime_B, C, np.zeros((1, 1))), 0.1,
+                                             method='zoh')
+        np.testing.assert_allclose(plant.A, sampled[0], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(plant.B, sampled[1], rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize('entry, message', [
+    ({'stpe': 5, 'A': [[0.5]]}, r'unknown key\(s\) stpe'),
+    ({'step': '5', 'A': [[0.5]]}, 'step must be an integer sample index'),
+    ({'step': True, 'A': [[0.5]]}, 'step must be an integer sample index'),
+    ({'A': [[0.5]]}, 'step must be an integer sample index, got None'),
+    ({'step': 5, 'A': [['x']]}, 'A must be a .*numeric'),
+])
+@pytest.mark.parametrize('continuous', [False, True])
+def test_malformed_schedule_entries_are_refused(entry, message, continuous):
+    config = {'type': 'state_space', 'A': [[-0.5]], 'B': [[1.0]], 'C': [[1.0]],
+              'continuous': continuous, 'schedule': [entry]}
+    with pytest.raises(ValueError, match=f'plant: .*{message}'):
+        plant_from_config(config)

@@ -740,3 +740,40 @@ def test_estimate_delay_first_sample_uses_its_own_estimate():
     engine.step(np.array([0.1, -0.2]), np.zeros(2))
     assert engine.estimator.samples == 1  # sample 0 is identified before it is controlled
     assert engine.design is None or engine.design.model is engine.estimator.model
+
+
+TANK = config_path('quadruple_tank')
+
+
+def test_quadruple_tank_from_its_plant_file_closes_tracks_and_identifies():
+    """Johansson's quadruple tank, a plant given as a file, with settings not tuned on it.
+
+    Over seeds 0-39 (``benchmarks/robot_seeds.py --plant quadruple_tank --steps 3000``)
+    xi(1000) is below 1 % on all 40 and the worst steady-state error 1.3 %.
+    """
+    summary = run(load_parameters(TANK, {'seed': 0}), 3000)
+    assert summary['plant'] == 'quadruple_tank' and summary['stable']
+    assert summary['closed_at'] is not None and summary['closed_at'] < 1000
+    assert summary['xi_1000'] < 0.01
+    assert max(summary['steady_state_error']) < 0.02
+    assert max(summary['overshoot']) < 0.15
+
+
+def test_quadruple_tank_readapts_when_its_valves_make_it_nonminimum_phase():
+    """At sample 1500 the valves move to Johansson's point P+: a zero at s = +0.0128 rad/s.
+
+    The change detector restarts the identifier, and the loop tracks again on the
+    non-minimum-phase plant with a model of it.
+    """
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate, step_metrics
+    parameters = load_parameters(TANK, {'seed': 0, 'plant': 'quadruple_tank_switch_plant.yaml'})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    record = simulate(plant, controller, build_reference(parameters, 4500, 2))
+    assert plant.switch_steps() == [1500] and plant.regime.label == 'nonminimum_phase'
+    assert controller.estimator.restarts == 1 and controller.estimator.warm_started
+    assert record.final['loop_spectral_radius'] < 1.0
+    assert record.xi[-1] < 0.01  # against the new plant's own innovations model
+    steady, _ = step_metrics(record.y, record.r, 3000)
+    assert max(steady) < 0.02

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel
 from .canonical_forms import block_observable_form, observable_form_coefficients
-from .exceptions import ShapeError
+from .exceptions import NotRealError, ShapeError
 from .kalman import kalman_gain
 from .paper_examples import example1_jet, example2_armax, example3_robot
 from .realization import frequency_response, hinf_norm, ho_kalman, markov_parameters
@@ -433,12 +433,56 @@ def _parse_switch(item, A, B, C) -> PlantSwitch:
         variant = robot_variant(A, B, C, kind.strip())
         return PlantSwitch(int(step), *variant, label=kind.strip())
     if isinstance(item, Mapping):
+        step = _checked_switch_step(item)
         if 'variant' in item:
             variant = robot_variant(A, B, C, str(item['variant']))
-            return PlantSwitch(int(item['step']), *variant, label=str(item['variant']))
-        return PlantSwitch(int(item['step']), item.get('A'), item.get('B'), item.get('C'),
+            return PlantSwitch(step, *variant, label=str(item['variant']))
+        return PlantSwitch(step, item.get('A'), item.get('B'), item.get('C'),
                            str(item.get('label', '')))
     raise ValueError(f'cannot read schedule entry {item!r}')
+
+
+#: The keys of a schedule entry in a plant file.
+_SWITCH_KEYS = frozenset({'step', 'A', 'B', 'C', 'label', 'variant'})
+
+
+def _checked_switch_step(item: Mapping) -> int:
+    """The ``step`` of a schedule entry, which must have only :data:`_SWITCH_KEYS`."""
+    unknown = set(item) - _SWITCH_KEYS
+    if unknown:
+        raise ValueError(f'schedule entry {dict(item)!r}: unknown key(s) '
+                         f'{", ".join(sorted(map(str, unknown)))}; an entry takes '
+                         f'{", ".join(sorted(_SWITCH_KEYS))}')
+    step = item.get('step')
+    if isinstance(step, bool) or not isinstance(step, (int, np.integer)):
+        raise ValueError(f'schedule entry {dict(item)!r}: step must be an integer sample '
+                         f'index, got {step!r}')
+    return int(step)
+
+
+def _sampled_schedule(schedule: Sequence[Any], A: NDArray, B: NDArray, dt: float) -> List[Any]:
+    """A continuous plant's schedule with each entry's ``A`` and ``B`` sampled as the plant's.
+
+    An entry gives the continuous-time matrices of the new regime; one it leaves out is
+    the regime's before. Both are then sampled together by zero-order hold at ``dt``, as
+    the plant's own are (an ``A`` alone changes the sampled ``B`` too).
+    """
+    sampled = [item for item in schedule if not isinstance(item, Mapping)]
+    entries = [item for item in schedule if isinstance(item, Mapping)]
+    continuous_A, continuous_B = A, B
+    for item in sorted(entries, key=_checked_switch_step):
+        if 'variant' in item or ('A' not in item and 'B' not in item):
+            sampled.append(item)
+            continue
+        if 'A' in item:
+            continuous_A = as_square_matrix('schedule A', _matrix(item, 'A', 'schedule entry'),
+                                            A.shape[0])
+        if 'B' in item:
+            continuous_B = as_real_array('schedule B', _matrix(item, 'B', 'schedule entry'),
+                                         B.shape)
+        sampled_A, sampled_B = zero_order_hold(continuous_A, continuous_B, dt)
+        sampled.append({**item, 'A': sampled_A, 'B': sampled_B})
+    return sampled
 
 
 def zero_order_hold(A: ArrayLike, B: ArrayLike, dt: float):
@@ -540,7 +584,12 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
         D: [[[...]]]               # (l, p, p)
         noise_cov: [[...]]         # (p, p)
 
-    Both may have ``schedule: [{step: K, A: ..., B: ..., C: ..., label: ...}]``.
+    Both may have ``schedule: [{step: K, A: ..., B: ..., C: ..., label: ...}]``: at
+    sample ``K`` the plant's matrices become those given (the others stay). They are
+    the state-space matrices of the plant (of the ARMAX form's block observable
+    realisation for ``type: armax``), continuous-time for a ``continuous`` plant and
+    then sampled with it. ``noise_cov`` and the noise sizing stay those of the first
+    regime.
 
     Raises
     ------
@@ -568,10 +617,11 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
             if 'D' in config and np.any(_matrix(config, 'D', where) != 0):
                 raise ValueError(f'{where}: a direct feedthrough D != 0 is not supported (the '
                                  'observer and the block forms need a strictly proper plant)')
-            if config.get('continuous', False):
-                A, B = zero_order_hold(A, B, dt)
             as_square_matrix(f'{where}: A', A)
             as_real_array(f'{where}: B', B, (A.shape[0], None))
+            if config.get('continuous', False):
+                schedule = _sampled_schedule(schedule, A, B, dt)
+                A, B = zero_order_hold(A, B, dt)
             as_real_array(f'{where}: C', C, (None, A.shape[0]))
             snr = float(config.get('snr_db', 30.0) if snr_db is None else snr_db)
             G, H = _noise_for_snr(A, B, C, snr, float(config.get('process_fraction', 0.5)))
@@ -589,7 +639,11 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
                 raise ValueError(f'{where}: D must be minimum phase (roots inside the unit '
                                  'circle) for an innovations model')
             return _armax_plant(model, covariance, seed, name, schedule)
-    except (ShapeError, np.linalg.LinAlgError) as error:
+    except (ShapeError, NotRealError, np.linalg.LinAlgError) as error:
+        raise ValueError(f'{where}: {error}') from error
+    except ValueError as error:
+        if str(error).startswith(where):
+            raise
         raise ValueError(f'{where}: {error}') from error
     raise ValueError(f"{where}: type must be 'state_space' or 'armax', got {kind!r}")
 

@@ -23,7 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..config import DEFAULTS, ConfigError, build_plant, build_reference
+from ..config import DEFAULTS, ConfigError, build_plant, build_reference, check_sample_time
 from ..core.plants import PLANT_NAMES
 from .common import (
     DropCounter,
@@ -67,8 +67,8 @@ class PlantSimulatorNode(Node):
                 'noise SNR per output against unit white inputs, dB', False, -20.0, 120.0)
         declare(self, 'uncertainty', DEFAULTS['uncertainty'],
                 'robot model uncertainty |dH|/|H|', True, 0.0, 0.49)
-        declare(self, 'sample_time', DEFAULTS['sample_time'], 'sample time T of the jet, s',
-                True, 1e-4, 10.0)
+        declare(self, 'sample_time', DEFAULTS['sample_time'], 'sample time T, s: the jet is '
+                "sampled at it; any other plant's own T must equal it", True, 1e-4, 60.0)
         declare(self, 'schedule', DEFAULTS['schedule'],
                 "plant switches such as 'unstable@1500'", read_only=True)
         declare(self, 'mode', 'lockstep', "'lockstep' (simulated time) or 'realtime'", True)
@@ -99,6 +99,7 @@ class PlantSimulatorNode(Node):
             'reference_amplitude', 'reference_period', 'reference_start')}
         try:
             self.plant = build_plant(values)
+            check_sample_time(values, self.plant)
         except ConfigError as error:
             raise ValueError(str(error)) from error
         set_nice(self, self.get_parameter('nice').value)

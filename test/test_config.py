@@ -1,0 +1,68 @@
+"""Parameter files: the shipped ones, plant files they name, and their checks (no ROS)."""
+
+import pathlib
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from blockroots_ros.config import (ConfigError, build_plant, check_sample_time, config_path,
+                                   load_parameters, plant_file_path, shipped_file)
+
+CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config'
+PARAMETER_FILES = sorted(path.stem for path in CONFIG.glob('*.yaml')
+                         if '/**' in (yaml.safe_load(path.read_text()) or {}))
+
+
+def test_the_shipped_parameter_files_are_found():
+    assert {'two_link_robot', 'jet', 'armax_example', 'two_link_arm',
+            'quadruple_tank'} <= set(PARAMETER_FILES)
+
+
+@pytest.mark.parametrize('name', PARAMETER_FILES)
+def test_every_shipped_config_stamps_with_its_plants_own_sample_time(name):
+    parameters = load_parameters(config_path(name))
+    check_sample_time(parameters, build_plant(parameters))
+
+
+@pytest.mark.parametrize('name, plant_time', [('armax_example', 1.0), ('two_link_robot', 0.05),
+                                              ('quadruple_tank', 5.0)])
+def test_a_sample_time_other_than_the_plants_is_refused(name, plant_time):
+    parameters = load_parameters(config_path(name), {'sample_time': 0.5})
+    with pytest.raises(ConfigError, match=f'sample_time is 0.5 s but the plant .* has '
+                                          f'T = {plant_time:g} s'):
+        check_sample_time(parameters, build_plant(parameters))
+
+
+def test_a_parameter_file_names_a_shipped_plant_file_from_any_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    plant = build_plant(load_parameters(config_path('quadruple_tank')))
+    assert (plant.name, plant.n, plant.m, plant.p, plant.dt) == ('quadruple_tank', 4, 2, 2, 5.0)
+    assert plant_file_path('quadruple_tank_plant.yaml') == shipped_file(
+        'quadruple_tank_plant.yaml')
+
+
+def test_a_plant_file_in_the_working_folder_comes_first(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / 'quadruple_tank_plant.yaml').write_text(
+        'name: local\ntype: state_space\ndt: 0.05\nA: [[0.5, 0.0], [0.0, 0.4]]\n'
+        'B: [[1.0], [0.0]]\nC: [[1.0, 1.0]]\n')
+    assert plant_file_path('quadruple_tank_plant.yaml') == 'quadruple_tank_plant.yaml'
+    parameters = load_parameters(config_path('quadruple_tank'), {'order': 2})
+    assert build_plant(parameters).name == 'local'
+
+
+def test_a_missing_plant_file_is_named(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert plant_file_path('no_such_plant.yaml') == 'no_such_plant.yaml'
+    with pytest.raises(ConfigError, match='cannot read plant file no_such_plant.yaml'):
+        build_plant(load_parameters(None, {'plant': 'no_such_plant.yaml'}))
+
+
+def test_the_simulator_runs_a_shipped_config_by_name(tmp_path):
+    result = subprocess.run([sys.executable, '-m', 'blockroots_ros.sim', '--plant',
+                             'quadruple_tank', '--steps', '300', '--out', str(tmp_path)],
+                            capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert '"plant": "quadruple_tank"' in (tmp_path / 'summary.json').read_text()
