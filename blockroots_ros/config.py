@@ -172,6 +172,9 @@ def build_plant(parameters: Mapping) -> StateSpacePlant:
     elif name == 'two_link_arm':
         options.update(snr_db=float(parameters['snr_db']), schedule=schedule)
     elif name.endswith(('.yaml', '.yml')):
+        if schedule:
+            raise ConfigError(f'schedule {schedule!r} switches the built-in plants; a plant '
+                              f"file's switches go in its own schedule ({name})")
         name = plant_file_path(name)
         options.update(snr_db=float(parameters['snr_db']))
     else:

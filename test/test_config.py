@@ -66,3 +66,10 @@ def test_the_simulator_runs_a_shipped_config_by_name(tmp_path):
                             capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert '"plant": "quadruple_tank"' in (tmp_path / 'summary.json').read_text()
+
+
+def test_a_plant_file_takes_its_switches_from_its_own_schedule():
+    parameters = load_parameters(config_path('quadruple_tank'),
+                                 {'schedule': ['nonminimum_phase@1500']})
+    with pytest.raises(ConfigError, match="a plant file's switches go in its own schedule"):
+        build_plant(parameters)
