@@ -222,3 +222,35 @@ def test_malformed_schedule_entries_are_refused(entry, message, continuous):
               'continuous': continuous, 'schedule': [entry]}
     with pytest.raises(ValueError, match=f'plant: .*{message}'):
         plant_from_config(config)
+
+
+@pytest.mark.parametrize('changed', ['A', 'D', 'ABD'])
+def test_an_armax_plant_files_schedule_switches_its_coefficients(changed):
+    """After the switch the plant's own innovations ARMAX is the entry's, with its D too."""
+    model = example2_model()
+    new = {'A': model.A * 0.8, 'B': model.B * 1.5, 'D': model.D * 0.5}
+    entry = {'step': 4, 'label': 'new', **{key: new[key].tolist() for key in changed}}
+    config = {'type': 'armax', 'A': model.A.tolist(), 'B': model.B.tolist(),
+              'D': model.D.tolist(), 'noise_cov': (0.01 * np.eye(2)).tolist(),
+              'schedule': [entry]}
+    plant = plant_from_config(config)
+    before = plant.innovations_model(0)
+    after = plant.innovations_model(4)
+    for key in 'ABD':
+        expected = new[key] if key in changed else getattr(model, key)
+        np.testing.assert_allclose(getattr(before, key), getattr(model, key), atol=1e-9)
+        np.testing.assert_allclose(getattr(after, key), expected, atol=1e-9)
+    np.testing.assert_allclose(after.noise_cov, 0.01 * np.eye(2), atol=1e-12)
+    assert plant.regime_labels() == ['nominal', 'new']
+
+
+@pytest.mark.parametrize('entry, message', [
+    ({'step': 4, 'C': [[1.0, 0.0]]}, 'its C is fixed'),
+    ({'step': 4, 'D': [[[1.5]]]}, 'D must be minimum phase'),
+    ({'step': 4, 'A': [[[0.5]], [[0.1]]]}, 'schedule entry at step 4'),
+])
+def test_malformed_armax_schedule_entries_are_refused(entry, message):
+    config = {'type': 'armax', 'A': [[[-0.5]]], 'B': [[[1.0]]], 'D': [[[0.3]]],
+              'noise_cov': [[0.01]], 'schedule': [entry]}
+    with pytest.raises(ValueError, match=f'plant: .*{message}'):
+        plant_from_config(config)

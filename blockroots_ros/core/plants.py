@@ -29,7 +29,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .armax import ArmaxModel
+from .armax import ArmaxModel, check_model_dimensions
 from .canonical_forms import block_observable_form, observable_form_coefficients
 from .exceptions import NotRealError, ShapeError
 from .kalman import kalman_gain
@@ -56,9 +56,11 @@ PLANT_NAMES = ('two_link_robot', 'jet', 'armax_example', 'two_link_arm')
 
 @dataclass
 class PlantSwitch:
-    """At ``step`` the plant's matrices become ``A``, ``B`` and ``C`` (``None`` keeps one).
+    """At ``step`` the plant's matrices become ``A``, ``B``, ``C`` and ``G`` (``None`` keeps one).
 
-    ``label`` names the new regime in reports ("unstable", ...).
+    ``G`` is the process noise input (an ARMAX plant's changes with its ``D``); the
+    measurement noise ``H`` stays. ``label`` names the new regime in reports
+    ("unstable", ...).
     """
 
     step: int
@@ -66,6 +68,7 @@ class PlantSwitch:
     B: Optional[NDArray] = None
     C: Optional[NDArray] = None
     label: str = ''
+    G: Optional[NDArray] = None
 
 
 @dataclass
@@ -74,6 +77,7 @@ class _Regime:
     B: NDArray
     C: NDArray
     label: str
+    G: NDArray
     model: Optional[ArmaxModel] = field(default=None)
 
 
@@ -108,8 +112,8 @@ class StateSpacePlant:
         size = state.shape[0]
         inputs = as_real_array('B', B, (size, None))
         outputs = as_real_array('C', C, (None, size))
-        self.G = as_real_array('G', G, (size, None))
-        self.H = as_real_array('H', H, (outputs.shape[0], self.G.shape[1]))
+        process_input = as_real_array('G', G, (size, None))
+        self.H = as_real_array('H', H, (outputs.shape[0], process_input.shape[1]))
         if np.linalg.eigvalsh(self.H @ self.H.T).min() <= 0:
             raise ValueError('the measurement noise covariance H H^T must be positive definite')
         if not (np.isfinite(dt) and dt > 0):
@@ -123,7 +127,7 @@ class StateSpacePlant:
         self.order = size // self.p
         self.input_names = list(input_names or [f'u{i + 1}' for i in range(self.m)])
         self.output_names = list(output_names or [f'y{i + 1}' for i in range(self.p)])
-        self._regimes = [_Regime(state, inputs, outputs, 'nominal')]
+        self._regimes = [_Regime(state, inputs, outputs, 'nominal', process_input)]
         self._switch_steps: List[int] = []
         for switch in sorted(schedule, key=lambda item: item.step):
             self._add_switch(switch)
@@ -139,7 +143,9 @@ class StateSpacePlant:
                                                             (self.n, self.m))
         C = last.C if switch.C is None else as_real_array('schedule C', switch.C,
                                                             (self.p, self.n))
-        self._regimes.append(_Regime(A, B, C, switch.label or f'switch at {switch.step}'))
+        G = last.G if switch.G is None else as_real_array('schedule G', switch.G,
+                                                            last.G.shape)
+        self._regimes.append(_Regime(A, B, C, switch.label or f'switch at {switch.step}', G))
         self._switch_steps.append(int(switch.step))
 
     # ---------------------------------------------------------------- running
@@ -173,6 +179,11 @@ class StateSpacePlant:
         """Current ``C``."""
         return self.regime.C
 
+    @property
+    def G(self) -> NDArray:
+        """Current process noise input ``G``."""
+        return self.regime.G
+
     def output(self) -> NDArray[np.float64]:
         """``y(k) = C x(k) + H eps(k)``; the same value until :meth:`step`."""
         return self.regime.C @ self.x + self.H @ self._noise
@@ -183,7 +194,7 @@ class StateSpacePlant:
         if control.shape != (self.m,) or not np.all(np.isfinite(control)):
             raise ValueError(f'u must be {self.m} finite values, got {control!r}')
         regime = self.regime
-        self.x = regime.A @ self.x + regime.B @ control + self.G @ self._noise
+        self.x = regime.A @ self.x + regime.B @ control + regime.G @ self._noise
         self._noise = self._rng.standard_normal(self.G.shape[1])
         self.k += 1
 
@@ -209,8 +220,8 @@ class StateSpacePlant:
     # ---------------------------------------------------------------- models
     @property
     def noise_covariances(self):
-        """``(Q, R, S) = (G G^T, H H^T, G H^T)``."""
-        return self.G @ self.G.T, self.H @ self.H.T, self.G @ self.H.T
+        """``(Q, R, S) = (G G^T, H H^T, G H^T)`` of the current regime."""
+        return _covariances(self.regime.G, self.H)
 
     def innovations_model(self, step: Optional[int] = None) -> ArmaxModel:
         """The true innovations-form ARMAX of the regime at ``step`` (now by default).
@@ -223,7 +234,7 @@ class StateSpacePlant:
         regime = self._regimes[int(np.searchsorted(self._switch_steps, k, side='right'))]
         if regime.model is None:
             regime.model = _innovations_model(regime.A, regime.B, regime.C,
-                                              *self.noise_covariances, self.dt)
+                                              *_covariances(regime.G, self.H), self.dt)
         return regime.model
 
     def switch_steps(self) -> List[int]:
@@ -238,10 +249,15 @@ class StateSpacePlant:
         """Multiply ``G`` and ``H`` by ``factor`` (changes every SNR by ``-20 log10 factor``)."""
         if not factor > 0:
             raise ValueError(f'factor must be positive, got {factor!r}')
-        self.G = self.G * factor
         self.H = self.H * factor
         for regime in self._regimes:
+            regime.G = regime.G * factor
             regime.model = None
+
+
+def _covariances(G: NDArray, H: NDArray):
+    """``(Q, R, S) = (G G^T, H H^T, G H^T)``."""
+    return G @ G.T, H @ H.T, G @ H.T
 
 
 def _innovations_model(A, B, C, Q, R, S, dt) -> ArmaxModel:
@@ -442,17 +458,18 @@ def _parse_switch(item, A, B, C) -> PlantSwitch:
     raise ValueError(f'cannot read schedule entry {item!r}')
 
 
-#: The keys of a schedule entry in a plant file.
+#: The keys of a schedule entry in a plant file (an ARMAX plant's also takes ``D``).
 _SWITCH_KEYS = frozenset({'step', 'A', 'B', 'C', 'label', 'variant'})
+_ARMAX_SWITCH_KEYS = _SWITCH_KEYS | {'D'}
 
 
-def _checked_switch_step(item: Mapping) -> int:
-    """The ``step`` of a schedule entry, which must have only :data:`_SWITCH_KEYS`."""
-    unknown = set(item) - _SWITCH_KEYS
+def _checked_switch_step(item: Mapping, keys: frozenset = _SWITCH_KEYS) -> int:
+    """The ``step`` of a schedule entry, which must have only ``keys``."""
+    unknown = set(item) - keys
     if unknown:
         raise ValueError(f'schedule entry {dict(item)!r}: unknown key(s) '
                          f'{", ".join(sorted(map(str, unknown)))}; an entry takes '
-                         f'{", ".join(sorted(_SWITCH_KEYS))}')
+                         f'{", ".join(sorted(keys))}')
     step = item.get('step')
     if isinstance(step, bool) or not isinstance(step, (int, np.integer)):
         raise ValueError(f'schedule entry {dict(item)!r}: step must be an integer sample '
@@ -483,6 +500,45 @@ def _sampled_schedule(schedule: Sequence[Any], A: NDArray, B: NDArray, dt: float
         sampled_A, sampled_B = zero_order_hold(continuous_A, continuous_B, dt)
         sampled.append({**item, 'A': sampled_A, 'B': sampled_B})
     return sampled
+
+
+def _armax_schedule(schedule: Sequence[Any], model: ArmaxModel,
+                    noise_cov: NDArray) -> List[Any]:
+    """An ARMAX plant file's schedule, its entries' ``A, B, D`` coefficients made switches.
+
+    An entry gives coefficient stacks like the file's (``(l, p, p)``, ``(l, p, m)``,
+    ``(l, p, p)``); one it leaves out is the regime's before. The new model's
+    innovations form gives the switch's ``A_o, B_o`` and the noise input ``L_o
+    noise_cov^(1/2)``: its innovations keep ``noise_cov``.
+    """
+    root = np.linalg.cholesky(noise_cov)
+    switches = [item for item in schedule if not isinstance(item, Mapping)]
+    coefficients = {'A': model.A, 'B': model.B, 'D': model.D}
+    for item in sorted((entry for entry in schedule if isinstance(entry, Mapping)),
+                       key=lambda entry: _checked_switch_step(entry, _ARMAX_SWITCH_KEYS)):
+        if 'C' in item:
+            raise ValueError(f'schedule entry at step {item["step"]}: an ARMAX plant switches '
+                             'its A, B and D coefficients; its C is fixed')
+        if 'variant' in item or not {'A', 'B', 'D'} & set(item):
+            switches.append(item)
+            continue
+        where = f'schedule entry at step {item["step"]}'
+        for key in 'ABD':
+            if key in item:
+                coefficients[key] = _matrix(item, key, where)
+        try:
+            switched = check_model_dimensions(where, ArmaxModel(
+                coefficients['A'], coefficients['B'], coefficients['D'], dt=model.dt),
+                model.outputs, model.inputs, model.order)
+        except ShapeError as error:
+            raise ValueError(f'{where}: {error}') from error
+        if not switched.is_minimum_phase():
+            raise ValueError(f'{where}: D must be minimum phase (roots inside the unit '
+                             'circle) for an innovations model')
+        form = switched.innovations_form()
+        switches.append(PlantSwitch(item['step'], form.A_o, form.B_o,
+                                    label=str(item.get('label', '')), G=form.L_o @ root))
+    return switches
 
 
 def zero_order_hold(A: ArrayLike, B: ArrayLike, dt: float):
@@ -586,9 +642,10 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
 
     Both may have ``schedule: [{step: K, A: ..., B: ..., C: ..., label: ...}]``: at
     sample ``K`` the plant's matrices become those given (the others stay). They are
-    the state-space matrices of the plant (of the ARMAX form's block observable
-    realisation for ``type: armax``), continuous-time for a ``continuous`` plant and
-    then sampled with it. ``noise_cov`` and the noise sizing stay those of the first
+    the state-space matrices of the plant, continuous-time for a ``continuous`` plant
+    and then sampled with it; for ``type: armax`` they are ``A``, ``B`` and ``D``
+    coefficient stacks like the file's, and the plant's innovations keep
+    ``noise_cov``. The noise sizing of a state-space plant stays that of its first
     regime.
 
     Raises
@@ -638,7 +695,8 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
             if not model.is_minimum_phase():
                 raise ValueError(f'{where}: D must be minimum phase (roots inside the unit '
                                  'circle) for an innovations model')
-            return _armax_plant(model, covariance, seed, name, schedule)
+            return _armax_plant(model, covariance, seed, name,
+                                _armax_schedule(schedule, model, covariance))
     except (ShapeError, NotRealError, np.linalg.LinAlgError) as error:
         raise ValueError(f'{where}: {error}') from error
     except ValueError as error:
