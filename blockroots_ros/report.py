@@ -18,24 +18,38 @@ __all__ = ['record_from_mcap', 'main']
 
 
 def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
-                     desired_poles: Optional[np.ndarray] = None):
-    """``(record, monitor)`` rebuilt from a logged run (topics matched by their last name)."""
+                     desired_poles: Optional[np.ndarray] = None,
+                     plant_name: str = 'two_link_robot'):
+    """``(record, monitor)`` rebuilt from a logged run (topics matched by their last name).
+
+    ``sample_time`` is the run's ``T``: its ``y(k)`` are stamped ``k T``. A log whose
+    stamps are not that raises :class:`McapFileError`.
+    """
     from .demo import LoopMonitor
-    from .nodes.common import stamp_step
+    from .nodes.common import nanoseconds, stamp_step
 
     messages = list(read_messages(path))
     loop = [item for item in messages if item.topic.rsplit('/', 1)[-1] in
             ('y', 'u', 'r', 'parameters', 'gains', 'true_parameters')]
     if not loop:
         raise McapFileError(f'{path} holds none of the loop topics (y, u, r, parameters, gains)')
-    steps = 1 + max(stamp_step(item.message.header.stamp, sample_time) or 0 for item in loop
-                    if item.topic.endswith('/y') or item.topic == 'y')
+    y_stamps = [item.message.header.stamp for item in loop
+                if item.topic.rsplit('/', 1)[-1] == 'y']
+    y_steps = [stamp_step(stamp, sample_time) for stamp in y_stamps]
+    if None in y_steps or (len(y_steps) > 1 and np.median(np.diff(sorted(y_steps))) != 1):
+        spacing = np.diff(sorted(stamp.sec * 10 ** 9 + stamp.nanosec for stamp in y_stamps))
+        found = f'{np.median(spacing) / 1e9:g} s apart' if spacing.size else 'one y'
+        raise McapFileError(f'{path}: its y messages are stamped {found}, not at multiples of '
+                            f'T = {sample_time:g} s ({nanoseconds(sample_time)} ns); pass the '
+                            "run's parameter file (--params-file)")
+    steps = 1 + max(y_steps)
     first_y = next(item.message for item in loop if item.topic.rsplit('/', 1)[-1] == 'y')
     first_u = next((item.message for item in loop if item.topic.rsplit('/', 1)[-1] == 'u'),
                    None)
     outputs = len(first_y.position)
     inputs = len(first_u.effort) if first_u is not None else outputs
-    monitor = LoopMonitor(None, steps, sample_time, outputs, inputs, order, progress=False)
+    monitor = LoopMonitor(None, steps, sample_time, outputs, inputs, order, progress=False,
+                          plant_name=plant_name)
     for item in loop:
         monitor.callbacks[item.topic.rsplit('/', 1)[-1]](item.message)
     record = monitor.record()
@@ -46,7 +60,7 @@ def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
 
 def main(args: Optional[List[str]] = None) -> int:
     """Command-line entry point."""
-    from .config import config_path, desired_roots, load_parameters
+    from .config import ConfigError, build_plant, config_path, desired_roots, load_parameters
     from .core.simulation import summarize
     from .plots import write_run
 
@@ -54,16 +68,17 @@ def main(args: Optional[List[str]] = None) -> int:
     parser.add_argument('mcap')
     parser.add_argument('--out', required=True)
     parser.add_argument('--params-file', default=None, help="the run's parameter file "
-                        '(for the desired poles; default config/two_link_robot.yaml)')
+                        '(its plant, T and desired poles; default config/two_link_robot.yaml)')
     parser.add_argument('--refit', action='store_true',
                         help='also fit the ARMAX model to the logged u/y by batch ML')
     options = parser.parse_args(args)
-    parameters = load_parameters(options.params_file or config_path('two_link_robot'))
-    order = int(parameters['order'])
     try:
-        desired = desired_roots(parameters, 2, order).eigenvalues
-        record, monitor = record_from_mcap(options.mcap, 0.05, order, desired)
-    except McapFileError as error:
+        parameters = load_parameters(options.params_file or config_path('two_link_robot'))
+        order = int(parameters['order'])
+        plant = build_plant(parameters)  # its T, m and name, as the nodes had them
+        desired = desired_roots(parameters, plant.m, order).eigenvalues
+        record, monitor = record_from_mcap(options.mcap, plant.dt, order, desired, plant.name)
+    except (McapFileError, ConfigError) as error:
         print(f'error: {error}', file=sys.stderr)
         return 1
     extra = {'source': os.path.abspath(options.mcap), 'message_counts': monitor.counts}

@@ -242,3 +242,12 @@ def test_command_line(tmp_path):
     result = subprocess.run([sys.executable, '-m', 'blockroots_ros.mcap_io', 'info',
                              str(tmp_path / 'missing.mcap')], capture_output=True, text=True)
     assert result.returncode == 1 and 'cannot open' in result.stderr
+
+
+def test_report_refuses_a_parameter_file_of_another_sample_time(demo_run, tmp_path, capsys):
+    """The robot's log (T = 0.05 s) read with Example 2's file (T = 1 s) is not misread."""
+    from blockroots_ros.report import main
+    out, _, _ = demo_run
+    assert main([str(out / 'run.mcap'), '--out', str(tmp_path), '--params-file',
+                 config_path('armax_example')]) == 1
+    assert 'stamped 0.05 s apart, not at multiples of T = 1 s' in capsys.readouterr().err
