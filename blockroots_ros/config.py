@@ -19,13 +19,15 @@ from .core.self_tuning import UNSTABLE_EVIDENCE, DesiredRoots, SelfTuningControl
 from .core.simulation import square_wave
 
 __all__ = ['DEFAULTS', 'load_parameters', 'config_path', 'shipped_file', 'plant_file_path',
-           'desired_roots', 'build_plant', 'check_sample_time',
+           'desired_roots', 'build_plant', 'check_loop_parameters',
            'build_controller', 'build_reference', 'finite_numbers', 'ConfigError']
 
 
 DEFAULTS: Dict[str, Any] = {
     'plant': 'two_link_robot',
     'order': 2,
+    'outputs': 2,
+    'inputs': 2,
     'seed': 0,
     'snr_db': 30.0,
     'uncertainty': 0.04,
@@ -188,24 +190,33 @@ def build_plant(parameters: Mapping) -> StateSpacePlant:
         raise ConfigError(f'plant {name}: {error}') from error
 
 
-def check_sample_time(parameters: Mapping, plant: StateSpacePlant) -> None:
-    """Refuse a ``sample_time`` that is not the plant's own ``T``.
+def check_loop_parameters(parameters: Mapping, plant: StateSpacePlant) -> None:
+    """Refuse a ``sample_time``, ``outputs``, ``inputs`` or ``order`` the plant does not have.
 
     The nodes stamp sample ``k`` at ``k T`` with their ``sample_time`` and match the
     loop's messages by those stamps, so a plant with another ``T`` (the robot's 0.05 s,
     Example 2's 1 s, a plant file's ``dt``; the jet is sampled at ``sample_time``) would
-    stall the loop.
+    stall the loop; and they size every message by ``outputs``, ``inputs`` and
+    ``order``, so a plant of other sizes would have all its messages dropped.
 
     Raises
     ------
     ConfigError
-        Naming both times.
+        Naming the parameter, its value and the plant's.
     """
     sample_time = float(parameters['sample_time'])
     if not np.isclose(sample_time, plant.dt, rtol=1e-9, atol=0.0):
         raise ConfigError(f'sample_time is {sample_time:g} s but the plant {plant.name} has '
                           f'T = {plant.dt:g} s; every node stamps sample k at k T, so set '
                           f'sample_time: {plant.dt!r} in the parameter file')
+    sizes = (('outputs', plant.p, 'p'), ('inputs', plant.m, 'm'), ('order', plant.order,
+                                                                 'order l = n / p'))
+    for key, value, meaning in sizes:
+        given = parameters.get(key, DEFAULTS[key])
+        if given != value:
+            raise ConfigError(f'{key} is {given!r} but the plant {plant.name} has {meaning} = '
+                              f'{value}; every node sizes its messages by it, so set {key}: '
+                              f'{value} in the parameter file')
 
 
 def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningController:

@@ -315,7 +315,7 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     """Run the 4-process demo; write and return the summary."""
     import rclpy
 
-    from .config import build_plant, check_sample_time, config_path, desired_roots
+    from .config import build_plant, check_loop_parameters, config_path, desired_roots
     from .config import load_parameters
     from .core.simulation import summarize
     from .plots import write_run
@@ -327,7 +327,7 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
         parameters['seed'] = seed
         extra = {name: ['-p', f'seed:={seed}'] for name in NODE_EXECUTABLES}
     plant = build_plant(parameters)  # the monitor reads the loop as the nodes do
-    check_sample_time(parameters, plant)
+    check_loop_parameters(parameters, plant)
     os.makedirs(out, exist_ok=True)
     rclpy.init()
     node = rclpy.create_node('demo_monitor', namespace=namespace)

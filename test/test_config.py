@@ -7,7 +7,7 @@ import sys
 import pytest
 import yaml
 
-from blockroots_ros.config import (ConfigError, build_plant, check_sample_time, config_path,
+from blockroots_ros.config import (ConfigError, build_plant, check_loop_parameters, config_path,
                                    load_parameters, plant_file_path, shipped_file)
 
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config'
@@ -23,7 +23,7 @@ def test_the_shipped_parameter_files_are_found():
 @pytest.mark.parametrize('name', PARAMETER_FILES)
 def test_every_shipped_config_stamps_with_its_plants_own_sample_time(name):
     parameters = load_parameters(config_path(name))
-    check_sample_time(parameters, build_plant(parameters))
+    check_loop_parameters(parameters, build_plant(parameters))
 
 
 @pytest.mark.parametrize('name, plant_time', [('armax_example', 1.0), ('two_link_robot', 0.05),
@@ -32,7 +32,18 @@ def test_a_sample_time_other_than_the_plants_is_refused(name, plant_time):
     parameters = load_parameters(config_path(name), {'sample_time': 0.5})
     with pytest.raises(ConfigError, match=f'sample_time is 0.5 s but the plant .* has '
                                           f'T = {plant_time:g} s'):
-        check_sample_time(parameters, build_plant(parameters))
+        check_loop_parameters(parameters, build_plant(parameters))
+
+
+@pytest.mark.parametrize('key, value, message', [
+    ('outputs', 3, 'outputs is 3 but the plant two_link_robot has p = 2'),
+    ('inputs', 1, 'inputs is 1 but the plant two_link_robot has m = 2'),
+    ('order', 3, r'order is 3 but the plant two_link_robot has order l = n / p = 2'),
+])
+def test_message_sizes_other_than_the_plants_are_refused(key, value, message):
+    parameters = load_parameters(config_path('two_link_robot'), {key: value})
+    with pytest.raises(ConfigError, match=message):
+        check_loop_parameters(parameters, build_plant(parameters))
 
 
 def test_a_parameter_file_names_a_shipped_plant_file_from_any_folder(tmp_path, monkeypatch):

@@ -777,3 +777,30 @@ def test_quadruple_tank_readapts_when_its_valves_make_it_nonminimum_phase():
     assert record.xi[-1] < 0.01  # against the new plant's own innovations model
     steady, _ = step_metrics(record.y, record.r, 3000)
     assert max(steady) < 0.02
+
+
+def test_the_engine_runs_a_three_input_three_output_plant():
+    """Nothing in the engine is 2 x 2: an order-2 ARMAX plant file with p = m = 3 (n = 6)."""
+    from blockroots_ros.core import plant_from_config, relative_parameter_error, square_wave
+    from blockroots_ros.core.simulation import state_feedback_poles
+    coefficient_rng = np.random.default_rng(5)
+    A = np.array([[[-0.6, 0.1, 0.0], [0.05, -0.5, 0.1], [0.0, 0.1, -0.7]],
+                  [[0.1, 0.0, 0.02], [0.0, 0.08, 0.0], [0.03, 0.0, 0.12]]])
+    B = np.array([np.eye(3) + 0.2 * coefficient_rng.uniform(-1, 1, (3, 3)),
+                  0.3 * coefficient_rng.uniform(-1, 1, (3, 3))])
+    D = np.array([0.3 * np.eye(3), 0.05 * np.eye(3)])
+    plant = plant_from_config({'type': 'armax', 'A': A.tolist(), 'B': B.tolist(),
+                               'D': D.tolist(), 'noise_cov': (0.01 * np.eye(3)).tolist()})
+    poles = [0.6, 0.55, 0.5, 0.45, 0.4, 0.35]
+    controller = SelfTuningController(3, 3, 2, DesiredRoots.from_eigenvalues(poles, 3),
+                                      u_min=-5 * np.ones(3), u_max=5 * np.ones(3))
+    reference = square_wave(1500, [1.0, 0.5, -0.5], [200, 200, 200])
+    for r in reference:
+        plant.step(controller.step(plant.output(), r))
+    truth = plant.innovations_model()
+    assert controller.closed_at is not None
+    assert relative_parameter_error(truth.theta, controller.model.theta) < 0.02
+    placed = np.sort(state_feedback_poles(controller.model, controller.design.K).real)
+    np.testing.assert_allclose(placed, sorted(poles), atol=1e-6)  # on the estimate
+    true_loop = state_feedback_poles(truth, controller.design.K)
+    assert np.abs(true_loop).max() < 1.0

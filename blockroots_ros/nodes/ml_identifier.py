@@ -62,8 +62,8 @@ def parameter_names(outputs: int, inputs: int, order: int) -> Tuple[str, ...]:
 
 def declare_shape(node: Node) -> tuple:
     """Declare and read ``outputs``, ``inputs``, ``order`` and ``sample_time``."""
-    declare(node, 'outputs', 2, 'p, the number of outputs', True, 1, 64)
-    declare(node, 'inputs', 2, 'm, the number of inputs', True, 1, 64)
+    declare(node, 'outputs', DEFAULTS['outputs'], 'p, the number of outputs', True, 1, 64)
+    declare(node, 'inputs', DEFAULTS['inputs'], 'm, the number of inputs', True, 1, 64)
     declare(node, 'order', DEFAULTS['order'], 'l, the order of the ARMAX model', True, 1, 64)
     declare(node, 'sample_time', DEFAULTS['sample_time'], 'sample time T, s', True, 1e-4, 60.0)
     return tuple(node.get_parameter(name).value for name in (

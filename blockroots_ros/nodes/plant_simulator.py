@@ -23,7 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..config import DEFAULTS, ConfigError, build_plant, build_reference, check_sample_time
+from ..config import DEFAULTS, ConfigError, build_plant, build_reference, check_loop_parameters
 from ..core.plants import PLANT_NAMES
 from .common import (
     DropCounter,
@@ -69,6 +69,10 @@ class PlantSimulatorNode(Node):
                 'robot model uncertainty |dH|/|H|', True, 0.0, 0.49)
         declare(self, 'sample_time', DEFAULTS['sample_time'], 'sample time T, s: the jet is '
                 "sampled at it; any other plant's own T must equal it", True, 1e-4, 60.0)
+        for name, meaning in (('outputs', 'p, the outputs'), ('inputs', 'm, the inputs'),
+                              ('order', 'l, the order of its ARMAX model')):
+            declare(self, name, DEFAULTS[name], f"{meaning}: the plant's, which the other "
+                    'nodes are given too (checked here)', True, 1, 64)
         declare(self, 'schedule', DEFAULTS['schedule'],
                 "plant switches such as 'unstable@1500'", read_only=True)
         declare(self, 'mode', 'lockstep', "'lockstep' (simulated time) or 'realtime'", True)
@@ -96,10 +100,11 @@ class PlantSimulatorNode(Node):
                 True, 0.0, 3600.0)
         values = {name: self.get_parameter(name).value for name in (
             'plant', 'seed', 'snr_db', 'uncertainty', 'sample_time', 'schedule',
-            'reference_amplitude', 'reference_period', 'reference_start')}
+            'reference_amplitude', 'reference_period', 'reference_start', 'outputs', 'inputs',
+            'order')}
         try:
             self.plant = build_plant(values)
-            check_sample_time(values, self.plant)
+            check_loop_parameters(values, self.plant)
         except ConfigError as error:
             raise ValueError(str(error)) from error
         set_nice(self, self.get_parameter('nice').value)
