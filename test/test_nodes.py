@@ -160,6 +160,29 @@ def test_four_processes_run_plants_of_other_sample_times(tmp_path, config, steps
     assert record.closed_at is not None and summary['stable']
 
 
+def test_four_processes_run_a_three_by_three_plant_file(tmp_path):
+    """p = m = 3 (n = 6) through the nodes: every message is sized by outputs and inputs."""
+    import yaml
+    coefficient_rng = np.random.default_rng(5)
+    A = [[[-0.6, 0.1, 0.0], [0.05, -0.5, 0.1], [0.0, 0.1, -0.7]],
+         [[0.1, 0.0, 0.02], [0.0, 0.08, 0.0], [0.03, 0.0, 0.12]]]
+    B = np.array([np.eye(3) + 0.2 * coefficient_rng.uniform(-1, 1, (3, 3)),
+                  0.3 * coefficient_rng.uniform(-1, 1, (3, 3))])
+    plant_file = tmp_path / 'plant3.yaml'
+    plant_file.write_text(yaml.safe_dump({
+        'type': 'armax', 'dt': 0.1, 'A': A, 'B': B.tolist(),
+        'D': [(0.3 * np.eye(3)).tolist(), (0.05 * np.eye(3)).tolist()],
+        'noise_cov': (0.01 * np.eye(3)).tolist()}))
+    params_file = tmp_path / 'params3.yaml'
+    params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': {
+        'plant': str(plant_file), 'order': 2, 'outputs': 3, 'inputs': 3, 'sample_time': 0.1,
+        'desired_poles_real': [0.6, 0.55, 0.5, 0.45, 0.4, 0.35],
+        'desired_poles_imag': [0.0] * 6, 'u_min': [-5.0] * 3, 'u_max': [5.0] * 3,
+        'reference_amplitude': [1.0, 0.5, -0.5], 'reference_period': 200}}}))
+    _, summary, record = nodes_against_engine(tmp_path, params_file, 700)
+    assert record.y.shape == (700, 3) and record.closed_at is not None and summary['stable']
+
+
 def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
     """Robot seed 122's loop is still open at the jump to ``unstable_real`` at step 1500;
     the controller closes it once a re-fit is unstable beyond its error bars, which it
