@@ -254,3 +254,11 @@ def test_malformed_armax_schedule_entries_are_refused(entry, message):
               'noise_cov': [[0.01]], 'schedule': [entry]}
     with pytest.raises(ValueError, match=f'plant: .*{message}'):
         plant_from_config(config)
+
+
+def test_a_plant_files_own_snr_is_not_overridden_silently():
+    config = {'type': 'state_space', 'A': [[0.5]], 'B': [[1.0]], 'C': [[1.0]], 'snr_db': 40}
+    quiet = plant_from_config(config)
+    with pytest.warns(UserWarning, match="sized for snr_db 20 as asked, not the file's 40"):
+        louder = plant_from_config(config, snr_db=20.0)
+    np.testing.assert_allclose(louder.H, 10 * quiet.H, rtol=1e-12)  # 20 dB more noise

@@ -22,6 +22,7 @@ Plants:
   a dictionary or YAML file, as ``A, B, C`` or as ARMAX coefficients.
 """
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, List, Mapping, Optional, Sequence
 
@@ -681,6 +682,9 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
                 A, B = zero_order_hold(A, B, dt)
             as_real_array(f'{where}: C', C, (None, A.shape[0]))
             snr = float(config.get('snr_db', 30.0) if snr_db is None else snr_db)
+            if 'snr_db' in config and float(config['snr_db']) != snr:
+                warnings.warn(f"{where}: the noise is sized for snr_db {snr:g} as asked, not "
+                              f"the file's {float(config['snr_db']):g}", stacklevel=2)
             G, H = _noise_for_snr(A, B, C, snr, float(config.get('process_fraction', 0.5)))
             switches = [_parse_switch(item, A, B, C) for item in schedule]
             return StateSpacePlant(A, B, C, G, H, dt=dt, seed=seed, schedule=switches,
