@@ -71,13 +71,12 @@ from .plants import (
     StateSpacePlant,
     armax_example,
     jet,
-    load_plant_file,
     make_plant,
-    plant_from_config,
     robot_variant,
     two_link_robot,
     zero_order_hold,
 )
+from .plant_files import load_plant_file, plant_from_config
 from .simulation import SimulationRecord, simulate, square_wave, summarize
 
 __all__ = [
