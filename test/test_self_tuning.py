@@ -804,3 +804,25 @@ def test_the_engine_runs_a_three_input_three_output_plant():
     np.testing.assert_allclose(placed, sorted(poles), atol=1e-6)  # on the estimate
     true_loop = state_feedback_poles(truth, controller.design.K)
     assert np.abs(true_loop).max() < 1.0
+
+
+@pytest.mark.parametrize('poles', [[0.5, 0.4], [0.5 + 0.2j, 0.5 - 0.2j]])
+def test_the_engine_runs_a_single_input_single_output_plant(poles):
+    """p = m = 1: a solvent is a (possibly complex) scalar, and no choice of it fails."""
+    from blockroots_ros.core import plant_from_config, relative_parameter_error, square_wave
+    from blockroots_ros.core.simulation import state_feedback_poles
+    plant = plant_from_config({'type': 'armax', 'A': [[[-1.5]], [[0.7]]],
+                               'B': [[[1.0]], [[0.5]]], 'D': [[[-0.2]], [[0.0]]],
+                               'noise_cov': [[0.01]]})
+    controller = SelfTuningController(1, 1, 2, DesiredRoots.from_eigenvalues(poles, 1),
+                                      u_min=[-5.0], u_max=[5.0])
+    for r in square_wave(1500, [1.0], [200]):
+        plant.step(controller.step(plant.output(), r))
+    truth = plant.innovations_model()
+    assert controller.closed_at is not None
+    assert controller.rejected_designs['design_failed'] == 0
+    assert relative_parameter_error(truth.theta, controller.model.theta) < 1e-3
+    placed = state_feedback_poles(controller.model, controller.design.K)
+    np.testing.assert_allclose(np.sort_complex(placed), np.sort_complex(poles), atol=1e-8)
+    achieved = state_feedback_poles(truth, controller.design.K)
+    np.testing.assert_allclose(np.sort_complex(achieved), np.sort_complex(poles), atol=0.02)

@@ -105,3 +105,20 @@ def test_refine_only_needs_solvents_of_the_requested_eigenvalues(jet_form, other
     with pytest.raises(DesignError, match='requested eigenvalues'):
         minimum_gain_solvents(A, B, JET_POLES, initial=other_choice.solvents,
                               refine_only=True)
+
+
+@pytest.mark.parametrize('objective', ['robust', 'balanced', 'gain'])
+@pytest.mark.parametrize('poles', [[0.5, 0.4, 0.3], [0.5 + 0.2j, 0.5 - 0.2j, 0.3]])
+def test_a_single_input_solvent_is_its_eigenvalue(rng, objective, poles):
+    """With m = 1 there is no latent vector to choose, and the gain is Ackermann's."""
+    import control
+    A = rng.uniform(-0.5, 0.5, (3, 3))
+    B = rng.uniform(-1.0, 1.0, (3, 1))
+    choice = choose_solvents(A, B, poles, objective=objective)
+    assert choice.solvents.shape == (3, 1, 1)
+    np.testing.assert_allclose(np.sort_complex(choice.solvents.ravel()), np.sort_complex(poles),
+                               atol=1e-12)
+    K = feedback_gain(A, B, choice.solvents)
+    np.testing.assert_allclose(K.ravel(), np.ravel(control.acker(A, B, poles)), rtol=1e-8,
+                               atol=1e-10)
+    assert choice.gain_norm == pytest.approx(np.linalg.norm(K), rel=1e-10)

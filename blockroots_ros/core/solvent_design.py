@@ -306,6 +306,8 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
     order = inputs.shape[1]
     evaluator = _GainEvaluator(state, inputs)
     check_choice('objective', objective, ('balanced', 'gain'))
+    if order == 1:
+        return _scalar_solvents(evaluator, values)
     rng = np.random.default_rng(seed)
     searches = []  # (groups, starts)
     for raw_groups in itertools.islice(_groupings(values, order),
@@ -362,6 +364,20 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
     return best
 
 
+def _scalar_solvents(evaluator: '_GainEvaluator', values: NDArray) -> SolventChoice:
+    """With ``m = 1`` a solvent is its eigenvalue: there is no latent vector to choose.
+
+    Complex eigenvalues give complex scalar solvents in conjugate pairs, as
+    :func:`~blockroots_ros.core.solvents.solvents_from_eigenvalues` builds them.
+    """
+    ordered = _canonical_group(values)
+    solvents = ordered.reshape(-1, 1, 1)
+    if not np.any(np.abs(ordered.imag) > 0):
+        solvents = solvents.real
+    return SolventChoice(solvents, float(np.linalg.norm(evaluator.gain(solvents))),
+                         [np.array([value]) for value in ordered])
+
+
 def robust_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike) -> SolventChoice:
     """Solvents whose latent vectors come from a robust eigenstructure.
 
@@ -377,6 +393,8 @@ def robust_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike) -> Solve
     values = check_conjugate_closed('eigenvalues', eigenvalues)
     order = inputs.shape[1]
     evaluator = _GainEvaluator(state, inputs)
+    if order == 1:
+        return _scalar_solvents(evaluator, values)
     try:
         placed = scipy.signal.place_poles(state, inputs, values)
     except (ValueError, np.linalg.LinAlgError) as error:
