@@ -163,6 +163,10 @@ def build_plant(parameters: Mapping) -> StateSpacePlant:
     name = str(parameters['plant'])
     options: Dict[str, Any] = {'seed': int(parameters['seed'])}
     schedule = [item for item in (parameters.get('schedule', []) or []) if item]
+    uncertainty = parameters.get('uncertainty', DEFAULTS['uncertainty'])
+    if name != 'two_link_robot' and uncertainty != DEFAULTS['uncertainty']:
+        raise ConfigError(f'uncertainty {uncertainty!r} is the model uncertainty of the '
+                          f'two-link robot; the plant {name} has none to set')
     if name == 'two_link_robot':
         options.update(snr_db=float(parameters['snr_db']),
                        uncertainty=float(parameters['uncertainty']), schedule=schedule)

@@ -84,3 +84,12 @@ def test_a_plant_file_takes_its_switches_from_its_own_schedule():
                                  {'schedule': ['nonminimum_phase@1500']})
     with pytest.raises(ConfigError, match="a plant file's switches go in its own schedule"):
         build_plant(parameters)
+
+
+@pytest.mark.parametrize('name', ['jet', 'armax_example', 'quadruple_tank'])
+def test_model_uncertainty_is_the_robots_only(name):
+    parameters = load_parameters(config_path(name), {'uncertainty': 0.1})
+    with pytest.raises(ConfigError, match='uncertainty 0.1 is the model uncertainty of the '
+                                          'two-link robot; the plant .* has none to set'):
+        build_plant(parameters)
+    build_plant(load_parameters(config_path(name)))  # the default is no request
