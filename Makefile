@@ -9,6 +9,8 @@ STAMP := $(VENV)/.installed-$(shell cksum < requirements.lock | cut -d' ' -f1)
 WS := .colcon
 INSTALL := $(abspath $(WS)/install)
 STEPS ?= 3000
+# the shipped config the demo runs: two_link_robot, jet, armax_example, quadruple_tank, ...
+PLANT ?= two_link_robot
 PYTEST_ARGS ?=
 
 # ROS 2 must never multicast onto the network here, and parallel runs must not
@@ -58,7 +60,7 @@ test: build
 
 demo: build
 	$(INSTALL)/lib/blockroots_ros/paper_tables
-	$(INSTALL)/lib/blockroots_ros/demo --steps $(STEPS) --out runs/latest
+	$(INSTALL)/lib/blockroots_ros/demo --steps $(STEPS) --plant $(PLANT) --out runs/latest
 
 bench: build
 	$(VENV_PY) benchmarks/bench_placement.py

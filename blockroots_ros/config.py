@@ -62,16 +62,21 @@ DEFAULTS: Dict[str, Any] = {
 
 
 def shipped_file(name: str) -> str:
-    """A file of the package's ``config/``: in the installed share folder, else the source tree."""
+    """A file of the package's ``config/``: in the installed share folder, else the source tree.
+
+    A name that is in neither gives the path where it would be (the share folder's when
+    the package is installed), for the error message.
+    """
+    source = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                          'config', name)
     try:
         from ament_index_python.packages import get_package_share_directory
         candidate = os.path.join(get_package_share_directory('blockroots_ros'), 'config', name)
-        if os.path.isfile(candidate):
-            return candidate
     except (ImportError, LookupError, ValueError, OSError):
-        pass  # not installed, or no ament index in this environment: use the source tree
-    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
-                        name)
+        return source  # not installed, or no ament index in this environment
+    if os.path.isfile(candidate) or not os.path.isdir(os.path.dirname(source)):
+        return candidate
+    return source
 
 
 def config_path(plant: str) -> str:

@@ -412,7 +412,11 @@ def main(args: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--steps', type=int, default=3000)
     parser.add_argument('--out', default='runs/latest')
-    parser.add_argument('--params-file', default=None)
+    parser.add_argument('--params-file', default=None, help='the parameter file (default: '
+                        'the shipped one of --plant)')
+    parser.add_argument('--plant', default='two_link_robot',
+                        help='a shipped config: two_link_robot, jet, armax_example, '
+                        'two_link_arm or quadruple_tank')
     parser.add_argument('--seed', type=int, default=None)
     options = parser.parse_args(args)
     from .ros_env import ensure_local_ros_env
@@ -421,7 +425,14 @@ def main(args: Optional[List[str]] = None) -> int:
         print('note: ROS_AUTOMATIC_DISCOVERY_RANGE is not LOCALHOST; discovery may leave this '
               'machine', file=sys.stderr)
     try:
-        summary = run_demo(options.steps, options.out, options.params_file, seed=options.seed)
+        params_file = options.params_file
+        if params_file is None:
+            from .config import config_path
+            params_file = config_path(options.plant)
+            if not os.path.isfile(params_file):
+                raise FileNotFoundError(f'no shipped config for --plant {options.plant} '
+                                        f'({params_file})')
+        summary = run_demo(options.steps, options.out, params_file, seed=options.seed)
     except (RuntimeError, FileNotFoundError, ValueError) as error:  # ValueError: ConfigError
         print(f'error: {error}', file=sys.stderr)
         return 1

@@ -93,3 +93,9 @@ def test_model_uncertainty_is_the_robots_only(name):
                                           'two-link robot; the plant .* has none to set'):
         build_plant(parameters)
     build_plant(load_parameters(config_path(name)))  # the default is no request
+
+
+def test_the_demo_names_a_plant_without_a_shipped_config(tmp_path, capsys):
+    from blockroots_ros.demo import main
+    assert main(['--plant', 'submarine', '--out', str(tmp_path)]) == 1
+    assert 'no shipped config for --plant submarine' in capsys.readouterr().err
