@@ -33,8 +33,8 @@ def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
             ('y', 'u', 'r', 'parameters', 'gains', 'true_parameters')]
     if not loop:
         raise McapFileError(f'{path} holds none of the loop topics (y, u, r, parameters, gains)')
-    y_stamps = [item.message.header.stamp for item in loop
-                if item.topic.rsplit('/', 1)[-1] == 'y']
+    y_messages = [item.message for item in loop if item.topic.rsplit('/', 1)[-1] == 'y']
+    y_stamps = [message.header.stamp for message in y_messages]
     y_steps = [stamp_step(stamp, sample_time) for stamp in y_stamps]
     if None in y_steps or (len(y_steps) > 1 and np.median(np.diff(sorted(y_steps))) != 1):
         spacing = np.diff(sorted(stamp.sec * 10 ** 9 + stamp.nanosec for stamp in y_stamps))
@@ -43,7 +43,7 @@ def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
                             f'T = {sample_time:g} s ({nanoseconds(sample_time)} ns); pass the '
                             "run's parameter file (--params-file)")
     steps = 1 + max(y_steps)
-    first_y = next(item.message for item in loop if item.topic.rsplit('/', 1)[-1] == 'y')
+    first_y = y_messages[0]
     first_u = next((item.message for item in loop if item.topic.rsplit('/', 1)[-1] == 'u'),
                    None)
     outputs = len(first_y.position)

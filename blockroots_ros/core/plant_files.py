@@ -24,6 +24,13 @@ __all__ = ['plant_from_config', 'load_plant_file']
 _ARMAX_SWITCH_KEYS = _SWITCH_KEYS | {'D'}
 
 
+def _check_minimum_phase(model: ArmaxModel, where: str) -> None:
+    """An innovations model needs ``D`` minimum phase."""
+    if not model.is_minimum_phase():
+        raise ValueError(f'{where}: D must be minimum phase (roots inside the unit circle) for '
+                         'an innovations model')
+
+
 def _matrix(config: Mapping, key: str, where: str) -> NDArray:
     if key not in config:
         raise ValueError(f'{where}: missing {key!r}')
@@ -111,9 +118,7 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
                     0.5 * (covariance + covariance.T)).min() <= 0:
                 raise ValueError(f'{where}: noise_cov must be a positive definite '
                                  f'{model.outputs}x{model.outputs} matrix')
-            if not model.is_minimum_phase():
-                raise ValueError(f'{where}: D must be minimum phase (roots inside the unit '
-                                 'circle) for an innovations model')
+            _check_minimum_phase(model, where)
             return _armax_plant(model, covariance, seed, name,
                                 _armax_schedule(schedule, model, covariance))
     except (ShapeError, NotRealError, np.linalg.LinAlgError) as error:
@@ -196,9 +201,7 @@ def _armax_schedule(schedule: Sequence[Any], model: ArmaxModel,
                 model.outputs, model.inputs, model.order)
         except ShapeError as error:
             raise ValueError(f'{where}: {error}') from error
-        if not switched.is_minimum_phase():
-            raise ValueError(f'{where}: D must be minimum phase (roots inside the unit '
-                             'circle) for an innovations model')
+        _check_minimum_phase(switched, where)
         form = switched.innovations_form()
         switches.append(PlantSwitch(item['step'], form.A_o, form.B_o,
                                     label=str(item.get('label', '')), G=form.L_o @ root))

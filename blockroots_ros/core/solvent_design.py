@@ -22,6 +22,7 @@ from .canonical_forms import _controllability_transform
 from .exceptions import ConjugatePairError, DesignError, ShapeError
 from .matrix_polynomial import VANDERMONDE_CONDITION_LIMIT, _vandermonde
 from .solvents import _PAIR_TOLERANCE, check_conjugate_closed, group_eigenvalues
+from .solvents import solvents_from_eigenvalues
 from .validation import as_real_array, as_square_matrix, check_choice
 
 __all__ = ['SEARCH_STARTS', 'SolventChoice', 'minimum_gain_solvents', 'robust_solvents',
@@ -367,15 +368,12 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
 def _scalar_solvents(evaluator: '_GainEvaluator', values: NDArray) -> SolventChoice:
     """With ``m = 1`` a solvent is its eigenvalue: there is no latent vector to choose.
 
-    Complex eigenvalues give complex scalar solvents in conjugate pairs, as
-    :func:`~blockroots_ros.core.solvents.solvents_from_eigenvalues` builds them.
+    The solvents are those of :func:`~blockroots_ros.core.solvents.solvents_from_eigenvalues`:
+    complex eigenvalues give complex scalar solvents in conjugate pairs.
     """
-    ordered = _canonical_group(values)
-    solvents = ordered.reshape(-1, 1, 1)
-    if not np.any(np.abs(ordered.imag) > 0):
-        solvents = solvents.real
+    solvents = solvents_from_eigenvalues(values, 1)
     return SolventChoice(solvents, float(np.linalg.norm(evaluator.gain(solvents))),
-                         [np.array([value]) for value in ordered])
+                         [solvent.ravel().astype(complex) for solvent in solvents])
 
 
 def robust_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike) -> SolventChoice:
