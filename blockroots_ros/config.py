@@ -48,7 +48,9 @@ DEFAULTS: Dict[str, Any] = {
     'close_loop_xi': 0.01,
     'anfis': False,
     'estimate_delay': 0,
-    'change_threshold': 0.0,
+    # the change detector is on unless a file turns it off (0): without it, and with
+    # forgetting 1, the estimate cannot follow a plant that changes
+    'change_threshold': 8.0,
     'restart_covariance': 1.0,
     'refit_samples': -1,
     'batch_checks': 3,
@@ -242,7 +244,7 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
     forgetting = float(parameters['forgetting'])
     if not 0.5 <= forgetting <= 1.0:
         raise ConfigError(f'forgetting must lie in [0.5, 1], got {forgetting}')
-    change_threshold = float(parameters.get('change_threshold', 0.0))
+    change_threshold = float(parameters.get('change_threshold', DEFAULTS['change_threshold']))
     if not (np.isfinite(change_threshold) and change_threshold >= 0):
         raise ConfigError(f'change_threshold must be 0 (off) or positive, got {change_threshold}')
     try:

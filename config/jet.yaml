@@ -25,6 +25,12 @@
     solvent_choice: gain
     identifier_method: rml
     forgetting: 1.0
+    # The change detector (the default, as in the robot's file; 0 is off). The jet's runs
+    # without a jump never trigger it (seeds 0-39, 3000 steps: the same figures with and
+    # without it). On a jump to its non-minimum-phase variant at step 1500 the loop
+    # tracks again on 10 of seeds 0-9 with it, and on 3 of 10 without it, whose estimates
+    # end with xi of 1e2 to 4e4 (docs/known_limits.md, Jet).
+    change_threshold: 8.0
     dither: 0.1
     excitation: 5.0
     # Each level of the start-up PRBS held 3 samples (same amplitude and variance, the

@@ -304,6 +304,11 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
     kept = call(ros_node, identifier.set_parameters([double('batch_check_level', 0.999),
                                                       double('unstable_evidence', 4.0)]))
     assert all(result.successful for result in kept.results)  # the config's values again
+    refused = call(ros_node, identifier.set_parameters([double('change_threshold', 1.5)]))
+    assert not refused.results[0].successful  # in its range, but not above p = 2
+    assert 'must exceed the number of outputs p = 2' in refused.results[0].reason
+    values = call(ros_node, identifier.get_parameters(['change_threshold'])).values
+    assert values[0].double_value == 8.0  # unchanged
 
     new_poles = [0.6, 0.55, 0.5, 0.45]
     # the gains of sample k are designed on parameters(k - estimate_delay)

@@ -8,6 +8,7 @@ from blockroots_ros.core import (
     ArmaxModel,
     ShapeError,
     RecursiveArmax,
+    check_change_threshold,
     example2_data,
     example2_model,
     fit_armax,
@@ -357,6 +358,8 @@ def test_bad_arguments():
         estimator.update([1.0, 2.0, 3.0], [0.0, 0.0])
     with pytest.raises(ValueError, match='change_threshold must be positive'):
         RecursiveArmax(2, 2, 2, change_threshold=-1.0)
+    with pytest.raises(ValueError, match='must be positive .or None., got True'):
+        RecursiveArmax(2, 2, 2, change_threshold=True)
     with pytest.raises(ValueError, match='change_window must be a positive integer'):
         RecursiveArmax(2, 2, 2, change_window=0)
     with pytest.raises(ValueError, match='restart_covariance must be positive'):
@@ -477,3 +480,15 @@ def test_reset_forgets_a_pending_fit(rng):
     executor.release()
     feed(estimator, data.y, data.u, 0, 10)
     assert not estimator.fit_pending and not estimator.warm_started and estimator.samples == 10
+
+
+@pytest.mark.parametrize('outputs', [1, 2, 3])
+def test_a_change_threshold_must_exceed_the_number_of_outputs(outputs):
+    # the detector's statistic averages p while the model fits
+    with pytest.raises(ValueError, match=f'must exceed the number of outputs p = {outputs}'):
+        RecursiveArmax(outputs, 2, 2, change_threshold=float(outputs))
+    estimator = RecursiveArmax(outputs, 2, 2, change_threshold=outputs + 0.5)
+    with pytest.raises(ValueError, match='must exceed the number of outputs'):
+        estimator.change_threshold = outputs - 0.5
+    assert estimator.change_threshold == outputs + 0.5  # the refused value changed nothing
+    assert check_change_threshold(None, outputs) is None

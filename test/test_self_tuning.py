@@ -222,6 +222,30 @@ def test_loop_readapts_after_a_jump_to_a_nonminimum_phase_robot(seed):
     assert max(steady) < 0.03
 
 
+def test_jet_readapts_after_a_jump_to_a_nonminimum_phase_jet():
+    """The jet's config has the change detector on, as the default is.
+
+    Without it (``change_threshold: 0``, the jet's setting before) the estimate drifts off
+    after the jump (xi 101 at step 3000 on this seed) and the loop swings to 27 rad.
+    With it, ``A`` and ``B`` are found again within 100 samples; the warm start on the
+    samples after the change later gives a ``D`` about 3.5 % off in xi (docs/known_limits.md).
+    """
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate, step_metrics
+    parameters = load_parameters(JET, {'seed': 1, 'schedule': ['nonminimum_phase@1500']})
+    assert parameters['change_threshold'] == 8.0
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    record = simulate(plant, controller, build_reference(parameters, 3000, 2))
+    assert controller.estimator.restarts == 1 and controller.estimator.warm_started
+    assert record.xi[1600:2000].max() < 1e-3  # against the new plant's own model
+    assert record.xi[-1] < 0.05
+    assert record.final['loop_spectral_radius'] < 1.0
+    assert np.abs(record.y[2500:]).max() < 1.0  # the references are 0.5 and 0.25
+    steady, _ = step_metrics(record.y, record.r, 2400)
+    assert max(steady) < 0.02
+
+
 @pytest.mark.parametrize('seed', [0, 1, 2])
 def test_loop_readapts_after_a_jump_to_an_unstable_robot(seed):
     """The robot's real pole 0.876 turns unstable (1.02) at step 1500.
@@ -640,6 +664,7 @@ def test_paper_method_runs_and_is_reported():
     ({'estimate_delay': 2}, 'estimate_delay must be 0 or 1'),
     ({'estimate_delay': 1, 'anfis': True}, 'estimate_delay 1 needs anfis off'),
     ({'change_threshold': -1.0}, 'change_threshold must be 0 .off. or positive'),
+    ({'change_threshold': 1.5}, 'change_threshold 1.5 must exceed the number of outputs p = 2'),
     ({'restart_covariance': 0.0}, 'restart_covariance must be positive'),
     ({'refit_samples': 5}, 'refit_samples must be 0 .off. or an integer above'),
     ({'refit_samples': 2.5}, 'refit_samples must be an integer'),

@@ -39,7 +39,7 @@ from .polynomial_filter import (
     polynomial_filter,
     spectral_radius,
 )
-from .recursive_armax import RecursiveArmax
+from .recursive_armax import RecursiveArmax, check_change_threshold
 from .signals import noise_scale_for_snr, prbs
 from .whiteness import WhitenessResult, whiteness_test
 from .matrix_polynomial import (
@@ -97,6 +97,7 @@ __all__ = [
     'polynomial_filter',
     'spectral_radius',
     'RecursiveArmax',
+    'check_change_threshold',
     'noise_scale_for_snr',
     'prbs',
     'WhitenessResult',

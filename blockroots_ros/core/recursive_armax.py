@@ -43,7 +43,7 @@ from .exceptions import InsufficientDataError, ShapeError
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array, check_choice
 
-__all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax']
+__all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax', 'check_change_threshold']
 
 _MINIMUM_PHASE_RADIUS = 0.995
 #: A warm-start fit is retried with more data while its D has a root beyond this radius
@@ -61,6 +61,30 @@ _WARMUP_RESTARTS = 8
 #: A batch check replaces the estimate when the likelihood-ratio statistic is beyond this
 #: quantile of chi^2 with d degrees of freedom (the default of batch_check_level).
 BATCH_CHECK_LEVEL = 0.999
+
+
+def check_change_threshold(value: Optional[float], outputs: int) -> Optional[float]:
+    """A valid change-detector threshold for ``outputs`` outputs, as a float (or ``None``).
+
+    While the model fits, the detector's statistic, the mean of ``e' Lambda^-1 e``
+    over its window, is ``p`` on average, so a threshold at or below ``p`` would
+    restart the estimator on almost every window.
+
+    Raises
+    ------
+    ValueError
+        For a threshold that is not a finite number above ``p = outputs``.
+    """
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+            or not (np.isfinite(value) and value > 0):
+        raise ValueError(f'change_threshold must be positive (or None), got {value!r}')
+    if value <= outputs:
+        raise ValueError(f'change_threshold {value:g} must exceed the number of outputs p = '
+                         f"{outputs}: the mean of e' Lambda^-1 e is p while the model fits, so "
+                         'the detector would restart the estimator on almost every window')
+    return float(value)
 
 
 class RecursiveArmax:
@@ -118,7 +142,8 @@ class RecursiveArmax:
         restarts the estimator from its current estimate, with ``P =
         restart_covariance I``, a new innovation covariance, the re-fits of
         ``refit_samples`` and a new warm start on the samples after the change.
-        ``None`` (default) never restarts.
+        It must exceed ``p`` (see :func:`check_change_threshold`); the shipped
+        configs use 8. ``None`` (default) never restarts.
     change_window : int
         Samples in that mean.
     restart_covariance : float
@@ -320,9 +345,7 @@ class RecursiveArmax:
 
     @change_threshold.setter
     def change_threshold(self, value: Optional[float]) -> None:
-        if value is not None and not (np.isfinite(value) and value > 0):
-            raise ValueError(f'change_threshold must be positive (or None), got {value!r}')
-        self._set('_change_threshold', None if value is None else float(value))
+        self._set('_change_threshold', check_change_threshold(value, self.p))
 
     @property
     def forgetting_rate(self) -> Optional[float]:

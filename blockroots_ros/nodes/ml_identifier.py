@@ -24,7 +24,7 @@ from rclpy.node import Node
 
 from ..config import DEFAULTS
 from ..core.anfis_identifier import AnfisArmax
-from ..core.recursive_armax import RecursiveArmax
+from ..core.recursive_armax import RecursiveArmax, check_change_threshold
 from ..core.estimator_status import EstimatorStatus, check_unstable_evidence
 from ..core.validation import check_choice
 from .common import (
@@ -90,7 +90,7 @@ class MlIdentifierNode(Node):
                 'the nodes still discover each other', False, 0.0, 600.0)
         declare(self, 'change_threshold', DEFAULTS['change_threshold'], 'restart the estimator '
                 "when the mean of e' Lambda^-1 e over 20 samples exceeds this (about p while "
-                'the model fits); 0 is off', False, 0.0, 1e6)
+                'the model fits; it must exceed p); 0 is off', False, 0.0, 1e6)
         declare(self, 'restart_covariance', DEFAULTS['restart_covariance'],
                 'P = restart_covariance I after such a restart', True, 1e-9, 1e9)
         declare(self, 'refit_samples', DEFAULTS['refit_samples'], 'after a restart, re-fit A '
@@ -144,6 +144,9 @@ class MlIdentifierNode(Node):
         def check_method(values):
             check_choice('identifier_method', values['identifier_method'], ('rml', 'rels'))
 
+        def check_threshold(values):
+            check_change_threshold(values['change_threshold'] or None, self.p)
+
         def apply(changed, _):
             if 'identifier_method' in changed:
                 self.estimator.method = changed['identifier_method']
@@ -159,7 +162,7 @@ class MlIdentifierNode(Node):
                 self.unstable_evidence = check_unstable_evidence(changed['unstable_evidence'])
 
         ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None,
-                              'anfis': lambda v: None, 'change_threshold': lambda v: None,
+                              'anfis': lambda v: None, 'change_threshold': check_threshold,
                               'batch_check_level': lambda v: None,
                               'unstable_evidence': lambda v: None}, apply)
 
