@@ -13,6 +13,12 @@
     solvent_choice: robust
     identifier_method: rml
     forgetting: 1.0
+    # The change detector is off here (the default is 8): the arm does not change, but its
+    # nonlinearity trips the detector, and a restart with ANFIS on can run away. Seeds
+    # 0-9, 3000 steps, ANFIS on: with 8, seed 9 restarted twice and swung away (tracking
+    # RMS 2.7e3 rad); with 0 all ten track (0.048-0.061 rad). ANFIS off: with 8 seeds 3
+    # and 9 restart, and seed 3 tracks at 0.63 rad instead of running away (1.6e3 rad).
+    change_threshold: 0.0
     anfis: true                  # online ANFIS correction: on, see README (ANFIS on the arm)
     dither: 0.05
     excitation: 0.5              # N m; link 2 has about 1.2 N m of torque margin
