@@ -34,6 +34,10 @@ def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
     if not loop:
         raise McapFileError(f'{path} holds none of the loop topics (y, u, r, parameters, gains)')
     y_messages = [item.message for item in loop if item.topic.rsplit('/', 1)[-1] == 'y']
+    if not y_messages:
+        found = sorted({item.topic for item in loop})
+        raise McapFileError(f'{path} holds no y messages, only {", ".join(found)}: a report '
+                            'needs the outputs (was the logger started with y among its topics?)')
     y_stamps = [message.header.stamp for message in y_messages]
     y_steps = [stamp_step(stamp, sample_time) for stamp in y_stamps]
     if None in y_steps or (len(y_steps) > 1 and np.median(np.diff(sorted(y_steps))) != 1):

@@ -251,3 +251,19 @@ def test_report_refuses_a_parameter_file_of_another_sample_time(demo_run, tmp_pa
     assert main([str(out / 'run.mcap'), '--out', str(tmp_path), '--params-file',
                  config_path('armax_example')]) == 1
     assert 'stamped 0.05 s apart, not at multiples of T = 1 s' in capsys.readouterr().err
+
+
+def test_report_of_a_log_without_outputs_names_what_it_holds(tmp_path):
+    from rclpy.serialization import serialize_message
+
+    from blockroots_ros.nodes.common import vector_message
+    from blockroots_ros.report import record_from_mcap
+    path = tmp_path / 'inputs_only.mcap'
+    log = McapLog(str(path))
+    log.add_channel('/loop/u', 'sensor_msgs/msg/JointState')
+    for k in range(10):
+        log.write('/loop/u', serialize_message(vector_message(k, 0.05, ['a'], [float(k)],
+                                                                'effort')), k, k)
+    log.close()
+    with pytest.raises(McapFileError, match='holds no y messages, only /loop/u'):
+        record_from_mcap(str(path))
