@@ -419,6 +419,17 @@ def test_plant_simulator_runs_the_nonlinear_arm(ros_node):
     assert 'two_link_arm' in output and list(received[0].name) == ['theta1', 'theta2']
 
 
+def test_identifier_refuses_a_change_threshold_at_or_below_p_at_start_up():
+    """The detector's statistic averages p = 2 while the model fits: 2.0 would restart always."""
+    from blockroots_ros.demo import executable
+    result = subprocess.run([executable('ml_identifier'), '--ros-args', '--params-file',
+                             config_path('two_link_robot'), '-r', f'__ns:={unique_namespace()}',
+                             '-p', 'change_threshold:=2.0'],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert 'change_threshold 2 must exceed the number of outputs p = 2' in result.stderr
+
+
 @pytest.mark.parametrize('config, sample_time, refused', [
     ('armax_example', '0.05', 'sample_time is 0.05 s but the plant armax_example has T = 1 s'),
     ('quadruple_tank', '5.0', None)])
