@@ -142,8 +142,8 @@ class RecursiveArmax:
         restarts the estimator from its current estimate, with ``P =
         restart_covariance I``, a new innovation covariance, the re-fits of
         ``refit_samples`` and a new warm start on the samples after the change.
-        It must exceed ``p`` (see :func:`check_change_threshold`); the shipped
-        configs use 8. ``None`` (default) never restarts.
+        It must exceed ``p`` (see :func:`check_change_threshold`); the robot's,
+        the jet's and the tank's configs use 8. ``None`` (default) never restarts.
     change_window : int
         Samples in that mean.
     restart_covariance : float
