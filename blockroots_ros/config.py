@@ -170,7 +170,7 @@ def build_plant(parameters: Mapping) -> StateSpacePlant:
     name = str(parameters['plant'])
     options: Dict[str, Any] = {'seed': int(parameters['seed'])}
     schedule = [item for item in (parameters.get('schedule', []) or []) if item]
-    uncertainty = parameters.get('uncertainty', DEFAULTS['uncertainty'])
+    uncertainty = _setting(parameters, 'uncertainty')
     if name != 'two_link_robot' and uncertainty != DEFAULTS['uncertainty']:
         raise ConfigError(f'uncertainty {uncertainty!r} is the model uncertainty of the '
                           f'two-link robot; the plant {name} has none to set')
@@ -223,7 +223,7 @@ def check_loop_parameters(parameters: Mapping, plant: StateSpacePlant) -> None:
     sizes = (('outputs', plant.p, 'p'), ('inputs', plant.m, 'm'), ('order', plant.order,
                                                                  'order l = n / p'))
     for key, value, meaning in sizes:
-        given = parameters.get(key, DEFAULTS[key])
+        given = _setting(parameters, key)
         if given != value:
             raise ConfigError(f'{key} is {given!r} but the plant {plant.name} has {meaning} = '
                               f'{value}; every node sizes its messages by it, so set {key}: '
@@ -244,7 +244,7 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
     forgetting = float(parameters['forgetting'])
     if not 0.5 <= forgetting <= 1.0:
         raise ConfigError(f'forgetting must lie in [0.5, 1], got {forgetting}')
-    change_threshold = float(parameters.get('change_threshold', DEFAULTS['change_threshold']))
+    change_threshold = float(_setting(parameters, 'change_threshold'))
     if not (np.isfinite(change_threshold) and change_threshold >= 0):
         raise ConfigError(f'change_threshold must be 0 (off) or positive, got {change_threshold}')
     try:
@@ -257,16 +257,16 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             close_loop_xi=float(parameters['close_loop_xi']), seed=int(parameters['seed']),
             dt=plant.dt, solvent_objective=str(parameters['solvent_choice'])
             if parameters['solvent_choice'] != 'unit' else 'robust',
-            anfis=bool(parameters.get('anfis', False)),
-            estimate_delay=int(parameters.get('estimate_delay', 0)),
+            anfis=bool(_setting(parameters, 'anfis')),
+            estimate_delay=int(_setting(parameters, 'estimate_delay')),
             change_threshold=change_threshold or None,
-            restart_covariance=float(parameters.get('restart_covariance', 1.0)),
+            restart_covariance=float(_setting(parameters, 'restart_covariance')),
             refit_samples=_refit_samples(parameters),
-            batch_checks=parameters.get('batch_checks', 3),
-            batch_check_level=parameters.get('batch_check_level', BATCH_CHECK_LEVEL),
-            unstable_evidence=parameters.get('unstable_evidence', UNSTABLE_EVIDENCE),
-            saturation=str(parameters.get('saturation', 'clip')),
-            excitation_hold=parameters.get('excitation_hold', 1))
+            batch_checks=_setting(parameters, 'batch_checks'),
+            batch_check_level=_setting(parameters, 'batch_check_level'),
+            unstable_evidence=_setting(parameters, 'unstable_evidence'),
+            saturation=str(_setting(parameters, 'saturation')),
+            excitation_hold=_setting(parameters, 'excitation_hold'))
     except ValueError as error:
         raise ConfigError(str(error)) from error
 
@@ -283,8 +283,13 @@ def build_reference(parameters: Mapping, steps: int, outputs: int) -> np.ndarray
 
 def _refit_samples(parameters: Mapping[str, Any]) -> Optional[int]:
     """``refit_samples`` of the identifier: ``None`` (automatic) for a negative value."""
-    value = parameters.get('refit_samples', -1)
+    value = _setting(parameters, 'refit_samples')
     if isinstance(value, bool) or not isinstance(value, int):
         raise ConfigError(f'refit_samples must be an integer (-1 automatic, 0 off), got '
                           f'{value!r}')
     return None if value < 0 else value
+
+
+def _setting(parameters: Mapping[str, Any], key: str) -> Any:
+    """``parameters[key]``, or its :data:`DEFAULTS` value for a mapping without it."""
+    return parameters.get(key, DEFAULTS[key])

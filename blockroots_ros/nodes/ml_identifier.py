@@ -159,12 +159,13 @@ class MlIdentifierNode(Node):
             if 'batch_check_level' in changed:
                 self.estimator.batch_check_level = changed['batch_check_level']
             if 'unstable_evidence' in changed:
-                self.unstable_evidence = check_unstable_evidence(changed['unstable_evidence'])
+                self.unstable_evidence = float(changed['unstable_evidence'])
 
         ParameterGuard(self, {'identifier_method': check_method, 'forgetting': lambda v: None,
                               'anfis': lambda v: None, 'change_threshold': check_threshold,
                               'batch_check_level': lambda v: None,
-                              'unstable_evidence': lambda v: None}, apply)
+                              'unstable_evidence': lambda values: check_unstable_evidence(
+                                  values['unstable_evidence'])}, apply)
 
     def on_output(self, message: Optional[WireSample]) -> None:
         """``y(k)``: queue it until ``u(k-1)`` is known."""
