@@ -27,7 +27,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 from blockroots_ros.core import ArmaxModel, parameter_error_bound, prbs  # noqa: E402
 from blockroots_ros.core.plants import jet, two_link_robot  # noqa: E402
 from blockroots_ros.core.self_tuning import BlockRootController, DesiredRoots  # noqa: E402
-from blockroots_ros.core.block_root_controller import _spectrum_distance  # noqa: E402
+from blockroots_ros.core.placement import pole_distance  # noqa: E402
 from blockroots_ros.core.simulation import state_feedback_poles  # noqa: E402
 
 POLE_SETS = {'[0.9, 0.85, 0.8, 0.75]': [0.9, 0.85, 0.8, 0.75],
@@ -59,7 +59,7 @@ def drawn_pole_errors(model: ArmaxModel, covariance, poles, design, draws: int, 
         drawn = ArmaxModel.from_theta(theta, model.outputs, model.inputs, model.order,
                                       noise_cov=model.noise_cov)
         K = design(drawn)
-        errors.append(np.inf if K is None else _spectrum_distance(
+        errors.append(np.inf if K is None else pole_distance(
             state_feedback_poles(model, K), np.asarray(poles)))
     return np.array(errors)
 

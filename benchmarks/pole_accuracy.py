@@ -44,8 +44,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
 from blockroots_ros.config import config_path, load_parameters  # noqa: E402
 from blockroots_ros.core import ArmaxModel, parameter_error_bound  # noqa: E402
-from blockroots_ros.core.block_root_controller import (  # noqa: E402
-    SOLVENT_OBJECTIVES, _spectrum_distance)
+from blockroots_ros.core.block_root_controller import SOLVENT_OBJECTIVES  # noqa: E402
+from blockroots_ros.core.placement import pole_distance  # noqa: E402
 from blockroots_ros.core.simulation import simulate, state_feedback_poles, summarize  # noqa
 
 from jet_identifiability import drawn_pole_errors, fresh_design  # noqa: E402  (same folder)
@@ -119,7 +119,7 @@ def main(args=None) -> int:
                   f'{np.linalg.norm(final.K):.3g}, pole error {pole_error:.2g}', flush=True)
             for objective in SOLVENT_OBJECTIVES:
                 K = fresh_design(final.model, designer.desired, objective)
-                error = np.inf if K is None else _spectrum_distance(
+                error = np.inf if K is None else pole_distance(
                     state_feedback_poles(truth, K), designer.desired.eigenvalues)
                 print(f'{"":>6} fresh {objective!r} search on the final estimate: |K_FB| '
                       f'{np.linalg.norm(K) if K is not None else np.inf:.3g}, pole error '

@@ -1,3 +1,5 @@
+import itertools
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -16,6 +18,7 @@ from blockroots_ros.core import (
     observability_transform,
     observable_realization,
     observer_gain,
+    pole_distance,
     solvent_eigenvalues,
     solvents_from_eigenvalues,
 )
@@ -259,3 +262,47 @@ def test_unknown_method(good):
     A, B, _, solvents = good
     with pytest.raises(ValueError, match="method must be 'controllable' or 'paper'"):
         feedback_gain(A, B, solvents, method='ackermann')
+
+
+# ---------------------------------------------------------------- pole_distance
+
+def _brute_force_pole_distance(got, wanted):
+    """The largest distance of the pairing with the least total distance, by enumeration."""
+    best = min(itertools.permutations(range(len(wanted))),
+               key=lambda order: sum(abs(got[i] - wanted[j]) for i, j in enumerate(order)))
+    return max(abs(got[i] - wanted[j]) for i, j in enumerate(best))
+
+
+@pytest.mark.parametrize('size', [1, 2, 4, 6])
+def test_pole_distance_is_the_largest_gap_of_the_best_pairing(rng, size):
+    wanted = rng.uniform(-1, 1, size) + 1j * rng.uniform(-1, 1, size)
+    got = rng.permutation(wanted) + 0.05 * (rng.standard_normal(size)
+                                            + 1j * rng.standard_normal(size))
+    np.testing.assert_allclose(pole_distance(got, wanted),
+                               _brute_force_pole_distance(got, wanted), rtol=1e-12, atol=0)
+
+
+def test_pole_distance_counts_multiplicities(rng):
+    wanted = np.array([0.9, 0.9, 0.5 + 0.2j, 0.5 - 0.2j])
+    assert pole_distance(rng.permutation(wanted), wanted) == 0.0
+    # the same values with another multiplicity are not the same set
+    np.testing.assert_allclose(pole_distance([0.9, 0.5, 0.5 + 0.2j, 0.5 - 0.2j], wanted), 0.4,
+                               rtol=1e-12)
+
+
+def test_pole_distance_of_a_placement(rng):
+    A = rng.standard_normal((4, 4))
+    B = rng.standard_normal((4, 1))
+    desired = [0.9, 0.8, 0.5 + 0.3j, 0.5 - 0.3j]
+    K = np.atleast_2d(control.acker(A, B, desired))
+    assert pole_distance(np.linalg.eigvals(A - B @ K), desired) < 1e-8
+
+
+@pytest.mark.parametrize('achieved, desired, error, message', [
+    ([0.5, 0.6], [0.5], ShapeError, r'desired poles must have shape \(2,\), got \(1,\)'),
+    ([[0.5, 0.6]], [0.5, 0.6], ShapeError, r'achieved poles must have shape \(any,\)'),
+    ([0.5, np.nan], [0.5, 0.6], NonFiniteError, 'achieved poles holds 1 NaN'),
+])
+def test_pole_distance_refuses_bad_input(achieved, desired, error, message):
+    with pytest.raises(error, match=message):
+        pole_distance(achieved, desired)

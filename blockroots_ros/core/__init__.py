@@ -51,6 +51,7 @@ from .matrix_polynomial import (
     monic_coefficients,
 )
 from .placement import block_transpose, feedback_gain, feedforward_gain, observer_gain
+from .placement import pole_distance
 from .solvents import (
     check_stable,
     group_eigenvalues,
@@ -134,6 +135,7 @@ __all__ = [
     'latent_roots',
     'monic_coefficients',
     'block_transpose',
+    'pole_distance',
     'feedback_gain',
     'feedforward_gain',
     'observer_gain',

@@ -64,7 +64,7 @@ from .exceptions import (
     StepOrderError,
 )
 from .matrix_polynomial import monic_coefficients
-from .placement import _controllable_gain, _feedforward_gain, feedback_gain
+from .placement import _controllable_gain, _feedforward_gain, feedback_gain, pole_distance
 from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes,
                          scale_into_limits)
 from .signals import prbs
@@ -456,7 +456,7 @@ class BlockRootController:
                                 f'max_gain_norm = {self.max_gain_norm:.3g}')
         placed = np.linalg.eigvals(form.A_o - form.B_o @ K)
         if self._design_method == 'controllable':
-            error = _spectrum_distance(placed, self._desired.eigenvalues)
+            error = pole_distance(placed, self._desired.eigenvalues)
             if error > 1e-6:
                 return self._reject('design_failed', f'placed poles miss the desired ones by '
                                     f'{error:.3g}')
@@ -628,10 +628,3 @@ class BlockRootController:
         self.adapt(model, status, form)
         return self._finish(*signals)
 
-
-def _spectrum_distance(got: NDArray, wanted: NDArray) -> float:
-    from scipy.optimize import linear_sum_assignment
-
-    cost = np.abs(np.asarray(got)[:, None] - np.asarray(wanted)[None, :])
-    rows, cols = linear_sum_assignment(cost)
-    return float(cost[rows, cols].max())

@@ -4,20 +4,23 @@
 * :func:`feedback_gain` places the block roots of ``A - B K`` in block
   controllable coordinates; ``method='paper'`` evaluates eq. 45 literally.
 * :func:`feedforward_gain` gives unit DC gain from ``r`` to ``y`` (eq. 48).
+* :func:`pole_distance` says how far placed poles are from the requested set.
 """
 
 from typing import Literal, Optional
 
 import numpy as np
+import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from .canonical_forms import _controllability_transform, _observability_transform
 from .canonical_forms import observable_form_coefficients
 from .exceptions import DesignError, ShapeError
 from .matrix_polynomial import Side, _vandermonde, as_solvent_stack, monic_coefficients
-from .validation import as_real_array, as_square_matrix, shape_text
+from .validation import as_complex_array, as_real_array, as_square_matrix, shape_text
 
-__all__ = ['observer_gain', 'feedback_gain', 'feedforward_gain', 'block_transpose']
+__all__ = ['observer_gain', 'feedback_gain', 'feedforward_gain', 'block_transpose',
+           'pole_distance']
 
 
 def _solvent_stack_for(name: str, solvents: ArrayLike, degree: int, order: int) -> NDArray:
@@ -271,3 +274,39 @@ def _feedforward_gain(A: NDArray, B: NDArray, C: NDArray, K: NDArray) -> NDArray
             'the closed-loop DC gain C (I - A + B K)^-1 B is singular, so no feedforward gain '
             f'gives unit steady-state gain: {error}'
         ) from error
+
+
+def pole_distance(achieved: ArrayLike, desired: ArrayLike) -> float:
+    """How far a set of poles is from the desired set, pole by pole.
+
+    The poles are paired one to one so that the sum of the distances
+    ``|achieved_i - desired_j|`` is least (``scipy.optimize.linear_sum_assignment``),
+    and the largest distance of that pairing is returned. It is 0 exactly when
+    the two sets agree with multiplicities, and it is what "the placed poles are
+    within ``tol`` of the desired set" means in the tests and summaries.
+
+    Parameters
+    ----------
+    achieved : (n,) array_like of complex
+        The poles obtained, e.g. ``eig(A - B K)``.
+    desired : (n,) array_like of complex
+        The requested ones, in any order.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ShapeError
+        If either is not one-dimensional, or their lengths differ.
+    NonFiniteError
+        If either holds NaN or Inf.
+    """
+    got = as_complex_array('achieved poles', achieved, (None,))
+    wanted = as_complex_array('desired poles', desired, (got.shape[0],))
+    if got.size == 0:
+        return 0.0
+    cost = np.abs(got[:, None] - wanted[None, :])
+    rows, columns = scipy.optimize.linear_sum_assignment(cost)
+    return float(cost[rows, columns].max())

@@ -7,7 +7,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import relative_parameter_error
-from .block_root_controller import _spectrum_distance
+from .placement import pole_distance
 from .exceptions import DesignError
 from .plants import StateSpacePlant
 from .self_tuning import SelfTuningController
@@ -287,7 +287,7 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'overshoot': _floats(overshoot),
         'desired_poles': _complex_list(record.desired_poles),
         'achieved_poles': _complex_list(achieved),
-        'pole_error': (float(_spectrum_distance(achieved, record.desired_poles))
+        'pole_error': (float(pole_distance(achieved, record.desired_poles))
                        if np.all(np.isfinite(achieved)) else None),
         'stable': bool(record.final.get('loop_spectral_radius', np.inf) < 1.0),
         'loop_spectral_radius': record.final.get('loop_spectral_radius'),
