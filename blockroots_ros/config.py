@@ -46,6 +46,7 @@ DEFAULTS: Dict[str, Any] = {
     'u_max': [20.0, 20.0],
     'design_method': 'controllable',
     'close_loop_xi': 0.01,
+    'max_gain_norm': 1e4,
     'anfis': False,
     'estimate_delay': 0,
     # the change detector is on unless a file turns it off (0): without it, and with
@@ -254,7 +255,8 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             u_min=_numbers(parameters, 'u_min', plant.m),
             u_max=_numbers(parameters, 'u_max', plant.m),
             design_method=str(parameters['design_method']),
-            close_loop_xi=float(parameters['close_loop_xi']), seed=int(parameters['seed']),
+            close_loop_xi=parameters['close_loop_xi'], seed=int(parameters['seed']),
+            max_gain_norm=_setting(parameters, 'max_gain_norm'),
             dt=plant.dt, solvent_objective=str(parameters['solvent_choice'])
             if parameters['solvent_choice'] != 'unit' else 'robust',
             anfis=bool(_setting(parameters, 'anfis')),

@@ -309,6 +309,15 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
     assert 'must exceed the number of outputs p = 2' in refused.results[0].reason
     values = call(ros_node, identifier.get_parameters(['change_threshold'])).values
     assert values[0].double_value == 8.0  # unchanged
+    cap = call(ros_node, client.describe_parameters(['max_gain_norm'])).descriptors[0]
+    assert not cap.read_only and '|K_FB|' in cap.description
+    refused = call(ros_node, client.set_parameters([double('max_gain_norm', 0.0)])).results[0]
+    assert not refused.successful  # in its range, but not positive
+    assert 'max_gain_norm must be a positive number' in refused.reason
+    assert call(ros_node, client.set_parameters([double('max_gain_norm', 2e4)])).results[
+        0].successful
+    values = call(ros_node, client.get_parameters(['max_gain_norm'])).values
+    assert values[0].double_value == 2e4
 
     new_poles = [0.6, 0.55, 0.5, 0.45]
     # the gains of sample k are designed on parameters(k - estimate_delay)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from blockroots_ros.config import ConfigError, build_controller, build_plant, config_path
-from blockroots_ros.config import load_parameters
+from blockroots_ros.config import DEFAULTS, load_parameters
 from blockroots_ros.core import ArmaxModel, NotBlockControllableError, ShapeError
 from blockroots_ros.core import UnstableRootsError
 from blockroots_ros.core.self_tuning import DesiredRoots, SelfTuningController
@@ -646,6 +646,28 @@ def test_rejected_designs_keep_the_last_good_gains():
     assert controller.design is good
 
 
+def test_max_gain_norm_rejects_a_larger_gain_and_may_change_at_run_time():
+    parameters = load_parameters(ROBOT, {'seed': 0})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    assert controller.controller.max_gain_norm == DEFAULTS['max_gain_norm']
+    controller.use_fixed_model(plant.innovations_model())
+    good = controller.redesign()
+    norm = np.linalg.norm(good.K)
+    controller.controller.max_gain_norm = 0.5 * norm
+    assert controller.redesign() is None and controller.design is good
+    assert controller.rejected_designs['ill_conditioned'] == 1
+    assert f'exceeds max_gain_norm = {0.5 * norm:.3g}' in controller.counters.last_rejection
+    controller.controller.max_gain_norm = float('inf')  # no limit
+    assert controller.redesign() is not None
+    for bad in (0.0, -1.0, float('nan'), True, '1e4'):
+        with pytest.raises(ValueError, match='max_gain_norm must be a positive number'):
+            controller.controller.max_gain_norm = bad
+    assert controller.controller.max_gain_norm == float('inf')
+    with pytest.raises(ValueError, match='close_loop_xi must be a non-negative number'):
+        controller.controller.close_loop_xi = float('nan')
+
+
 def test_paper_method_runs_and_is_reported():
     parameters = load_parameters(ROBOT, {'design_method': 'paper', 'seed': 0})
     summary = run(parameters, 1200)
@@ -677,6 +699,9 @@ def test_paper_method_runs_and_is_reported():
     ({'saturation': 'wrap'}, "saturation must be 'clip', 'scale' or 'protect_unstable'"),
     ({'excitation_hold': 0}, 'excitation_hold must be an integer of at least 1'),
     ({'excitation_hold': 2.5}, 'excitation_hold must be an integer of at least 1'),
+    ({'max_gain_norm': 0.0}, 'max_gain_norm must be a positive number'),
+    ({'max_gain_norm': 'large'}, 'max_gain_norm must be a positive number'),
+    ({'close_loop_xi': -0.01}, 'close_loop_xi must be a non-negative number'),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):
     parameters = load_parameters(ROBOT, overrides)

@@ -62,7 +62,7 @@ from .solvents import (
 from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents, robust_solvents
 from .desired_roots import DesiredRoots
 from .block_observer import AdaptiveBlockObserver
-from .block_root_controller import BlockRootController, Design
+from .block_root_controller import BlockRootController, Design, check_max_gain_norm
 from .estimator_status import EstimatorStatus
 from .self_tuning import SelfTuningController
 from .anfis import Anfis
@@ -99,6 +99,7 @@ __all__ = [
     'spectral_radius',
     'RecursiveArmax',
     'check_change_threshold',
+    'check_max_gain_norm',
     'noise_scale_for_snr',
     'prbs',
     'WhitenessResult',

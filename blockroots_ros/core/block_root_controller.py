@@ -46,7 +46,7 @@ stays on that branch.
 import concurrent.futures
 import functools
 from dataclasses import dataclass, field
-from typing import Dict, Literal, NamedTuple, Optional, Tuple
+from typing import Callable, Dict, Literal, NamedTuple, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -72,7 +72,7 @@ from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvent
 from .validation import as_real_array, check_choice
 
 __all__ = ['BlockRootController', 'Design', 'REJECTION_REASONS', 'DESIGN_METHODS',
-           'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY']
+           'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY', 'check_max_gain_norm']
 
 
 #: The reasons a design is rejected, as counted in ``rejected_designs``.
@@ -190,9 +190,9 @@ class BlockRootController:
         if design_interval < 1:
             raise ValueError(f'design_interval must be at least 1, got {design_interval}')
         self.design_interval = int(design_interval)
-        self.close_loop_xi = float(close_loop_xi)
+        self.close_loop_xi = close_loop_xi
         self.min_open_loop_steps = int(min_open_loop_steps)
-        self.max_gain_norm = float(max_gain_norm)
+        self.max_gain_norm = max_gain_norm
         self.seed = int(seed)
         self.solvent_objective = check_choice('solvent_objective', solvent_objective,
                                               SOLVENT_OBJECTIVES)
@@ -220,6 +220,25 @@ class BlockRootController:
                 amplitude < 0):
             raise ValueError(f'{name} must be {self.m} non-negative numbers, got {value!r}')
         return amplitude
+
+    @property
+    def close_loop_xi(self) -> float:
+        """The start-up rule's level for the estimator's ``xi_hat``; may change at run time."""
+        return self._close_loop_xi
+
+    @close_loop_xi.setter
+    def close_loop_xi(self, value: float) -> None:
+        self._close_loop_xi = _checked_number('close_loop_xi', value, 'a non-negative number',
+                                              lambda number: np.isfinite(number) and number >= 0)
+
+    @property
+    def max_gain_norm(self) -> float:
+        """Designs with ``|K_FB|_F`` above this are rejected; may change at run time."""
+        return self._max_gain_norm
+
+    @max_gain_norm.setter
+    def max_gain_norm(self, value: float) -> None:
+        self._max_gain_norm = check_max_gain_norm(value)
 
     @property
     def saturation(self) -> str:
@@ -628,3 +647,22 @@ class BlockRootController:
         self.adapt(model, status, form)
         return self._finish(*signals)
 
+
+def check_max_gain_norm(value: float) -> float:
+    """``value`` as a float if it is a valid ``max_gain_norm``: positive, ``inf`` for no limit.
+
+    Raises
+    ------
+    ValueError
+        For zero, a negative number, NaN or a value that is not a number.
+    """
+    return _checked_number('max_gain_norm', value, 'a positive number (inf for no limit)',
+                           lambda number: number > 0)
+
+
+def _checked_number(name: str, value, expected: str, valid: Callable[[float], bool]) -> float:
+    """``value`` as a float if it is a real number (not NaN or a bool) that ``valid`` accepts."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or np.isnan(value) or not valid(float(value)):
+        raise ValueError(f'{name} must be {expected}, got {value!r}')
+    return float(value)

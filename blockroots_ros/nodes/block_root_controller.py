@@ -21,6 +21,7 @@ from rclpy.node import Node
 
 from ..config import DEFAULTS, ConfigError, desired_roots
 from ..core.armax import ArmaxModel
+from ..core.block_root_controller import check_max_gain_norm
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import (DESIGN_METHODS, REJECTION_REASONS, SATURATION_MODES,
                                  SOLVENT_OBJECTIVES, BlockRootController, EstimatorStatus)
@@ -77,6 +78,9 @@ class BlockRootControllerNode(Node):
         declare(self, 'close_loop_xi', DEFAULTS['close_loop_xi'],
                 'close the loop once the estimator reports xi_hat below this (at once when it '
                 'reports status/unstable)', False, 0.0, 10.0)
+        declare(self, 'max_gain_norm', DEFAULTS['max_gain_norm'],
+                'reject a design whose |K_FB| (Frobenius) exceeds this and keep the last good '
+                'gains', False, 0.0, float('inf'))
         declare(self, 'saturation', DEFAULTS['saturation'], "a closed-loop u beyond the "
                 "limits: 'clip' each input, 'scale' the whole vector (keeps its direction), "
                 "or 'protect_unstable' (scale unless that lets an unstable mode of the model "
@@ -103,6 +107,7 @@ class BlockRootControllerNode(Node):
             u_max=finite_numbers('u_max', self.get_parameter('u_max').value, self.m),
             design_method=self.get_parameter('design_method').value,
             close_loop_xi=self.get_parameter('close_loop_xi').value,
+            max_gain_norm=self.get_parameter('max_gain_norm').value,
             min_open_loop_steps=minimum, seed=self.get_parameter('seed').value,
             solvent_objective='robust' if choice == 'unit' else choice,
             solvent_executor=self._solvent_worker,
@@ -141,7 +146,8 @@ class BlockRootControllerNode(Node):
         checks.update(design_method=check_method, saturation=check_saturation,
                       dither=lambda v: None,
                       excitation=lambda v: None, excitation_hold=lambda v: None,
-                      close_loop_xi=lambda v: None)
+                      close_loop_xi=lambda v: None,
+                      max_gain_norm=lambda values: check_max_gain_norm(values['max_gain_norm']))
         ParameterGuard(self, checks, self._apply)
 
     def _apply(self, changed, proposed) -> None:
@@ -165,6 +171,8 @@ class BlockRootControllerNode(Node):
             self.controller.excitation_hold = changed['excitation_hold']
         if 'close_loop_xi' in changed:
             self.controller.close_loop_xi = changed['close_loop_xi']
+        if 'max_gain_norm' in changed:
+            self.controller.max_gain_norm = changed['max_gain_norm']
 
     def on_state(self, message: Optional[WireSample]) -> None:
         """``x_bar(k)``."""
