@@ -3,7 +3,10 @@
 Prints, for the jet and (for scale) the two-link robot:
 
 1. the modes of the jet's true innovations model and how strongly the inputs reach
-   them (``|w_i' B|`` for the left eigenvectors ``w_i``);
+   them (``|w_i' B|`` for the left eigenvectors ``w_i``); then, for the jet, its
+   ``unstable_real`` variant and the robot, the poles, the transmission zeros (a zero
+   beside a pole leaves that mode faint in the input-output data) and, for the stable
+   ones, the Hankel singular values;
 2. the Cramer-Rao bound on ``E[xi]`` after ``--samples`` open-loop samples of PRBS,
    over the sample time, the SNR and the PRBS amplitude
    (:func:`blockroots_ros.core.parameter_error_bound`): no unbiased identifier does
@@ -21,11 +24,12 @@ import sys
 import warnings
 
 import numpy as np
+import scipy.linalg
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 from blockroots_ros.core import ArmaxModel, parameter_error_bound, prbs  # noqa: E402
-from blockroots_ros.core.plants import jet, two_link_robot  # noqa: E402
+from blockroots_ros.core.plants import jet, robot_variant, two_link_robot  # noqa: E402
 from blockroots_ros.core.self_tuning import BlockRootController, DesiredRoots  # noqa: E402
 from blockroots_ros.core.placement import pole_distance  # noqa: E402
 from blockroots_ros.core.simulation import state_feedback_poles  # noqa: E402
@@ -38,6 +42,43 @@ def open_loop_data(plant, samples: int, amplitude: float, seed: int):
     """``samples`` of PRBS at ``amplitude`` through ``plant``; ``(y, u)``."""
     u = amplitude * prbs(samples, plant.m, np.random.default_rng(seed))
     return plant.run(u), u
+
+
+def transmission_zeros(A, B, C):
+    """The finite invariant zeros of ``(A, B, C, 0)``: where the Rosenbrock pencil drops rank."""
+    states, inputs = B.shape
+    outputs = C.shape[0]
+    pencil = np.block([[A, B], [C, np.zeros((outputs, inputs))]])
+    mass = np.zeros_like(pencil)
+    mass[:states, :states] = np.eye(states)
+    zeros = scipy.linalg.eigvals(pencil, mass)
+    return np.sort_complex(zeros[np.isfinite(zeros)])
+
+
+def hankel_singular_values(A, B, C):
+    """``sqrt(eig(W_c W_o))`` of a stable discrete system, largest first."""
+    controllability = scipy.linalg.solve_discrete_lyapunov(A, B @ B.T)
+    observability = scipy.linalg.solve_discrete_lyapunov(A.T, C.T @ C)
+    values = np.abs(np.linalg.eigvals(controllability @ observability))
+    return np.sqrt(np.sort(values)[::-1])
+
+
+def print_poles_and_zeros(seed: int) -> None:
+    """Poles, transmission zeros and Hankel singular values of the jet, its variant, the robot."""
+    nominal = jet(seed=seed)
+    variant = robot_variant(nominal.A, nominal.B, nominal.C, 'unstable_real')
+    systems = [('jet', (nominal.A, nominal.B, nominal.C)), ('jet unstable_real', variant)]
+    robot = two_link_robot(seed=seed)
+    systems.append(('robot', (robot.A, robot.B, robot.C)))
+    for name, (A, B, C) in systems:
+        poles = np.sort_complex(np.linalg.eigvals(A))
+        line = (f'  {name}: poles {np.array2string(poles, precision=4)}, transmission zeros '
+                f'{np.array2string(transmission_zeros(A, B, C), precision=4)}')
+        if np.abs(poles).max() < 1.0:
+            values = hankel_singular_values(A, B, C)
+            line += (f'; Hankel singular values {np.array2string(values, precision=3)} '
+                     f'(smallest / largest {values[-1] / values[0]:.2g})')
+        print(line)
 
 
 def bound(plant, samples: int, amplitude: float, seed: int):
@@ -101,6 +142,7 @@ def main(args=None) -> int:
     print("jet modes at T = 0.05 s and |w' B|:")
     for index in order:
         print(f'  {modes[index].real:.3f}  {reach[index]:.4f}')
+    print_poles_and_zeros(options.seed)
 
     print(f'\nCramer-Rao bound on E[xi] after {options.samples} open-loop samples of PRBS')
     amplitudes = (1.0, 5.0, 20.0)

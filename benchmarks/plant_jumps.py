@@ -1,9 +1,10 @@
 """The robot jumping at mid-run to unstable variants and to a non-minimum-phase one.
 
-Run with ``python benchmarks/plant_jumps.py [--seeds 4] [--first 0] [--jobs 1] [--limits 20 60]
-[--variants ...] [--trace SEED] [--refit-samples N] [--saturation clip|scale|protect_unstable]
-[--set KEY=VALUE ...]``
-(``--jobs N`` runs N seeds at a time in processes; the output is the same). It prints
+Run with ``python benchmarks/plant_jumps.py [--plant two_link_robot] [--seeds 4] [--first 0]
+[--jobs 1] [--limits 20 60] [--variants ...] [--trace SEED] [--refit-samples N]
+[--saturation clip|scale|protect_unstable] [--set KEY=VALUE ...]``
+(``--jobs N`` runs N seeds at a time in processes; the output is the same; ``--plant jet``
+runs the jet's config the same way, its inputs and outputs in the units of its model). It prints
 the change detector's statistic on runs without a jump (at 30 and 20 dB: how far
 below the robot config's threshold of 8 it stays), then for each variant
 
@@ -46,25 +47,29 @@ from robot_seeds import parse_overrides, seed_rows  # same folder
 
 STEPS, JUMP = 3000, 1500
 VARIANTS = ('nonminimum_phase', 'unstable_real', 'unstable')
+#: the units of u and y in the printed lines, per plant
+UNITS = {'two_link_robot': (' N m', ' rad')}
 
 
 def parameters_for(variant: str, at: int, seed: int, limit: float,
-                   overrides: Optional[dict] = None) -> dict:
-    """The robot config with ``variant`` from step ``at``, limits +-``limit`` and ``overrides``."""
-    return load_parameters(config_path('two_link_robot'), {
+                   overrides: Optional[dict] = None, plant_name: str = 'two_link_robot') -> dict:
+    """A plant's config with ``variant`` from step ``at``, limits +-``limit`` and ``overrides``."""
+    return load_parameters(config_path(plant_name), {
         'seed': seed, 'schedule': [f'{variant}@{at}'], 'u_min': [-limit, -limit],
         'u_max': [limit, limit], **(overrides or {})})
 
 
-def _jump_run(variant: str, seed: int, limit: float, overrides: Optional[dict]):
+def _jump_run(variant: str, seed: int, limit: float, overrides: Optional[dict],
+              plant_name: str = 'two_link_robot'):
     """The parameters, plant and self-tuning controller of a run jumping at ``JUMP``."""
-    parameters = parameters_for(variant, JUMP, seed, limit, overrides)
+    parameters = parameters_for(variant, JUMP, seed, limit, overrides, plant_name)
     plant = build_plant(parameters)
     return parameters, plant, build_controller(parameters, plant)
 
 
-def old_gains_on_new_plant(variant: str, seed: int, overrides: Optional[dict] = None) -> float:
-    parameters, plant, controller = _jump_run(variant, seed, 20.0, overrides)
+def old_gains_on_new_plant(variant: str, seed: int, overrides: Optional[dict] = None,
+                           plant_name: str = 'two_link_robot') -> float:
+    parameters, plant, controller = _jump_run(variant, seed, 20.0, overrides, plant_name)
     simulate(plant, controller, build_reference(parameters, JUMP, plant.p))
     new = plant.innovations_model(JUMP).innovations_form()
     loop = loop_matrix(new.A_o, new.B_o, new.C_o, controller.model.innovations_form(),
@@ -72,9 +77,10 @@ def old_gains_on_new_plant(variant: str, seed: int, overrides: Optional[dict] = 
     return float(np.abs(np.linalg.eigvals(loop)).max())
 
 
-def true_model_design(variant: str, seed: int, limit: float, overrides: Optional[dict] = None):
+def true_model_design(variant: str, seed: int, limit: float, overrides: Optional[dict] = None,
+                      plant_name: str = 'two_link_robot'):
     """The loop with the true model in force (the old one, then the variant's at the jump)."""
-    parameters, plant, controller = _jump_run(variant, seed, limit, overrides)
+    parameters, plant, controller = _jump_run(variant, seed, limit, overrides, plant_name)
     controller.use_fixed_model(plant.innovations_model(0))
     reference = build_reference(parameters, STEPS, plant.p)
     y, u = np.zeros((STEPS, plant.p)), np.zeros((STEPS, plant.m))
@@ -91,8 +97,9 @@ def true_model_design(variant: str, seed: int, limit: float, overrides: Optional
             peak_y, float(np.linalg.norm(controller.design.K)))
 
 
-def self_tuning(seed: int, variant: str, limit: float, overrides: Optional[dict] = None) -> dict:
-    parameters, plant, controller = _jump_run(variant, seed, limit, overrides)
+def self_tuning(seed: int, variant: str, limit: float, overrides: Optional[dict] = None,
+                plant_name: str = 'two_link_robot') -> dict:
+    parameters, plant, controller = _jump_run(variant, seed, limit, overrides, plant_name)
     with np.errstate(all='ignore'):
         record = simulate(plant, controller, build_reference(parameters, STEPS, plant.p))
         late = np.abs(record.y[-500:]).max()
@@ -105,9 +112,10 @@ def self_tuning(seed: int, variant: str, limit: float, overrides: Optional[dict]
 
 
 def trace(variant: str, seed: int, limit: float, overrides: Optional[dict] = None,
-          samples: int = 200, every: int = 5) -> None:
+          samples: int = 200, every: int = 5, plant_name: str = 'two_link_robot') -> None:
     """Print the run of :func:`self_tuning` from just before the jump (see the module doc)."""
-    parameters, plant, controller = _jump_run(variant, seed, limit, overrides)
+    parameters, plant, controller = _jump_run(variant, seed, limit, overrides, plant_name)
+    u_unit, y_unit = UNITS.get(plant_name, ('', ''))
     reference = build_reference(parameters, JUMP + samples, plant.p)
     estimator, mode = controller.estimator, None
     with np.errstate(all='ignore'):
@@ -128,7 +136,8 @@ def trace(variant: str, seed: int, limit: float, overrides: Optional[dict] = Non
             xi = relative_parameter_error(plant.innovations_model(k).theta,
                                           controller.model.theta)
             line = (f'    k {k}: {estimator.restarts} restart(s), {estimator.refits} re-fit(s), '
-                    f'|y| {np.abs(y).max():.3g} rad, |u| {np.abs(u).max():.3g} N m, xi {xi:.3g}')
+                    f'|y| {np.abs(y).max():.3g}{y_unit}, |u| {np.abs(u).max():.3g}{u_unit}, '
+                    f'xi {xi:.3g}')
             if controller.design is not None:
                 radius = np.abs(np.linalg.eigvals(closed_loop_matrix(plant, controller))).max()
                 line += (f', loop radius {radius:.3f}, '
@@ -138,9 +147,10 @@ def trace(variant: str, seed: int, limit: float, overrides: Optional[dict] = Non
             print(line, flush=True)
 
 
-def detector_without_a_jump(seed: int, snr_db: float, overrides: Optional[dict] = None):
+def detector_without_a_jump(seed: int, snr_db: float, overrides: Optional[dict] = None,
+                            plant_name: str = 'two_link_robot'):
     """The largest change statistic of a run without a jump, and the restarts it caused."""
-    parameters = load_parameters(config_path('two_link_robot'), {
+    parameters = load_parameters(config_path(plant_name), {
         **(overrides or {}), 'seed': seed, 'snr_db': snr_db})
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
@@ -156,12 +166,14 @@ def detector_without_a_jump(seed: int, snr_db: float, overrides: Optional[dict] 
 
 def main(args=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--plant', default='two_link_robot', choices=('two_link_robot', 'jet'),
+                        help='the config whose plant jumps')
     parser.add_argument('--seeds', type=int, default=4)
     parser.add_argument('--first', type=int, default=0, help='the first seed')
     parser.add_argument('--jobs', type=int, default=1,
                         help='seeds run at a time, in separate processes')
     parser.add_argument('--limits', type=float, nargs='+', default=[20.0, 60.0],
-                        help='input limits +-L in N m')
+                        help='input limits +-L (N m for the robot)')
     parser.add_argument('--variants', nargs='+', choices=VARIANTS, default=list(VARIANTS))
     parser.add_argument('--refit-samples', type=int, default=None,
                         help="the identifier's refit_samples (0: no re-fit after a restart)")
@@ -179,7 +191,9 @@ def main(args=None) -> None:
         parser.error(f'--jobs must be at least 1, got {options.jobs}')
     if options.seeds < 1:
         parser.error(f'--seeds must be at least 1, got {options.seeds}')
-    overrides = parse_overrides(parser, options.set)
+    overrides = parse_overrides(parser, options.set, plant_name=options.plant)
+    plant_name = options.plant
+    u_unit, y_unit = UNITS.get(plant_name, ('', ''))
     if options.refit_samples is not None:
         overrides['refit_samples'] = options.refit_samples
     if options.saturation is not None:
@@ -187,35 +201,38 @@ def main(args=None) -> None:
     seeds = range(options.first, options.first + options.seeds)
     for snr_db in () if options.no_detector_check else (30.0, 20.0):
         runs = list(seed_rows(functools.partial(detector_without_a_jump, snr_db=snr_db,
-                                                overrides=overrides), seeds, options.jobs))
+                                                overrides=overrides, plant_name=plant_name),
+                              seeds, options.jobs))
         print(f'no jump, {snr_db:g} dB, seeds {_span(seeds)}: the change statistic (mean of '
               f"e' Lambda^-1 e over 20 samples) peaks at "
               f'{", ".join(f"{largest:.2f}" for largest, _ in runs)}; '
               f'{sum(restarts for _, restarts in runs)} restart(s)', flush=True)
     for variant in options.variants:
-        radius = old_gains_on_new_plant(variant, 0, overrides)
+        radius = old_gains_on_new_plant(variant, 0, overrides, plant_name)
         print(f'{variant}@{JUMP}: old model and gains on the new plant (seed 0): loop '
               f'spectral radius {radius:.4f}')
         for limit in sorted(set(options.limits) | {1000.0}):
-            peak, typical, peak_y, gain = true_model_design(variant, 0, limit, overrides)
+            peak, typical, peak_y, gain = true_model_design(variant, 0, limit, overrides,
+                                                            plant_name)
             print(f'  true-model design (seed 0; |K_FB| {gain:.3g} after the jump), limits '
-                  f'+-{limit:g} N m, over the last third: max |u| {peak:.1f} N m, median '
-                  f'|u| {typical:.1f} N m, max |y| {peak_y:.3g} rad')
+                  f'+-{limit:g}{u_unit}, over the last third: max |u| {peak:.1f}{u_unit}, '
+                  f'median |u| {typical:.1f}{u_unit}, max |y| {peak_y:.3g}{y_unit}')
         for limit in options.limits if options.trace is not None else ():
-            print(f'  trace, limits +-{limit:g} N m, seed {options.trace}:', flush=True)
-            trace(variant, options.trace, limit, overrides)
+            print(f'  trace, limits +-{limit:g}{u_unit}, seed {options.trace}:', flush=True)
+            trace(variant, options.trace, limit, overrides, plant_name=plant_name)
         for limit in options.limits:
             outcomes = []
             run = functools.partial(self_tuning, variant=variant, limit=limit,
-                                    overrides=overrides)
+                                    overrides=overrides, plant_name=plant_name)
             for seed, row in zip(seeds, seed_rows(run, seeds, options.jobs)):
                 outcomes.append(row['outcome'])
-                print(f'  self-tuning, limits +-{limit:g} N m, seed {seed}: {row["outcome"]}, '
-                      f'max |y| over the last 500 samples {row["late"]:.3g} rad, worst '
+                print(f'  self-tuning, limits +-{limit:g}{u_unit}, seed {seed}: '
+                      f'{row["outcome"]}, max |y| over the last 500 samples '
+                      f'{row["late"]:.3g}{y_unit}, worst '
                       f'steady-state error after 2400 {row["steady"]:.3g}, xi(3000) '
                       f'{row["xi"]:.3g}, {row["restarts"]} restart(s), {row["refits"]} '
                       're-fit(s)', flush=True)
-            print(f'  {variant}, +-{limit:g} N m: ' + ', '.join(
+            print(f'  {variant}, +-{limit:g}{u_unit}: ' + ', '.join(
                 f'{outcomes.count(name)} {name}' for name in ('tracks', 'bounded', 'diverges'))
                 + f' of {options.seeds} (seeds {_span(seeds)}); not tracking: '
                 + (', '.join(str(seed) for seed, outcome in zip(seeds, outcomes)

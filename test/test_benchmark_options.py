@@ -3,10 +3,12 @@
 import os
 import sys
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'benchmarks'))
 
+import jet_identifiability  # noqa: E402
 import plant_jumps  # noqa: E402
 import pole_accuracy  # noqa: E402
 import robot_seeds  # noqa: E402
@@ -67,6 +69,9 @@ def test_overrides_are_checked_against_the_chosen_plant_config(parser, capsys):
     (plant_jumps, ['--set', 'bogus=1'],
      '--set: config/two_link_robot.yaml has no parameter bogus'),
     (plant_jumps, ['--variants', 'sideways'], "invalid choice: 'sideways'"),
+    (plant_jumps, ['--plant', 'jet', '--set', 'bogus=1'],
+     '--set: config/jet.yaml has no parameter bogus'),
+    (plant_jumps, ['--plant', 'armax_example'], "invalid choice: 'armax_example'"),
     (solvent_search, ['--searches', '0'], '--searches must be at least 1, got 0'),
     (solvent_search, ['--starts', '1', '-1'], '--starts must not be negative, got -1'),
 ])
@@ -110,3 +115,19 @@ def test_the_search_benchmark_counts_the_searches_that_miss(capsys):
     assert lines[0] == "jet seed 14: the plant's own model"
     assert lines[1].startswith('starts 0: |K_FB| 2.49 / 2.49 / 2.49')
     assert '0 of 2 searches missed (seeds none)' in lines[1]
+
+
+def test_the_jets_zeros_and_hankel_singular_values_match_independent_computations():
+    control = pytest.importorskip('control')
+    plant = jet_identifiability.jet(seed=0)
+    A, B, C = plant.A, plant.B, plant.C
+    zeros = jet_identifiability.transmission_zeros(A, B, C)
+    oracle = control.ss(A, B, C, np.zeros((2, 2)), plant.dt).zeros()
+    np.testing.assert_allclose(zeros, np.sort_complex(oracle), rtol=0, atol=1e-8)
+    # the singular values of the block Hankel matrix of the Markov parameters C A^k B
+    blocks = 300
+    markov = [C @ np.linalg.matrix_power(A, k) @ B for k in range(2 * blocks)]
+    hankel = np.block([[markov[i + j] for j in range(blocks)] for i in range(blocks)])
+    expected = np.linalg.svd(hankel, compute_uv=False)[:A.shape[0]]
+    np.testing.assert_allclose(jet_identifiability.hankel_singular_values(A, B, C), expected,
+                               rtol=1e-6)
