@@ -1,6 +1,7 @@
+import numpy as np
 import pytest
 
-from blockroots_ros.core.validation import check_choice
+from blockroots_ros.core.validation import check_choice, check_number
 
 
 @pytest.mark.parametrize('choices, listed', [
@@ -17,3 +18,15 @@ def test_check_choice_names_the_argument_and_every_choice(choices, listed):
 def test_check_choice_refuses_what_is_not_a_string():
     with pytest.raises(ValueError, match=r"^method must be 'rml' or 'rels', got None$"):
         check_choice('method', None, ('rml', 'rels'))
+
+
+@pytest.mark.parametrize('value', [3, 3.0, np.int64(3), np.float32(3.0)])
+def test_check_number_returns_a_float_of_any_real_number_it_accepts(value):
+    result = check_number('gain', value, 'positive', lambda number: number > 0)
+    assert result == 3.0 and type(result) is float
+
+
+@pytest.mark.parametrize('value', [True, '3', None, float('nan'), -1.0, [3.0]])
+def test_check_number_names_the_setting_and_what_it_must_be(value):
+    with pytest.raises(ValueError, match=r'^gain must be positive, got '):
+        check_number('gain', value, 'positive', lambda number: number > 0)

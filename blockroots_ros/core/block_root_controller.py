@@ -46,7 +46,7 @@ stays on that branch.
 import concurrent.futures
 import functools
 from dataclasses import dataclass, field
-from typing import Callable, Dict, Literal, NamedTuple, Optional, Tuple
+from typing import Dict, Literal, NamedTuple, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -69,7 +69,7 @@ from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes
                          scale_into_limits)
 from .signals import prbs
 from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents
-from .validation import as_real_array, check_choice
+from .validation import as_real_array, check_choice, check_number
 
 __all__ = ['BlockRootController', 'Design', 'REJECTION_REASONS', 'DESIGN_METHODS',
            'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY', 'check_max_gain_norm']
@@ -228,8 +228,8 @@ class BlockRootController:
 
     @close_loop_xi.setter
     def close_loop_xi(self, value: float) -> None:
-        self._close_loop_xi = _checked_number('close_loop_xi', value, 'a non-negative number',
-                                              lambda number: np.isfinite(number) and number >= 0)
+        self._close_loop_xi = check_number('close_loop_xi', value, 'a non-negative number',
+                                           lambda number: np.isfinite(number) and number >= 0)
 
     @property
     def max_gain_norm(self) -> float:
@@ -656,13 +656,6 @@ def check_max_gain_norm(value: float) -> float:
     ValueError
         For zero, a negative number, NaN or a value that is not a number.
     """
-    return _checked_number('max_gain_norm', value, 'a positive number (inf for no limit)',
-                           lambda number: number > 0)
+    return check_number('max_gain_norm', value, 'a positive number (inf for no limit)',
+                        lambda number: number > 0)
 
-
-def _checked_number(name: str, value, expected: str, valid: Callable[[float], bool]) -> float:
-    """``value`` as a float if it is a real number (not NaN or a bool) that ``valid`` accepts."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or np.isnan(value) or not valid(float(value)):
-        raise ValueError(f'{name} must be {expected}, got {value!r}')
-    return float(value)

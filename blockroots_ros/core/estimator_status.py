@@ -7,6 +7,7 @@ import numpy as np
 from .identifiability import instability_evidence
 from .polynomial_filter import spectral_radius
 from .recursive_armax import RecursiveArmax
+from .validation import check_number
 
 __all__ = ['EstimatorStatus', 'UNSTABLE_EVIDENCE', 'check_unstable_evidence']
 
@@ -19,11 +20,8 @@ UNSTABLE_EVIDENCE = 4.0
 
 def check_unstable_evidence(value: float) -> float:
     """``value`` as a float if it is a valid ``unstable_evidence`` (positive, finite)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not (np.isfinite(value) and value > 0):
-        raise ValueError(f'unstable_evidence must be a positive number of standard deviations, '
-                         f'got {value!r}')
-    return float(value)
+    return check_number('unstable_evidence', value, 'a positive number of standard deviations',
+                        lambda number: np.isfinite(number) and number > 0)
 
 
 @dataclass(frozen=True)

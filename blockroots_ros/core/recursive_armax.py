@@ -41,7 +41,7 @@ from .armax_fit import ArmaxFitResult, _jacobian, _lags, _split, _stabilise, arm
 from .armax_fit import fit_armax
 from .exceptions import InsufficientDataError, ShapeError
 from .polynomial_filter import spectral_radius
-from .validation import as_real_array, check_choice
+from .validation import as_real_array, check_choice, check_number
 
 __all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax', 'check_change_threshold']
 
@@ -77,14 +77,13 @@ def check_change_threshold(value: Optional[float], outputs: int) -> Optional[flo
     """
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-            or not (np.isfinite(value) and value > 0):
-        raise ValueError(f'change_threshold must be positive (or None), got {value!r}')
+    value = check_number('change_threshold', value, 'positive (or None)',
+                         lambda number: np.isfinite(number) and number > 0)
     if value <= outputs:
         raise ValueError(f'change_threshold {value:g} must exceed the number of outputs p = '
                          f"{outputs}: the mean of e' Lambda^-1 e is p while the model fits, so "
                          'the detector would restart the estimator on almost every window')
-    return float(value)
+    return value
 
 
 class RecursiveArmax:

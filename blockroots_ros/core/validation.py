@@ -5,7 +5,7 @@ that every error names the offending argument and states the expected and the
 actual shape.
 """
 
-from typing import Optional, Sequence, Union
+from typing import Callable, Optional, Sequence, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from .exceptions import NonFiniteError, NotRealError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_choice',
-           'shape_text']
+           'check_number', 'shape_text']
 
 Dimension = Optional[int]
 
@@ -120,6 +120,32 @@ def as_square_matrix(name: str, value: ArrayLike, size: Dimension = None) -> NDA
             f'{name} must have shape {shape_text((size, size))}, got {shape_text(matrix.shape)}'
         )
     return matrix
+
+
+def check_number(name: str, value: object, expected: str,
+                 valid: Callable[[float], bool]) -> float:
+    """Return ``value`` as a float if it is a real number that ``valid`` accepts.
+
+    Parameters
+    ----------
+    name : str
+        The setting's name, for the message.
+    value : object
+        A Python or NumPy int or float; a bool, a string or NaN is refused.
+    expected : str
+        What a valid value is, for the message (``'a positive number'``).
+    valid : callable
+        ``valid(float(value))`` says whether a number is acceptable.
+
+    Raises
+    ------
+    ValueError
+        ``"<name> must be <expected>, got <value>"``.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or np.isnan(value) or not valid(float(value)):
+        raise ValueError(f'{name} must be {expected}, got {value!r}')
+    return float(value)
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
