@@ -7,8 +7,10 @@ parameter with its default; :func:`build_plant`, :func:`build_controller` and
 first so that a bad configuration fails before the run starts.
 """
 
+import difflib
 import os
-from typing import Any, Dict, Mapping, Optional
+import warnings
+from typing import Any, Dict, Iterable, Mapping, Optional
 
 import numpy as np
 
@@ -18,7 +20,8 @@ from .core.recursive_armax import BATCH_CHECK_LEVEL
 from .core.self_tuning import UNSTABLE_EVIDENCE, DesiredRoots, SelfTuningController
 from .core.simulation import square_wave
 
-__all__ = ['DEFAULTS', 'load_parameters', 'config_path', 'shipped_file', 'plant_file_path',
+__all__ = ['DEFAULTS', 'NODE_PARAMETERS', 'NODE_NAMES', 'unknown_parameters',
+           'load_parameters', 'config_path', 'shipped_file', 'plant_file_path',
            'desired_roots', 'build_plant', 'check_loop_parameters',
            'build_controller', 'build_reference', 'finite_numbers', 'ConfigError']
 
@@ -64,6 +67,68 @@ DEFAULTS: Dict[str, Any] = {
 }
 
 
+#: Parameters that only the nodes read (rates, topics, log files, timeouts; the
+#: offline simulator has no use for them), and those rclpy gives every node. A
+#: parameter file may set them beside the loop's :data:`DEFAULTS`.
+NODE_PARAMETERS = frozenset({
+    'diagnostics_period', 'discovery_period', 'flush_interval', 'input_timeout',
+    'lockstep_timeout', 'loop', 'mode', 'nice', 'path', 'publish_clock', 'publish_reference',
+    'rate', 'realtime_priority', 'start_offset', 'startup_timeout', 'steps', 'topics',
+    'wait_for_subscribers', 'warmup',
+    'use_sim_time', 'start_type_description_service',
+})
+#: The names of this package's nodes: a parameter file's sections for them (and ``/**``)
+#: are read, those for other nodes are not.
+NODE_NAMES = frozenset({'plant_simulator', 'ml_identifier', 'block_observer',
+                        'block_root_controller', 'mcap_logger', 'mcap_replay'})
+
+
+def unknown_parameters(names: Iterable[str]) -> Dict[str, Optional[str]]:
+    """The names that no part of the package reads, each with its closest known name.
+
+    A name is known if it is in :data:`DEFAULTS` or :data:`NODE_PARAMETERS`, or is one
+    of rclpy's ``qos_overrides.*``. The closest known name (``difflib``, ``None`` if
+    nothing is close) is for the error message: a misspelt ``forgeting`` would
+    otherwise leave ``forgetting`` at its default without a word.
+    """
+    known = sorted(set(DEFAULTS) | NODE_PARAMETERS)
+    unknown: Dict[str, Optional[str]] = {}
+    for name in names:
+        name = str(name)
+        if name in DEFAULTS or name in NODE_PARAMETERS or name.startswith('qos_overrides.'):
+            continue
+        close = difflib.get_close_matches(name, known, n=1, cutoff=0.75)
+        unknown[name] = close[0] if close else None
+    return unknown
+
+
+def _describe_unknown(unknown: Mapping[str, Optional[str]]) -> str:
+    return ', '.join(f'{name!r}' + (f' (did you mean {close!r}?)' if close else '')
+                     for name, close in unknown.items())
+
+
+def _applies_here(section_name: str) -> bool:
+    """Whether a parameter file's section is for ``/**`` or one of :data:`NODE_NAMES`."""
+    last = str(section_name).rstrip('/').rsplit('/', 1)[-1]
+    return last in ('**', '*') or last in NODE_NAMES
+
+
+def _flatten(parameters: Mapping, prefix: str = '') -> Dict[str, Any]:
+    """Nested mappings flattened as ROS reads them, with dots.
+
+    ``{'qos_overrides': {'/y': ...}}`` gives ``qos_overrides./y...``; lists and
+    scalars are values.
+    """
+    flat: Dict[str, Any] = {}
+    for key, value in parameters.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            flat.update(_flatten(value, f'{name}.'))
+        else:
+            flat[name] = value
+    return flat
+
+
 def shipped_file(name: str) -> str:
     """A file of the package's ``config/``: in the installed share folder, else the source tree.
 
@@ -102,7 +167,32 @@ def plant_file_path(name: str) -> str:
 
 def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = None
                     ) -> Dict[str, Any]:
-    """Merge :data:`DEFAULTS`, each ``ros__parameters`` section of ``path``, then ``overrides``."""
+    """Merge :data:`DEFAULTS`, the sections of ``path`` for this package, then ``overrides``.
+
+    Parameters
+    ----------
+    path : str, optional
+        A ROS 2 parameter file. Its ``ros__parameters`` sections for ``/**`` and for
+        the nodes of :data:`NODE_NAMES` (under any namespace) are merged in file
+        order; sections for other nodes are skipped, with a ``UserWarning`` naming
+        them, since the nodes of this package would not read them either.
+    overrides : mapping, optional
+        Values that win over the file; a ``None`` value is skipped.
+
+    Returns
+    -------
+    parameters : dict
+        Every key of :data:`DEFAULTS`, plus whatever node-only parameters
+        (:data:`NODE_PARAMETERS`) the file sets.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read or parsed, is not a mapping of node names to
+        parameters, or it or ``overrides`` sets a parameter that nothing reads
+        (:func:`unknown_parameters`; a misspelt name would leave the real one at its
+        default).
+    """
     import yaml
 
     parameters = dict(DEFAULTS)
@@ -116,12 +206,31 @@ def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = N
             raise ConfigError(f'parameter file {path} is not valid YAML: {error}') from error
         if not isinstance(content, Mapping):
             raise ConfigError(f'parameter file {path} must map node names to parameters')
-        for section in content.values():
-            if isinstance(section, Mapping) and isinstance(section.get('ros__parameters'),
-                                                           Mapping):
-                parameters.update(section['ros__parameters'])
+        skipped = []
+        for section_name, section in content.items():
+            if not (isinstance(section, Mapping)
+                    and isinstance(section.get('ros__parameters'), Mapping)):
+                raise ConfigError(f'parameter file {path}: section {section_name!r} must '
+                                  'hold a ros__parameters mapping')
+            if not _applies_here(section_name):
+                skipped.append(str(section_name))
+                continue
+            values = _flatten(section['ros__parameters'])
+            unknown = unknown_parameters(values)
+            if unknown:
+                raise ConfigError(f'parameter file {path}, section {section_name!r}: no node '
+                                  f'of blockroots_ros reads {_describe_unknown(unknown)}')
+            parameters.update(values)
+        if skipped:
+            warnings.warn(f'parameter file {path}: sections {", ".join(skipped)} are for '
+                          f'no node of blockroots_ros ({", ".join(sorted(NODE_NAMES))} or '
+                          '/**) and were skipped', UserWarning, stacklevel=2)
     if overrides:
-        parameters.update({key: value for key, value in overrides.items() if value is not None})
+        values = {key: value for key, value in overrides.items() if value is not None}
+        unknown = unknown_parameters(values)
+        if unknown:
+            raise ConfigError(f'no node of blockroots_ros reads {_describe_unknown(unknown)}')
+        parameters.update(values)
     return parameters
 
 

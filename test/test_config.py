@@ -1,5 +1,6 @@
 """Parameter files: the shipped ones, plant files they name, and their checks (no ROS)."""
 
+import ast
 import pathlib
 import subprocess
 import sys
@@ -7,8 +8,9 @@ import sys
 import pytest
 import yaml
 
-from blockroots_ros.config import (ConfigError, build_plant, check_loop_parameters, config_path,
-                                   load_parameters, plant_file_path, shipped_file)
+from blockroots_ros.config import (DEFAULTS, NODE_PARAMETERS, ConfigError, build_plant,
+                                   check_loop_parameters, config_path, load_parameters,
+                                   plant_file_path, shipped_file, unknown_parameters)
 
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config'
 PARAMETER_FILES = sorted(path.stem for path in CONFIG.glob('*.yaml')
@@ -99,3 +101,68 @@ def test_the_demo_names_a_plant_without_a_shipped_config(tmp_path, capsys):
     from blockroots_ros.demo import main
     assert main(['--plant', 'submarine', '--out', str(tmp_path)]) == 1
     assert 'no shipped config for --plant submarine' in capsys.readouterr().err
+
+
+def write_parameter_file(path, sections):
+    path.write_text(yaml.safe_dump({name: {'ros__parameters': values}
+                                    for name, values in sections.items()}))
+    return str(path)
+
+
+@pytest.mark.parametrize('name, close', [('forgeting', 'forgetting'),
+                                         ('desired_pole_real', 'desired_poles_real'),
+                                         ('flux_capacitor', None)])
+def test_a_parameter_nothing_reads_is_refused_with_the_closest_name(tmp_path, name, close):
+    path = write_parameter_file(tmp_path / 'typo.yaml', {'/**': {'order': 2, name: 0.9}})
+    hint = rf' \(did you mean {close!r}\?\)' if close else '$'
+    with pytest.raises(ConfigError, match=rf"typo.yaml, section '/\*\*': no node of "
+                                          rf"blockroots_ros reads {name!r}{hint}"):
+        load_parameters(path)
+    with pytest.raises(ConfigError, match=rf'no node of blockroots_ros reads {name!r}{hint}'):
+        load_parameters(None, {name: 0.9})
+
+
+def test_sections_for_the_packages_nodes_are_read_and_others_skipped(tmp_path):
+    path = write_parameter_file(tmp_path / 'mixed.yaml', {
+        '/**': {'forgetting': 0.99, 'use_sim_time': True},
+        '/blockroots/ml_identifier': {'forgetting': 0.98},
+        'mcap_logger': {'path': 'runs/x.mcap', 'qos_overrides': {'/y': {'subscription': {
+            'depth': 10}}}},
+        'robot_state_publisher': {'robot_description': '<robot/>'},
+    })
+    with pytest.warns(UserWarning, match='sections robot_state_publisher are for no node of '
+                                         'blockroots_ros .* and were skipped'):
+        parameters = load_parameters(path)
+    assert parameters['forgetting'] == 0.98  # file order, as in one node's view
+    assert parameters['path'] == 'runs/x.mcap'
+    assert parameters['qos_overrides./y.subscription.depth'] == 10
+    assert 'robot_description' not in parameters
+    assert set(DEFAULTS) <= set(parameters)
+
+
+def test_a_file_that_is_not_a_parameter_file_is_refused(tmp_path):
+    """A plant file given where a parameter file belongs gave the defaults before."""
+    with pytest.raises(ConfigError, match=r"section 'name' must hold a ros__parameters "
+                                          'mapping'):
+        load_parameters(shipped_file('quadruple_tank_plant.yaml'))
+
+
+def declared_parameter_names():
+    """The first string argument of every ``declare(...)`` call in the nodes' sources."""
+    names = set()
+    for source in (pathlib.Path(__file__).resolve().parents[1] / 'blockroots_ros'
+                   / 'nodes').glob('*.py'):
+        for call in ast.walk(ast.parse(source.read_text())):
+            if (isinstance(call, ast.Call) and isinstance(call.func, ast.Name)
+                    and call.func.id == 'declare' and len(call.args) > 1
+                    and isinstance(call.args[1], ast.Constant)):
+                names.add(call.args[1].value)
+    return names
+
+
+def test_the_known_parameters_are_those_the_nodes_declare():
+    declared = declared_parameter_names()
+    assert {'forgetting', 'path', 'rate', 'wait_for_subscribers'} <= declared  # the scan works
+    rclpy_own = {'use_sim_time', 'start_type_description_service'}
+    assert declared - set(DEFAULTS) == NODE_PARAMETERS - rclpy_own
+    assert unknown_parameters(declared | rclpy_own) == {}

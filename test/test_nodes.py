@@ -374,6 +374,26 @@ def test_shutdown_on_sigint_is_clean_and_quick(name, ros_node):
     assert 'Traceback' not in output
 
 
+def test_a_parameter_no_node_reads_is_named_in_a_warning(ros_node):
+    """ROS 2 ignores an undeclared parameter; a misspelt one would go unnoticed."""
+    from blockroots_ros.demo import executable
+    namespace = unique_namespace()
+    process = subprocess.Popen([executable('block_observer'), '--ros-args', '--params-file',
+                                config_path('two_link_robot'), '-r', f'__ns:={namespace}',
+                                '-p', 'forgeting:=0.98'],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert spin_until(ros_node, lambda: ('block_observer', namespace) in set(
+            ros_node.get_node_names_and_namespaces()), 30)
+    finally:
+        process.send_signal(signal.SIGINT)
+        output, _ = process.communicate(timeout=10)
+    assert process.returncode == 0
+    assert ("parameter 'forgeting' is read by no node of blockroots_ros and is ignored; did "
+            "you mean 'forgetting'?") in output
+    assert output.count('is read by no node') == 1  # the file's own names are all known
+
+
 def test_malformed_messages_are_dropped_and_counted(ros_node):
     from sensor_msgs.msg import JointState
 

@@ -32,6 +32,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 
 from ..config import finite_numbers  # noqa: F401  (re-exported for the nodes)
+from ..config import unknown_parameters
 from ..core.exceptions import ConfigError
 from .joint_state_wire import JointStateWire, WireSample
 
@@ -41,6 +42,7 @@ __all__ = [
     'run_nodes', 'make_executor', 'EXECUTORS', 'LoopPublisher', 'loop_subscription',
     'sample_step', 'take_vector', 'valid_message', 'DaemonExecutor',
     'declare_realtime_priority', 'set_realtime_priority', 'process_threads',
+    'warn_unknown_parameters',
 ]
 
 #: The loop topics: reliable, deep enough that lockstep never drops a sample, and
@@ -121,6 +123,30 @@ def declare(node: Node, name: str, default, description: str, read_only: bool = 
             descriptor.floating_point_range = [FloatingPointRange(
                 from_value=float(low), to_value=float(high), step=float(step))]
     return node.declare_parameter(name, default, descriptor)
+
+
+def warn_unknown_parameters(node: Node) -> Dict[str, Optional[str]]:
+    """Log a warning for each parameter given to ``node`` that no node of the package reads.
+
+    ROS 2 ignores a ``--params-file`` or ``-p`` value for a parameter the node does not
+    declare, so a misspelt ``forgeting`` would leave ``forgetting`` at its default
+    without a word. One parameter file serves all the nodes, so a name counts as
+    known if any of them reads it (:func:`blockroots_ros.config.unknown_parameters`).
+
+    Returns
+    -------
+    unknown : dict
+        Each unknown name with the closest known one (or ``None``).
+    """
+    # rclpy keeps the overrides that apply to this node (file and command line) here;
+    # it has no public getter for those it did not declare
+    given = getattr(node, '_parameter_overrides', {}) or {}
+    unknown = unknown_parameters(given)
+    for name, close in unknown.items():
+        hint = f'; did you mean {close!r}?' if close else ''
+        node.get_logger().warning(f'parameter {name!r} is read by no node of blockroots_ros '
+                                  f'and is ignored{hint}')
+    return unknown
 
 
 class ParameterGuard:
@@ -305,6 +331,7 @@ def run(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = Non
     try:
         for factory in factories:
             nodes.append(factory())
+            warn_unknown_parameters(nodes[-1])
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     except ValueError as error:
