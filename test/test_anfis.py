@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from blockroots_ros.core import ShapeError
+from blockroots_ros.core import ShapeError, StepOrderError
 from blockroots_ros.core.anfis import Anfis, mackey_glass_dataset, ndei
 
 
@@ -91,5 +91,7 @@ def test_bad_input():
     model = Anfis(3, 2)
     with pytest.raises(ShapeError, match=r'X must have shape \(N, 3\)'):
         model.fit(np.zeros((10, 2)), np.zeros(10))
-    with pytest.raises(RuntimeError, match='not been fitted'):
+    with pytest.raises(StepOrderError, match='not been fitted'):
         model.predict(np.zeros((1, 3)))
+    with pytest.raises(StepOrderError, match=r'call initialise\(X\) .* first'):
+        model.partial_fit(np.zeros(3), 0.0)

@@ -28,8 +28,11 @@ from .exceptions import (
     NotBlockControllableError,
     NotBlockObservableError,
     NotRealError,
+    ConfigError,
+    McapFileError,
     ShapeError,
     SingularVandermondeError,
+    StepOrderError,
     UnstableRootsError,
 )
 from .identifiability import ParameterErrorBound, instability_evidence, parameter_error_bound
@@ -120,8 +123,11 @@ __all__ = [
     'NotBlockControllableError',
     'NotBlockObservableError',
     'NotRealError',
+    'ConfigError',
+    'McapFileError',
     'ShapeError',
     'SingularVandermondeError',
+    'StepOrderError',
     'UnstableRootsError',
     'ParameterErrorBound',
     'parameter_error_bound',

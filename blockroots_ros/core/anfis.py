@@ -19,7 +19,7 @@ from typing import List, NamedTuple, Optional, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ShapeError
+from .exceptions import ShapeError, StepOrderError
 from .validation import as_real_array, check_choice, shape_text
 
 __all__ = ['Anfis', 'FitHistory', 'mackey_glass', 'mackey_glass_dataset', 'ndei']
@@ -135,7 +135,7 @@ class Anfis:
     def predict(self, X: ArrayLike) -> NDArray[np.float64]:
         """Outputs for ``X`` of shape (N, n_inputs)."""
         if self.premise is None:
-            raise RuntimeError('the model has not been fitted')
+            raise StepOrderError('the model has not been fitted')
         inputs = self._check(X)
         *_, normalised, regressor = self._layers(inputs)
         rule_outputs = regressor @ self.consequents.T  # layer 4
@@ -218,7 +218,7 @@ class Anfis:
         initialised (:meth:`initialise` or :meth:`fit`).
         """
         if self.premise is None:
-            raise RuntimeError('call initialise(X) with representative inputs first')
+            raise StepOrderError('call initialise(X) with representative inputs first')
         inputs = self._check(np.asarray(x, dtype=float).reshape(1, -1))
         target = float(y)
         *_, normalised, regressor = self._layers(inputs)
