@@ -21,7 +21,7 @@ import sys
 import time
 from typing import Dict, Iterator, List, NamedTuple, Optional, Sequence
 
-from .core.exceptions import McapFileError
+from .core.exceptions import McapFileError, ParameterError
 
 __all__ = ['McapFileError', 'message_definition', 'McapLog', 'LoggedMessage',
            'read_messages', 'summary', 'recover', 'message_class', 'qos_yaml', 'main']
@@ -119,7 +119,7 @@ class McapLog:
         from mcap.writer import CompressionType, Writer
 
         if not 0 < flush_interval <= 60:
-            raise ValueError(f'flush_interval must lie in (0, 60] s, got {flush_interval}')
+            raise ParameterError(f'flush_interval must lie in (0, 60] s, got {flush_interval}')
         directory = os.path.dirname(os.path.abspath(path))
         os.makedirs(directory, exist_ok=True)
         self.path = path

@@ -120,8 +120,6 @@ def test_bad_input_and_calls_out_of_order():
         observer.correct([0.0, 0.0, 0.0], model)
     with pytest.raises(ShapeError, match='the model must have p = 2, l = 2, got p = 2, l = 1'):
         observer.correct([0.0, 0.0], ArmaxModel(model.A[:1], model.B[:1], model.D[:1]))
-    with pytest.raises(TypeError, match='model must be an ArmaxModel, got ndarray'):
-        observer.correct([0.0, 0.0], model.theta)
     observer.correct([0.0, 0.0], model)
     with pytest.raises(ShapeError, match=r'u must have shape \(2,\), got \(1,\)'):
         observer.predict([0.0])

@@ -75,3 +75,36 @@ def test_core_exports_its_public_names_once():
     for name in ('SelfTuningController', 'DesiredRoots', 'two_link_robot', 'choose_solvents',
                  'simulate', 'StateSpacePlant'):
         assert name in core.__all__
+
+
+def test_the_package_raises_only_its_own_error_types():
+    """Errors are the subclasses of ValueError and TypeError in core.exceptions, so that a
+    caller can tell a bad setting from a bug; builtin ones may only be caught and chained."""
+    import ast
+
+    import blockroots_ros.core.exceptions as exceptions
+
+    builtin = {'ValueError', 'TypeError', 'RuntimeError', 'Exception', 'AssertionError'}
+    offenders = []
+    for path in sorted((ROOT / 'blockroots_ros').rglob('*.py')):
+        if path.name in ('demo.py',):  # the demo's own failures end it with exit code 1
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Raise) and isinstance(node.exc, ast.Call) \
+                    and isinstance(node.exc.func, ast.Name) and node.exc.func.id in builtin:
+                offenders.append(f'{path.relative_to(ROOT)}:{node.lineno} {node.exc.func.id}')
+            if isinstance(node, ast.Assert):
+                offenders.append(f'{path.relative_to(ROOT)}:{node.lineno} assert')
+    assert offenders == []
+    for name in exceptions.__all__:
+        kind = getattr(exceptions, name)
+        assert issubclass(kind, (ValueError, TypeError, UserWarning)), name
+
+
+def test_a_setting_out_of_range_is_a_parameter_error():
+    from blockroots_ros.core import ParameterError, RecursiveArmax, whiteness_test
+
+    with pytest.raises(ParameterError, match=r'forgetting must lie in \[0.5, 1\], got 2'):
+        RecursiveArmax(2, 2, order=2, forgetting=2)
+    with pytest.raises(ParameterError, match='lags must be a positive integer, got 0'):
+        whiteness_test([[0.0]] * 50, lags=0)

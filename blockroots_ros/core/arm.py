@@ -23,6 +23,7 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .exceptions import ParameterError
 from .armax import ArmaxModel
 from .plants import StateSpacePlant, _innovations_model, _noise_for_snr, zero_order_hold
 
@@ -152,7 +153,7 @@ class TwoLinkArm(StateSpacePlant):
         """Apply the torque deviation ``u(k)`` (plus the torque disturbance) for one sample."""
         control = np.asarray(u, dtype=np.float64).reshape(-1)
         if control.shape != (2,) or not np.all(np.isfinite(control)):
-            raise ValueError(f'u must be 2 finite values, got {control!r}')
+            raise ParameterError(f'u must be 2 finite values, got {control!r}')
         disturbance = self._sigma_w * self._noise[:2]
         torque = hold_torque(self.params) + control + disturbance
         self.physical = _step(self.physical, torque, self.params)
@@ -166,7 +167,7 @@ class TwoLinkArm(StateSpacePlant):
 def two_link_arm(seed: int = 0, snr_db: float = 30.0, schedule: Sequence = ()) -> TwoLinkArm:
     """The nonlinear two-link arm plant (see the module doc)."""
     if schedule:
-        raise ValueError('the two_link_arm plant has no schedule')
+        raise ParameterError('the two_link_arm plant has no schedule')
     return TwoLinkArm(seed=seed, snr_db=snr_db)
 
 

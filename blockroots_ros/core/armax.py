@@ -11,7 +11,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ShapeError
+from .exceptions import ParameterError, ShapeError
 from .polynomial_filter import inverse_polynomial_filter, polynomial_filter, spectral_radius
 from .validation import as_real_array, shape_text
 
@@ -90,15 +90,15 @@ class ArmaxModel:
         if noise_cov is not None:
             covariance = as_real_array('noise_cov', noise_cov, (outputs, outputs))
             if not np.allclose(covariance, covariance.T):
-                raise ValueError('noise_cov must be symmetric positive semi-definite')
+                raise ParameterError('noise_cov must be symmetric positive semi-definite')
             eigenvalues = np.linalg.eigvalsh(covariance)
             # round-off leaves a singular covariance (a residual E' E / N of nearly
             # collinear outputs) an eigenvalue of about -eps times the largest
             if eigenvalues.min() < -_PSD_TOLERANCE * max(np.abs(eigenvalues).max(), 1e-300):
-                raise ValueError(f'noise_cov must be symmetric positive semi-definite; its '
-                                 f'smallest eigenvalue is {eigenvalues.min():.3g}')
+                raise ParameterError(f'noise_cov must be symmetric positive semi-definite; its '
+                                     f'smallest eigenvalue is {eigenvalues.min():.3g}')
         if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f'dt must be a positive number of seconds, got {dt!r}')
+            raise ParameterError(f'dt must be a positive number of seconds, got {dt!r}')
         self._set(a_stack, b_stack, d_stack, covariance, float(dt))
 
     def _set(self, A, B, D, noise_cov, dt):

@@ -5,6 +5,7 @@ from typing import NamedTuple, Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from .exceptions import ParameterError
 from .armax import ArmaxModel
 from .paper_examples import example2_armax
 from .polynomial_filter import inverse_polynomial_filter, polynomial_filter
@@ -87,7 +88,7 @@ def simulate_switched(models: Sequence[ArmaxModel], switch_steps: Sequence[int],
     y : (N, p) ndarray
     """
     if len(switch_steps) != len(models) - 1 or list(switch_steps) != sorted(switch_steps):
-        raise ValueError('switch_steps must hold len(models) - 1 increasing steps')
+        raise ParameterError('switch_steps must hold len(models) - 1 increasing steps')
     order = models[0].order
     samples = u.shape[0]
     y = np.zeros((samples, models[0].outputs))

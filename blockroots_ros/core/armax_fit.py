@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, _residuals, check_model_dimensions
-from .exceptions import ConvergenceWarning, InsufficientDataError, ShapeError
+from .exceptions import ConvergenceWarning, InsufficientDataError, ParameterError, ShapeError
 from .polynomial_filter import inverse_polynomial_filter, spectral_radius
 from .validation import as_real_array, check_choice, shape_text
 
@@ -64,7 +64,7 @@ def check_fit_data(y: ArrayLike, u: ArrayLike, order: int):
         persistently exciting of order ``order`` (e.g. constant).
     """
     if not isinstance(order, (int, np.integer)) or order < 1:
-        raise ValueError(f'order must be a positive integer, got {order!r}')
+        raise ParameterError(f'order must be a positive integer, got {order!r}')
     outputs = as_real_array('y', y)
     inputs = as_real_array('u', u)
     if outputs.ndim == 1:

@@ -77,8 +77,6 @@ class AdaptiveBlockObserver:
             If ``y`` or ``model`` do not have the observer's sizes.
         """
         output = as_real_array('y', y, (self.p,), finite=False)
-        if not isinstance(model, ArmaxModel):
-            raise TypeError(f'model must be an ArmaxModel, got {type(model).__name__}')
         if (model.outputs, model.order) != (self.p, self.order):
             raise ShapeError(f'the model must have p = {self.p}, l = {self.order}, got '
                              f'p = {model.outputs}, l = {model.order}')

@@ -59,6 +59,7 @@ from .exceptions import (
     ConjugatePairError,
     DesignError,
     NotBlockControllableError,
+    ParameterError,
     ShapeError,
     SingularVandermondeError,
     StepOrderError,
@@ -182,13 +183,13 @@ class BlockRootController:
         self.u_min = self._limits('u_min', u_min, -np.inf)
         self.u_max = self._limits('u_max', u_max, np.inf)
         if np.any(self.u_min >= self.u_max):
-            raise ValueError('every u_min must be below its u_max')
+            raise ParameterError('every u_min must be below its u_max')
         self.dither = dither
         self.excitation = excitation
         self.excitation_hold = excitation_hold
         self.design_method = design_method
         if design_interval < 1:
-            raise ValueError(f'design_interval must be at least 1, got {design_interval}')
+            raise ParameterError(f'design_interval must be at least 1, got {design_interval}')
         self.design_interval = int(design_interval)
         self.close_loop_xi = close_loop_xi
         self.min_open_loop_steps = int(min_open_loop_steps)
@@ -218,7 +219,7 @@ class BlockRootController:
             amplitude = np.full(self.m, amplitude[0])
         if amplitude.shape != (self.m,) or np.any(~np.isfinite(amplitude)) or np.any(
                 amplitude < 0):
-            raise ValueError(f'{name} must be {self.m} non-negative numbers, got {value!r}')
+            raise ParameterError(f'{name} must be {self.m} non-negative numbers, got {value!r}')
         return amplitude
 
     @property
@@ -316,7 +317,8 @@ class BlockRootController:
     @excitation_hold.setter
     def excitation_hold(self, value: int) -> None:
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f'excitation_hold must be an integer of at least 1, got {value!r}')
+            raise ParameterError(f'excitation_hold must be an integer of at least 1, '
+                                 f'got {value!r}')
         self._excitation_hold = int(value)
 
     @property
@@ -653,7 +655,7 @@ def check_max_gain_norm(value: float) -> float:
 
     Raises
     ------
-    ValueError
+    ParameterError
         For zero, a negative number, NaN or a value that is not a number.
     """
     return check_number('max_gain_norm', value, 'a positive number (inf for no limit)',

@@ -15,6 +15,7 @@ __all__ = [
     'DesignError',
     'UnstableRootsError',
     'InsufficientDataError',
+    'ParameterError',
     'ConfigError',
     'McapFileError',
     'StepOrderError',
@@ -75,6 +76,14 @@ class UnstableRootsError(ValueError):
 
 class InsufficientDataError(ValueError):
     """There are too few samples, or too little excitation, for the requested fit."""
+
+
+class ParameterError(ValueError):
+    """An argument or setting has a value outside its valid range or set.
+
+    For example a forgetting factor above 1, a covariance that is not positive
+    definite, an unknown method name or a malformed plant description.
+    """
 
 
 class ConfigError(ValueError):

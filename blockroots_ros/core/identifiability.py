@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, theta_size
 from .armax_fit import _jacobian, _parameter_covariance, check_fit_data
-from .exceptions import InsufficientDataError, ShapeError
+from .exceptions import InsufficientDataError, ParameterError, ShapeError
 from .validation import as_real_array
 
 __all__ = ['ParameterErrorBound', 'parameter_error_bound', 'instability_evidence']
@@ -85,7 +85,7 @@ def parameter_error_bound(model: ArmaxModel, y: ArrayLike, u: ArrayLike) -> Para
     InsufficientDataError
         For too few samples, an input that does not excite (see
         :func:`check_fit_data`), or a singular information matrix.
-    ValueError
+    ParameterError
         If the model has no ``noise_cov`` or a singular one.
     """
     outputs, inputs = check_fit_data(y, u, model.order)
@@ -93,11 +93,11 @@ def parameter_error_bound(model: ArmaxModel, y: ArrayLike, u: ArrayLike) -> Para
         raise ShapeError(f'y and u must have {model.outputs} and {model.inputs} columns for '
                          f'this model, got {outputs.shape[1]} and {inputs.shape[1]}')
     if model.noise_cov is None:
-        raise ValueError('the model needs its innovation covariance noise_cov (Lambda)')
+        raise ParameterError('the model needs its innovation covariance noise_cov (Lambda)')
     try:
         np.linalg.cholesky(model.noise_cov)
     except np.linalg.LinAlgError as error:
-        raise ValueError('the innovation covariance noise_cov is singular') from error
+        raise ParameterError('the innovation covariance noise_cov is singular') from error
     residuals = model.residuals(outputs, inputs)
     # psi(k) = -de(k)/dtheta at the true model; the first l samples lack their past
     jacobian = _jacobian(model.D, outputs, inputs, residuals, model.order)[model.order:]

@@ -6,7 +6,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import DesignError
+from .exceptions import DesignError, ParameterError
 from .validation import as_real_array, as_square_matrix
 
 __all__ = ['KalmanGain', 'kalman_gain', 'KalmanFilter']
@@ -30,7 +30,7 @@ class KalmanGain(NamedTuple):
 def _check_covariance(name: str, value: ArrayLike, size: int) -> NDArray[np.float64]:
     matrix = as_square_matrix(name, value, size)
     if not np.allclose(matrix, matrix.T, atol=1e-12 * max(1.0, np.abs(matrix).max())):
-        raise ValueError(f'{name} must be symmetric')
+        raise ParameterError(f'{name} must be symmetric')
     return 0.5 * (matrix + matrix.T)
 
 
@@ -74,7 +74,7 @@ def kalman_gain(A: ArrayLike, C: ArrayLike, Q: ArrayLike, R: ArrayLike,
     # (|R| 4e-10) it failed unscaled.
     scale = float(np.linalg.norm(measurement, 2))
     if not (np.isfinite(scale) and scale > 0):
-        raise ValueError('R must be positive definite')
+        raise ParameterError('R must be positive definite')
     try:
         covariance = scale * scipy.linalg.solve_discrete_are(
             state_matrix.T, output_matrix.T, process / scale, measurement / scale,

@@ -12,7 +12,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ConjugatePairError, ShapeError, SingularVandermondeError
+from .exceptions import ConjugatePairError, ParameterError, ShapeError, SingularVandermondeError
 from .validation import as_complex_array, as_real_array, check_choice, shape_text
 
 __all__ = [
@@ -233,7 +233,7 @@ def block_companion(
         companion[:-order, order:] = np.eye(size - order)
         companion[-order:, :] = -np.concatenate(list(stack[::-1]), axis=1)
     else:
-        raise ValueError(f"form must be 'observable' or 'controllable', got {form!r}")
+        raise ParameterError(f"form must be 'observable' or 'controllable', got {form!r}")
     return companion
 
 

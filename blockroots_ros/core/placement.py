@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .canonical_forms import _controllability_transform, _observability_transform
 from .canonical_forms import observable_form_coefficients
-from .exceptions import DesignError, ShapeError
+from .exceptions import DesignError, ParameterError, ShapeError
 from .matrix_polynomial import Side, _vandermonde, as_solvent_stack, monic_coefficients
 from .validation import as_complex_array, as_real_array, as_square_matrix, shape_text
 
@@ -160,7 +160,7 @@ def feedback_gain(
         return _controllable_gain(state_matrix, transform, monic_coefficients(stack, side))
     if method == 'paper':
         return _paper_feedback_gain(state_matrix, inputs, solvents, C)
-    raise ValueError(f"method must be 'controllable' or 'paper', got {method!r}")
+    raise ParameterError(f"method must be 'controllable' or 'paper', got {method!r}")
 
 
 def _controllable_gain(state_matrix: NDArray, transform: NDArray,

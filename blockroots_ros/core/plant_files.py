@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .armax import ArmaxModel, check_model_dimensions
-from .exceptions import NotRealError, ShapeError
+from .exceptions import NotRealError, ParameterError, ShapeError
 from .plants import (_SWITCH_KEYS, PlantSwitch, StateSpacePlant, _armax_plant,
                      _checked_switch_step, _noise_for_snr, _parse_switch, zero_order_hold)
 from .validation import as_real_array, as_square_matrix
@@ -27,17 +27,17 @@ _ARMAX_SWITCH_KEYS = _SWITCH_KEYS | {'D'}
 def _check_minimum_phase(model: ArmaxModel, where: str) -> None:
     """An innovations model needs ``D`` minimum phase."""
     if not model.is_minimum_phase():
-        raise ValueError(f'{where}: D must be minimum phase (roots inside the unit circle) for '
-                         'an innovations model')
+        raise ParameterError(f'{where}: D must be minimum phase (roots inside the unit '
+                             'circle) for an innovations model')
 
 
 def _matrix(config: Mapping, key: str, where: str) -> NDArray:
     if key not in config:
-        raise ValueError(f'{where}: missing {key!r}')
+        raise ParameterError(f'{where}: missing {key!r}')
     try:
         return np.array(config[key], dtype=float)
     except (TypeError, ValueError) as error:
-        raise ValueError(f'{where}: {key} must be a numeric matrix: {error}') from error
+        raise ParameterError(f'{where}: {key} must be a numeric matrix: {error}') from error
 
 
 def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = None,
@@ -73,30 +73,30 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
 
     Raises
     ------
-    ValueError
+    ParameterError
         Naming the key and the problem, for any malformed entry.
     """
     if not isinstance(config, Mapping):
-        raise ValueError(f'{where}: expected a mapping, got {type(config).__name__}')
+        raise ParameterError(f'{where}: expected a mapping, got {type(config).__name__}')
     kind = config.get('type', 'state_space')
     known = {'type', 'dt', 'A', 'B', 'C', 'D', 'continuous', 'snr_db', 'process_fraction',
              'noise_cov', 'schedule', 'name'}
     unknown = set(config) - known
     if unknown:
-        raise ValueError(f'{where}: unknown key(s) {", ".join(sorted(unknown))}')
+        raise ParameterError(f'{where}: unknown key(s) {", ".join(sorted(unknown))}')
     dt = float(config.get('dt', 1.0))
     if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f'{where}: dt must be positive, got {dt}')
+        raise ParameterError(f'{where}: dt must be positive, got {dt}')
     schedule = config.get('schedule', []) or []
     if not isinstance(schedule, list):
-        raise ValueError(f'{where}: schedule must be a list of switches')
+        raise ParameterError(f'{where}: schedule must be a list of switches')
     name = str(config.get('name', 'user_plant'))
     try:
         if kind == 'state_space':
             A, B, C = (_matrix(config, key, where) for key in 'ABC')
             if 'D' in config and np.any(_matrix(config, 'D', where) != 0):
-                raise ValueError(f'{where}: a direct feedthrough D != 0 is not supported (the '
-                                 'observer and the block forms need a strictly proper plant)')
+                raise ParameterError(f'{where}: a direct feedthrough D != 0 is not supported (the '
+                                     'observer and the block forms need a strictly proper plant)')
             as_square_matrix(f'{where}: A', A)
             as_real_array(f'{where}: B', B, (A.shape[0], None))
             if config.get('continuous', False):
@@ -116,18 +116,18 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
             covariance = _matrix(config, 'noise_cov', where)
             if covariance.shape != (model.outputs,) * 2 or np.linalg.eigvalsh(
                     0.5 * (covariance + covariance.T)).min() <= 0:
-                raise ValueError(f'{where}: noise_cov must be a positive definite '
-                                 f'{model.outputs}x{model.outputs} matrix')
+                raise ParameterError(f'{where}: noise_cov must be a positive definite '
+                                     f'{model.outputs}x{model.outputs} matrix')
             _check_minimum_phase(model, where)
             return _armax_plant(model, covariance, seed, name,
                                 _armax_schedule(schedule, model, covariance))
     except (ShapeError, NotRealError, np.linalg.LinAlgError) as error:
-        raise ValueError(f'{where}: {error}') from error
+        raise ParameterError(f'{where}: {error}') from error
     except ValueError as error:
         if str(error).startswith(where):
             raise
-        raise ValueError(f'{where}: {error}') from error
-    raise ValueError(f"{where}: type must be 'state_space' or 'armax', got {kind!r}")
+        raise ParameterError(f'{where}: {error}') from error
+    raise ParameterError(f"{where}: type must be 'state_space' or 'armax', got {kind!r}")
 
 
 def load_plant_file(path: str, seed: int = 0, snr_db: Optional[float] = None) -> StateSpacePlant:
@@ -138,9 +138,9 @@ def load_plant_file(path: str, seed: int = 0, snr_db: Optional[float] = None) ->
         with open(path, encoding='utf-8') as stream:
             config = yaml.safe_load(stream)
     except OSError as error:
-        raise ValueError(f'cannot read plant file {path}: {error}') from error
+        raise ParameterError(f'cannot read plant file {path}: {error}') from error
     except yaml.YAMLError as error:
-        raise ValueError(f'plant file {path} is not valid YAML: {error}') from error
+        raise ParameterError(f'plant file {path} is not valid YAML: {error}') from error
     if isinstance(config, Mapping) and 'plant' in config and len(config) == 1:
         config = config['plant']
     return plant_from_config(config, seed=seed, snr_db=snr_db, where=f'plant file {path}')
@@ -186,8 +186,8 @@ def _armax_schedule(schedule: Sequence[Any], model: ArmaxModel,
     for item in sorted((entry for entry in schedule if isinstance(entry, Mapping)),
                        key=lambda entry: _checked_switch_step(entry, _ARMAX_SWITCH_KEYS)):
         if 'C' in item:
-            raise ValueError(f'schedule entry at step {item["step"]}: an ARMAX plant switches '
-                             'its A, B and D coefficients; its C is fixed')
+            raise ParameterError(f'schedule entry at step {item["step"]}: an ARMAX plant switches '
+                                 'its A, B and D coefficients; its C is fixed')
         if 'variant' in item or not {'A', 'B', 'D'} & set(item):
             switches.append(item)
             continue
@@ -200,7 +200,7 @@ def _armax_schedule(schedule: Sequence[Any], model: ArmaxModel,
                 coefficients['A'], coefficients['B'], coefficients['D'], dt=model.dt),
                 model.outputs, model.inputs, model.order)
         except ShapeError as error:
-            raise ValueError(f'{where}: {error}') from error
+            raise ParameterError(f'{where}: {error}') from error
         _check_minimum_phase(switched, where)
         form = switched.innovations_form()
         switches.append(PlantSwitch(item['step'], form.A_o, form.B_o,

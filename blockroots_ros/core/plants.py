@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel
 from .canonical_forms import block_observable_form, observable_form_coefficients
-from .exceptions import ShapeError
+from .exceptions import ParameterError, ShapeError
 from .kalman import kalman_gain
 from .paper_examples import example1_jet, example2_armax, example3_robot
 from .realization import frequency_response, hinf_norm, ho_kalman, markov_parameters
@@ -115,9 +115,10 @@ class StateSpacePlant:
         process_input = as_real_array('G', G, (size, None))
         self.H = as_real_array('H', H, (outputs.shape[0], process_input.shape[1]))
         if np.linalg.eigvalsh(self.H @ self.H.T).min() <= 0:
-            raise ValueError('the measurement noise covariance H H^T must be positive definite')
+            raise ParameterError('the measurement noise covariance H H^T must be positive '
+                                 'definite')
         if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f'dt must be a positive number of seconds, got {dt!r}')
+            raise ParameterError(f'dt must be a positive number of seconds, got {dt!r}')
         self.dt = float(dt)
         self.name = name
         self.n, self.m, self.p = size, inputs.shape[1], outputs.shape[0]
@@ -136,7 +137,8 @@ class StateSpacePlant:
 
     def _add_switch(self, switch: PlantSwitch) -> None:
         if switch.step < 1 or (self._switch_steps and switch.step <= self._switch_steps[-1]):
-            raise ValueError(f'switch steps must be positive and increasing, got {switch.step}')
+            raise ParameterError(f'switch steps must be positive and increasing, '
+                                 f'got {switch.step}')
         last = self._regimes[-1]
         A = last.A if switch.A is None else as_square_matrix('schedule A', switch.A, self.n)
         B = last.B if switch.B is None else as_real_array('schedule B', switch.B,
@@ -192,7 +194,7 @@ class StateSpacePlant:
         """Apply ``u(k)`` and advance to ``k + 1``."""
         control = np.asarray(u, dtype=np.float64).reshape(-1)
         if control.shape != (self.m,) or not np.all(np.isfinite(control)):
-            raise ValueError(f'u must be {self.m} finite values, got {control!r}')
+            raise ParameterError(f'u must be {self.m} finite values, got {control!r}')
         regime = self.regime
         self.x = regime.A @ self.x + regime.B @ control + regime.G @ self._noise
         self._noise = self._rng.standard_normal(self.G.shape[1])
@@ -248,7 +250,7 @@ class StateSpacePlant:
     def set_noise_scale(self, factor: float) -> None:
         """Multiply ``G`` and ``H`` by ``factor`` (changes every SNR by ``-20 log10 factor``)."""
         if not factor > 0:
-            raise ValueError(f'factor must be positive, got {factor!r}')
+            raise ParameterError(f'factor must be positive, got {factor!r}')
         self.H = self.H * factor
         for regime in self._regimes:
             regime.G = regime.G * factor
@@ -290,7 +292,7 @@ def _noise_for_snr(A, B, C, snr_db: float, process_fraction: float):
     measurement noise.
     """
     if spectral_radius_matrix(A) >= 1.0:
-        raise ValueError('noise is sized on a stable nominal plant; A is unstable')
+        raise ParameterError('noise is sized on a stable nominal plant; A is unstable')
     # the signal (unit white inputs) and the process noise both enter through B
     response = _output_variance(A, B, C)
     target = response / 10.0 ** (snr_db / 10.0)
@@ -380,7 +382,7 @@ def two_link_robot(seed: int = 0, snr_db: float = 30.0, uncertainty: float = 0.0
         switch to :func:`robot_variant` at step ``K``.
     """
     if not 0.0 <= uncertainty < 0.5:
-        raise ValueError(f'uncertainty must lie in [0, 0.5), got {uncertainty!r}')
+        raise ParameterError(f'uncertainty must lie in [0, 0.5), got {uncertainty!r}')
     nominal = _robot_nominal()
     A, B, C = nominal.A, nominal.B, nominal.C
     rng = np.random.default_rng(seed)
@@ -412,7 +414,7 @@ def robot_variant(A: NDArray, B: NDArray, C: NDArray, kind: str):
         if kind == 'unstable_real':
             real = np.flatnonzero(np.abs(values.imag) <= 1e-12 * max(1.0, np.abs(values).max()))
             if real.size == 0:
-                raise ValueError("variant 'unstable_real' needs a plant with a real pole")
+                raise ParameterError("variant 'unstable_real' needs a plant with a real pole")
             moved[real[np.argmax(values[real].real)]] = 1.02
         else:
             order = np.argsort(-np.abs(values))
@@ -437,8 +439,8 @@ def robot_variant(A: NDArray, B: NDArray, C: NDArray, kind: str):
         new_second = -blocks[0] @ moved
         new_blocks = np.array([blocks[0], new_second])
         return A, np.concatenate(list(new_blocks[::-1]), axis=0), C
-    raise ValueError("variant must be 'unstable', 'unstable_real' or 'nonminimum_phase', got "
-                     f'{kind!r}')
+    raise ParameterError("variant must be 'unstable', 'unstable_real' or 'nonminimum_phase', got "
+                         f'{kind!r}')
 
 
 def _parse_switch(item, A, B, C) -> PlantSwitch:
@@ -455,7 +457,7 @@ def _parse_switch(item, A, B, C) -> PlantSwitch:
             return PlantSwitch(step, *variant, label=str(item['variant']))
         return PlantSwitch(step, item.get('A'), item.get('B'), item.get('C'),
                            str(item.get('label', '')))
-    raise ValueError(f'cannot read schedule entry {item!r}')
+    raise ParameterError(f'cannot read schedule entry {item!r}')
 
 
 #: The keys of a schedule entry in a plant file (an ARMAX plant's also takes ``D``).
@@ -466,13 +468,13 @@ def _checked_switch_step(item: Mapping, keys: frozenset = _SWITCH_KEYS) -> int:
     """The ``step`` of a schedule entry, which must have only ``keys``."""
     unknown = set(item) - keys
     if unknown:
-        raise ValueError(f'schedule entry {dict(item)!r}: unknown key(s) '
-                         f'{", ".join(sorted(map(str, unknown)))}; an entry takes '
-                         f'{", ".join(sorted(keys))}')
+        raise ParameterError(f'schedule entry {dict(item)!r}: unknown key(s) '
+                             f'{", ".join(sorted(map(str, unknown)))}; an entry takes '
+                             f'{", ".join(sorted(keys))}')
     step = item.get('step')
     if isinstance(step, bool) or not isinstance(step, (int, np.integer)):
-        raise ValueError(f'schedule entry {dict(item)!r}: step must be an integer sample '
-                         f'index, got {step!r}')
+        raise ParameterError(f'schedule entry {dict(item)!r}: step must be an integer sample '
+                             f'index, got {step!r}')
     return int(step)
 
 
@@ -538,5 +540,5 @@ def make_plant(name: str, **options) -> StateSpacePlant:
     if name.endswith(('.yaml', '.yml')):
         from .plant_files import load_plant_file
         return load_plant_file(name, **options)
-    raise ValueError(f'unknown plant {name!r}; choose one of {", ".join(PLANT_NAMES)} '
-                     'or give a .yaml file')
+    raise ParameterError(f'unknown plant {name!r}; choose one of {", ".join(PLANT_NAMES)} '
+                         'or give a .yaml file')

@@ -5,7 +5,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ShapeError
+from .exceptions import ParameterError, ShapeError
 from .validation import as_real_array, shape_text
 
 __all__ = ['Realization', 'markov_parameters', 'ho_kalman', 'frequency_response', 'hinf_norm']
@@ -51,7 +51,7 @@ def markov_parameters(numerators: ArrayLike, denominator: ArrayLike, count: int)
         raise ShapeError(f'need numerators (r, p, m) and a denominator of r + 1 coefficients, '
                          f'got {shape_text(numerator.shape)} and {shape_text(delta.shape)}')
     if delta[0] == 0:
-        raise ValueError('the denominator must have a non-zero leading coefficient')
+        raise ParameterError('the denominator must have a non-zero leading coefficient')
     delta = delta / delta[0]
     numerator = numerator / as_real_array('denominator', denominator)[0]
     degree = numerator.shape[0]
@@ -81,7 +81,7 @@ def ho_kalman(markov: ArrayLike, order: int) -> Realization:
     blocks = h.shape[0] // 2
     p, m = h.shape[1:]
     if not 1 <= order <= blocks * min(p, m):
-        raise ValueError(f'order must lie in 1..{blocks * min(p, m)}, got {order}')
+        raise ParameterError(f'order must lie in 1..{blocks * min(p, m)}, got {order}')
     hankel = np.block([[h[i + j] for j in range(blocks)] for i in range(blocks)])
     shifted = np.block([[h[i + j + 1] for j in range(blocks)] for i in range(blocks)])
     U, singular_values, Vh = np.linalg.svd(hankel)

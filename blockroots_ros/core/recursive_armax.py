@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from .armax import ArmaxModel, check_model_dimensions, theta_size
 from .armax_fit import ArmaxFitResult, _jacobian, _lags, _split, _stabilise, armax_loss
 from .armax_fit import fit_armax
-from .exceptions import InsufficientDataError, ShapeError
+from .exceptions import InsufficientDataError, ParameterError, ShapeError
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array, check_choice, check_number
 
@@ -72,7 +72,7 @@ def check_change_threshold(value: Optional[float], outputs: int) -> Optional[flo
 
     Raises
     ------
-    ValueError
+    ParameterError
         For a threshold that is not a finite number above ``p = outputs``.
     """
     if value is None:
@@ -80,9 +80,10 @@ def check_change_threshold(value: Optional[float], outputs: int) -> Optional[flo
     value = check_number('change_threshold', value, 'positive (or None)',
                          lambda number: np.isfinite(number) and number > 0)
     if value <= outputs:
-        raise ValueError(f'change_threshold {value:g} must exceed the number of outputs p = '
-                         f"{outputs}: the mean of e' Lambda^-1 e is p while the model fits, so "
-                         'the detector would restart the estimator on almost every window')
+        raise ParameterError(f'change_threshold {value:g} must exceed the number of outputs '
+                             f"p = {outputs}: the mean of e' Lambda^-1 e is p while the model "
+                             'fits, so the detector would restart the estimator on almost every '
+                             'window')
     return value
 
 
@@ -256,14 +257,15 @@ class RecursiveArmax:
         self._pending: Optional[_PendingFit] = None
         for name, value in (('p', p), ('m', m), ('order', order)):
             if not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f'{name} must be a positive integer, got {value!r}')
+                raise ParameterError(f'{name} must be a positive integer, got {value!r}')
         self.p, self.m, self.order = int(p), int(m), int(order)
         self.dimension = theta_size(self.p, self.m, self.order)
         self.method = method
         self.forgetting = forgetting
         self.forgetting_rate = forgetting_rate
         if not (initial_covariance > 0 and np.isfinite(initial_covariance)):
-            raise ValueError(f'initial_covariance must be positive, got {initial_covariance!r}')
+            raise ParameterError(f'initial_covariance must be positive, '
+                                 f'got {initial_covariance!r}')
         self.initial_covariance = float(initial_covariance)
         if initial is not None:
             check_model_dimensions('initial', initial, self.p, self.m, self.order)
@@ -272,27 +274,30 @@ class RecursiveArmax:
             minimum = 10 * self.order * (2 * self.p + self.m) + self.order
             warmup = max(minimum, -(-20 * self.dimension // self.p))
         if not isinstance(warmup, (int, np.integer)) or warmup < 0:
-            raise ValueError(f'warmup must be a non-negative integer, got {warmup!r}')
+            raise ParameterError(f'warmup must be a non-negative integer, got {warmup!r}')
         self.warmup = int(warmup)
         self.dt = float(dt)
         self.change_threshold = change_threshold
         if not isinstance(change_window, (int, np.integer)) or change_window < 1:
-            raise ValueError(f'change_window must be a positive integer, got {change_window!r}')
+            raise ParameterError(f'change_window must be a positive integer, '
+                                 f'got {change_window!r}')
         self.change_window = int(change_window)
         if not (restart_covariance > 0 and np.isfinite(restart_covariance)):
-            raise ValueError(f'restart_covariance must be positive, got {restart_covariance!r}')
+            raise ParameterError(f'restart_covariance must be positive, '
+                                 f'got {restart_covariance!r}')
         self.restart_covariance = float(restart_covariance)
         if refit_samples is None:
             refit_samples = -(-5 * self.order * (self.p + self.m) // 2)
         if not isinstance(refit_samples, (int, np.integer)) or refit_samples < 0 or (
                 0 < refit_samples <= self.order * (self.p + self.m) + self.order):
-            raise ValueError(f'refit_samples must be 0 (off) or an integer above l (p + m) + l'
-                             f' = {self.order * (self.p + self.m) + self.order}, got '
-                             f'{refit_samples!r}')
+            raise ParameterError(f'refit_samples must be 0 (off) or an integer above l (p + m) + l'
+                                 f' = {self.order * (self.p + self.m) + self.order}, got '
+                                 f'{refit_samples!r}')
         self.refit_samples = int(refit_samples)
         if isinstance(batch_checks, bool) or not isinstance(batch_checks, (int, np.integer)) \
                 or batch_checks < 0:
-            raise ValueError(f'batch_checks must be a non-negative integer, got {batch_checks!r}')
+            raise ParameterError(f'batch_checks must be a non-negative integer, '
+                                 f'got {batch_checks!r}')
         self.batch_checks = int(batch_checks)
         self.batch_check_level = batch_check_level
         self._build_index()
@@ -316,7 +321,7 @@ class RecursiveArmax:
     @forgetting.setter
     def forgetting(self, value: float) -> None:
         if not (0.5 <= value <= 1.0):
-            raise ValueError(f'forgetting must lie in [0.5, 1], got {value!r}')
+            raise ParameterError(f'forgetting must lie in [0.5, 1], got {value!r}')
         self._set('_forgetting', float(value))
 
     @property
@@ -328,7 +333,7 @@ class RecursiveArmax:
     def batch_check_level(self, value: float) -> None:
         if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
                 or not 0.0 <= value < 1.0:
-            raise ValueError(f'batch_check_level must be a number in [0, 1), got {value!r}')
+            raise ParameterError(f'batch_check_level must be a number in [0, 1), got {value!r}')
         self._set('_batch_check_level', float(value))
         self._set('_check_threshold', float(scipy.stats.chi2.ppf(value, self.dimension)))
 
@@ -354,7 +359,7 @@ class RecursiveArmax:
     @forgetting_rate.setter
     def forgetting_rate(self, value: Optional[float]) -> None:
         if value is not None and not (0.0 <= value < 1.0):
-            raise ValueError(f'forgetting_rate must lie in [0, 1), got {value!r}')
+            raise ParameterError(f'forgetting_rate must lie in [0, 1), got {value!r}')
         self._set('_forgetting_rate', None if value is None else float(value))
 
     def _set(self, name: str, value: Any) -> None:

@@ -34,7 +34,7 @@ from .block_root_controller import (DESIGN_METHODS, REJECTION_REASONS, RESEARCH_
                                     SOLVENT_OBJECTIVES, BlockRootController, Design)
 from .desired_roots import DesiredRoots
 from .estimator_status import UNSTABLE_EVIDENCE, EstimatorStatus, check_unstable_evidence
-from .exceptions import ShapeError
+from .exceptions import ParameterError, ShapeError
 from .recursive_armax import BATCH_CHECK_LEVEL, RecursiveArmax
 from .saturation import SATURATION_MODES
 from .validation import check_choice
@@ -172,13 +172,13 @@ class SelfTuningController:
                  unstable_evidence: float = UNSTABLE_EVIDENCE,
                  saturation: Literal['clip', 'scale'] = 'clip', excitation_hold: int = 1):
         if estimate_delay not in (0, 1):
-            raise ValueError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
+            raise ParameterError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
         if estimate_delay and anfis:
-            raise ValueError('estimate_delay 1 needs anfis off: the ANFIS correction of '
-                             'y(k) comes with the update on y(k)')
+            raise ParameterError('estimate_delay 1 needs anfis off: the ANFIS correction of '
+                                 'y(k) comes with the update on y(k)')
         self.estimate_delay = int(estimate_delay)
         if method == 'fixed' and model is None:
-            raise ValueError("method 'fixed' needs a model")
+            raise ParameterError("method 'fixed' needs a model")
         if model is not None:
             check_model_dimensions('model', model, outputs, inputs, order)
         self._fixed_model = model
@@ -217,7 +217,7 @@ class SelfTuningController:
     def method(self, value: str) -> None:
         check_choice('method', value, ('rml', 'rels', 'fixed'))
         if value == 'fixed' and self._fixed_model is None:
-            raise ValueError("method 'fixed' needs a model")
+            raise ParameterError("method 'fixed' needs a model")
         if value != 'fixed':
             self.estimator.method = value
         self._method = value

@@ -8,7 +8,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .armax import relative_parameter_error
 from .placement import pole_distance
-from .exceptions import DesignError
+from .exceptions import DesignError, ParameterError
 from .plants import StateSpacePlant
 from .self_tuning import SelfTuningController
 
@@ -37,7 +37,7 @@ def square_wave(steps: int, amplitudes: ArrayLike, periods: ArrayLike,
     amplitude = np.asarray(amplitudes, dtype=float).reshape(-1)
     period = np.asarray(periods, dtype=int).reshape(-1)
     if amplitude.shape != period.shape or np.any(period < 2):
-        raise ValueError('amplitudes and periods must have the same length, periods >= 2')
+        raise ParameterError('amplitudes and periods must have the same length, periods >= 2')
     k = np.arange(steps)[:, None] - start
     phase = (k % period) < period // 2
     r = np.where(phase, amplitude, -amplitude)

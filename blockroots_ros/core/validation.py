@@ -10,7 +10,7 @@ from typing import Callable, Optional, Sequence, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import NonFiniteError, NotRealError, ShapeError
+from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_choice',
            'check_number', 'shape_text']
@@ -139,17 +139,17 @@ def check_number(name: str, value: object, expected: str,
 
     Raises
     ------
-    ValueError
+    ParameterError
         ``"<name> must be <expected>, got <value>"``.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
             or np.isnan(value) or not valid(float(value)):
-        raise ValueError(f'{name} must be {expected}, got {value!r}')
+        raise ParameterError(f'{name} must be {expected}, got {value!r}')
     return float(value)
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
-    """Return ``value`` if it is one of ``choices``; else raise a ValueError naming them.
+    """Return ``value`` if it is one of ``choices``; else raise a ParameterError naming them.
 
     Parameters
     ----------
@@ -160,11 +160,11 @@ def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
 
     Raises
     ------
-    ValueError
+    ParameterError
         ``"<name> must be 'a', 'b' or 'c', got <value>"``.
     """
     if value not in choices:
         quoted = [repr(choice) for choice in choices]
         listed = quoted[0] if len(quoted) == 1 else ', '.join(quoted[:-1]) + ' or ' + quoted[-1]
-        raise ValueError(f'{name} must be {listed}, got {value!r}')
+        raise ParameterError(f'{name} must be {listed}, got {value!r}')
     return value

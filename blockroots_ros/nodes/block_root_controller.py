@@ -19,7 +19,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 from rclpy.node import Node
 
-from ..config import DEFAULTS, ConfigError, desired_roots
+from ..config import DEFAULTS, desired_roots
 from ..core.armax import ArmaxModel
 from ..core.block_root_controller import check_max_gain_norm
 from ..core.recursive_armax import RecursiveArmax
@@ -89,10 +89,7 @@ class BlockRootControllerNode(Node):
         declare(self, 'warmup', -1, 'the identifier warm-up (start-up rule minimum); -1 auto',
                 True, -1, 10 ** 7)
         values = {name: self.get_parameter(name).value for name in DESIGN_PARAMETERS}
-        try:
-            desired = desired_roots(values, self.m, self.order)
-        except ConfigError as error:
-            raise ValueError(str(error)) from error
+        desired = desired_roots(values, self.m, self.order)  # ConfigError stops main()
         warmup = self.get_parameter('warmup').value
         minimum = RecursiveArmax(self.p, self.m, self.order,
                                  warmup=None if warmup < 0 else warmup).warmup

@@ -33,13 +33,10 @@ class McapReplayNode(Node):
                 read_only=True)
         path = self.get_parameter('path').value
         wanted = [topic for topic in self.get_parameter('topics').value if topic] or None
-        try:
-            self.messages = [item for item in read_messages(path, wanted)
-                             if item.topic != '/clock']
-        except McapFileError as error:
-            raise ValueError(str(error)) from error
+        # a McapFileError (a ValueError) stops main() with its message
+        self.messages = [item for item in read_messages(path, wanted) if item.topic != '/clock']
         if not self.messages:
-            raise ValueError(f'{path} holds no messages on {wanted or "any topic"}')
+            raise McapFileError(f'{path} holds no messages on {wanted or "any topic"}')
         offset = int(self.get_parameter('start_offset').value * 1e9)
         first = self.messages[0].log_time
         self.messages = [item for item in self.messages if item.log_time - first >= offset]

@@ -102,16 +102,13 @@ class PlantSimulatorNode(Node):
             'plant', 'seed', 'snr_db', 'uncertainty', 'sample_time', 'schedule',
             'reference_amplitude', 'reference_period', 'reference_start', 'outputs', 'inputs',
             'order')}
-        try:
-            self.plant = build_plant(values)
-            check_loop_parameters(values, self.plant)
-        except ConfigError as error:
-            raise ValueError(str(error)) from error
+        self.plant = build_plant(values)  # a ConfigError stops main() with its message
+        check_loop_parameters(values, self.plant)
         set_nice(self, self.get_parameter('nice').value)
         declare_realtime_priority(self)
         self.mode = self.get_parameter('mode').value
         if self.mode not in ('lockstep', 'realtime'):
-            raise ValueError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
+            raise ConfigError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
         self.dt = self.plant.dt
         self.total_steps = self.get_parameter('steps').value
         self.snr_db = self.get_parameter('snr_db').value
