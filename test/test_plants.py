@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from blockroots_ros.core import ShapeError, example2_model, relative_parameter_error
+from blockroots_ros.core import NonFiniteError, ShapeError, example2_model
+from blockroots_ros.core import relative_parameter_error
 from blockroots_ros.core import spectral_radius
 from blockroots_ros.core.paper_examples import example1_jet, example3_robot
 from blockroots_ros.core.plants import (
@@ -79,6 +80,11 @@ def test_run_is_the_open_loop_of_output_and_step():
     assert plant.k == 50
     with pytest.raises(ShapeError, match=r'u must have shape \(N, 2\)'):
         plant.run(np.zeros((5, 3)))
+    with pytest.raises(ShapeError, match=r'u must have shape \(2,\), got \(1, 2\)'):
+        plant.step(np.zeros((1, 2)))
+    with pytest.raises(NonFiniteError, match='u holds 1 NaN or Inf'):
+        plant.step([0.0, np.nan])
+    assert plant.k == 50  # a refused input does not step the plant
 
 
 def test_armax_example_is_example2():

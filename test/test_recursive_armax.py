@@ -354,8 +354,10 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match='p must be a positive integer'):
         RecursiveArmax(0, 2, 2)
     estimator = RecursiveArmax(2, 2, 2)
-    with pytest.raises(ShapeError, match=r'y of shape \(2,\)'):
+    with pytest.raises(ShapeError, match=r'y must have shape \(2,\), got \(3,\)'):
         estimator.update([1.0, 2.0, 3.0], [0.0, 0.0])
+    with pytest.raises(ShapeError, match=r'u_prev must have shape \(2,\), got \(2, 1\)'):
+        estimator.update([1.0, 2.0], [[0.0], [0.0]])  # no silent flattening
     with pytest.raises(ValueError, match='change_threshold must be positive'):
         RecursiveArmax(2, 2, 2, change_threshold=-1.0)
     with pytest.raises(ValueError, match='must be positive .or None., got True'):

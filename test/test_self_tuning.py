@@ -630,6 +630,8 @@ def test_use_fixed_model_designs_on_it_from_the_next_step():
                                          'm = 2, l = 1'):
         controller.use_fixed_model(first_order)
     assert controller.model is truth
+    with pytest.raises(ShapeError, match=r'y must have shape \(2,\), got \(2, 1\)'):
+        controller.step(plant.output()[:, None], np.array([0.5, 0.25]))
 
 
 def test_rejected_designs_keep_the_last_good_gains():

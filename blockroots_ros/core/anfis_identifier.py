@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from .anfis import Anfis
 from .armax import ArmaxModel
 from .recursive_armax import RecursiveArmax
+from .validation import as_real_array
 
 __all__ = ['AnfisArmax']
 
@@ -67,8 +68,8 @@ class AnfisArmax:
 
     def update(self, y: ArrayLike, u_prev: ArrayLike) -> ArmaxModel:
         """``y(k)``, ``u(k-1)``: correct, update the estimator, train the ANFIS models."""
-        output = np.asarray(y, dtype=np.float64).reshape(-1)
-        control = np.asarray(u_prev, dtype=np.float64).reshape(-1)
+        output = as_real_array('y', y, (self.estimator.p,), finite=False)
+        control = as_real_array('u_prev', u_prev, (self.estimator.m,), finite=False)
         z = np.concatenate([self._y_previous, control])
         finite = bool(np.all(np.isfinite(output)) and np.all(np.isfinite(z)))
         correction = np.zeros(self.estimator.p)

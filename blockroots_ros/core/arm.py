@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ParameterError
+from .validation import as_real_array
 from .armax import ArmaxModel
 from .plants import StateSpacePlant, _innovations_model, _noise_for_snr, zero_order_hold
 
@@ -151,9 +152,7 @@ class TwoLinkArm(StateSpacePlant):
 
     def step(self, u: ArrayLike) -> None:
         """Apply the torque deviation ``u(k)`` (plus the torque disturbance) for one sample."""
-        control = np.asarray(u, dtype=np.float64).reshape(-1)
-        if control.shape != (2,) or not np.all(np.isfinite(control)):
-            raise ParameterError(f'u must be 2 finite values, got {control!r}')
+        control = as_real_array('u', u, (2,))
         disturbance = self._sigma_w * self._noise[:2]
         torque = hold_torque(self.params) + control + disturbance
         self.physical = _step(self.physical, torque, self.params)

@@ -192,9 +192,7 @@ class StateSpacePlant:
 
     def step(self, u: ArrayLike) -> None:
         """Apply ``u(k)`` and advance to ``k + 1``."""
-        control = np.asarray(u, dtype=np.float64).reshape(-1)
-        if control.shape != (self.m,) or not np.all(np.isfinite(control)):
-            raise ParameterError(f'u must be {self.m} finite values, got {control!r}')
+        control = as_real_array('u', u, (self.m,))
         regime = self.regime
         self.x = regime.A @ self.x + regime.B @ control + regime.G @ self._noise
         self._noise = self._rng.standard_normal(self.G.shape[1])

@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from .armax import ArmaxModel, check_model_dimensions, theta_size
 from .armax_fit import ArmaxFitResult, _jacobian, _lags, _split, _stabilise, armax_loss
 from .armax_fit import fit_armax
-from .exceptions import InsufficientDataError, ParameterError, ShapeError
+from .exceptions import InsufficientDataError, ParameterError
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array, check_choice, check_number
 
@@ -490,11 +490,9 @@ class RecursiveArmax:
         y : (p,) array_like
         u_prev : (m,) array_like
         """
-        output = np.asarray(y, dtype=np.float64).reshape(-1)
-        control = np.asarray(u_prev, dtype=np.float64).reshape(-1)
-        if output.shape != (self.p,) or control.shape != (self.m,):
-            raise ShapeError(f'update needs y of shape ({self.p},) and u_prev of shape '
-                             f'({self.m},), got {output.shape} and {control.shape}')
+        # NaN or Inf marks a lost sample, which is counted and skipped below
+        output = as_real_array('y', y, (self.p,), finite=False)
+        control = as_real_array('u_prev', u_prev, (self.m,), finite=False)
         if self._pending is not None:
             self._pending.samples.append((output.copy(), control.copy()))
             if self._pending.future.done():

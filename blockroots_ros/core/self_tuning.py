@@ -34,10 +34,10 @@ from .block_root_controller import (DESIGN_METHODS, REJECTION_REASONS, RESEARCH_
                                     SOLVENT_OBJECTIVES, BlockRootController, Design)
 from .desired_roots import DesiredRoots
 from .estimator_status import UNSTABLE_EVIDENCE, EstimatorStatus, check_unstable_evidence
-from .exceptions import ParameterError, ShapeError
+from .exceptions import ParameterError
 from .recursive_armax import BATCH_CHECK_LEVEL, RecursiveArmax
 from .saturation import SATURATION_MODES
-from .validation import check_choice
+from .validation import as_real_array, check_choice
 
 __all__ = ['DesiredRoots', 'Design', 'EstimatorStatus', 'AdaptiveBlockObserver',
            'BlockRootController', 'SelfTuningController', 'REJECTION_REASONS',
@@ -301,9 +301,7 @@ class SelfTuningController:
         r : (p,) array_like
             The reference ``r(k)``.
         """
-        output = np.asarray(y, dtype=np.float64).reshape(-1)
-        if output.shape != (self.p,):
-            raise ShapeError(f'y must have shape ({self.p},), got {output.shape}')
+        output = as_real_array('y', y, (self.p,), finite=False)  # NaN: a lost sample
         corrected = output
         identify = self._method != 'fixed'
         identify_later = identify and self.estimate_delay == 1 and self.controller.k > 0
