@@ -18,15 +18,15 @@ Its inputs are the joint-torque deviations, its outputs the deviations of
 """
 
 from types import SimpleNamespace
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ParameterError
-from .validation import as_real_array
 from .armax import ArmaxModel
+from .exceptions import ParameterError
 from .plants import StateSpacePlant, _innovations_model, _noise_for_snr, zero_order_hold
+from .validation import as_real_array
 
 __all__ = ['ARM', 'arm_dynamics', 'linearize_arm', 'compare_with_example3', 'TwoLinkArm',
            'two_link_arm']
@@ -56,7 +56,7 @@ def _mass_coriolis_gravity(q, dq, p=ARM):
     return mass, coriolis, gravity
 
 
-def arm_dynamics(state: NDArray, torque: NDArray, p=ARM) -> NDArray:
+def arm_dynamics(state: NDArray, torque: NDArray, p: SimpleNamespace = ARM) -> NDArray:
     """``d/dt [q, q']`` for absolute torques ``tau``."""
     q, dq = state[:2], state[2:]
     mass, coriolis, gravity = _mass_coriolis_gravity(q, dq, p)
@@ -80,7 +80,8 @@ def _step(state, torque, p=ARM):
     return state
 
 
-def linearize_arm(p=ARM):
+def linearize_arm(p: SimpleNamespace = ARM
+                  ) -> Tuple[NDArray, NDArray, NDArray, NDArray]:
     """Continuous ``(A, B)`` at ``q0`` (central differences) and the ZOH ``(A_d, B_d)``."""
     base = np.concatenate([p.q0, np.zeros(2)])
     torque = hold_torque(p)
@@ -124,7 +125,7 @@ class TwoLinkArm(StateSpacePlant):
     """
 
     def __init__(self, seed: int = 0, snr_db: float = 30.0, process_fraction: float = 0.5,
-                 params=ARM):
+                 params: SimpleNamespace = ARM):
         self.params = params
         _, _, A_d, B_d = linearize_arm(params)
         C = np.hstack([OUTPUT, np.zeros((2, 2))])

@@ -9,7 +9,7 @@ likelihood with unknown noise covariance.
 """
 
 import warnings
-from typing import Literal, NamedTuple, Optional
+from typing import Literal, NamedTuple, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -52,7 +52,8 @@ class ArmaxFitResult(NamedTuple):
     residuals: NDArray[np.float64]
 
 
-def check_fit_data(y: ArrayLike, u: ArrayLike, order: int):
+def check_fit_data(y: ArrayLike, u: ArrayLike, order: int
+                   ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Validate identification data; return float arrays ``(y, u)``.
 
     Raises

@@ -25,7 +25,7 @@ Plants:
 """
 
 from dataclasses import dataclass, field
-from typing import Any, List, Mapping, Optional, Sequence
+from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 import scipy.linalg
@@ -219,7 +219,7 @@ class StateSpacePlant:
 
     # ---------------------------------------------------------------- models
     @property
-    def noise_covariances(self):
+    def noise_covariances(self) -> Tuple[NDArray, NDArray, NDArray]:
         """``(Q, R, S) = (G G^T, H H^T, G H^T)`` of the current regime."""
         return _covariances(self.regime.G, self.H)
 
@@ -394,7 +394,8 @@ def two_link_robot(seed: int = 0, snr_db: float = 30.0, uncertainty: float = 0.0
                            output_names=['theta1', 'theta2'])
 
 
-def robot_variant(A: NDArray, B: NDArray, C: NDArray, kind: str):
+def robot_variant(A: NDArray, B: NDArray, C: NDArray, kind: str
+                  ) -> Tuple[NDArray, NDArray, NDArray]:
     """An unstable or a non-minimum-phase variant of a block observable 2x2 plant.
 
     ``'unstable'`` moves the dominant (largest-modulus) pole pair radially to
@@ -476,7 +477,8 @@ def _checked_switch_step(item: Mapping, keys: frozenset = _SWITCH_KEYS) -> int:
     return int(step)
 
 
-def zero_order_hold(A: ArrayLike, B: ArrayLike, dt: float):
+def zero_order_hold(A: ArrayLike, B: ArrayLike, dt: float
+                    ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Zero-order-hold discretisation ``(e^(A T), int_0^T e^(A s) ds B)``."""
     state = as_square_matrix('A', A)
     inputs = as_real_array('B', B, (state.shape[0], None))

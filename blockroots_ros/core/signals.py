@@ -1,6 +1,6 @@
 """Excitation and noise: PRBS inputs and noise scaled to a signal-to-noise ratio."""
 
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,7 +59,7 @@ def prbs(samples: int, channels: int = 1, rng: Optional[np.random.Generator] = N
     return amplitude * (2.0 * np.column_stack(columns) - 1.0)
 
 
-def impulse_response_energy(simulate, inputs: int, outputs: int,
+def impulse_response_energy(simulate: Callable[[NDArray], NDArray], inputs: int, outputs: int,
                             horizon: int = 2000) -> NDArray[np.float64]:
     """``E[i, j] = sum_k h_ij(k)^2`` for a linear system given by ``simulate(u)``.
 

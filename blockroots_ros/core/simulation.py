@@ -1,12 +1,12 @@
 """Offline closed-loop runs of a plant and the self-tuning controller, and their summary."""
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .armax import relative_parameter_error
+from .armax import ArmaxModel, InnovationsForm, relative_parameter_error
 from .placement import pole_distance
 from .exceptions import DesignError, ParameterError
 from .plants import StateSpacePlant
@@ -14,7 +14,7 @@ from .self_tuning import SelfTuningController
 
 __all__ = ['square_wave', 'SimulationRecord', 'simulate', 'summarize', 'closed_loop_matrix',
            'loop_matrix', 'reference_dc_gain', 'state_feedback_poles', 'static_error',
-           'step_metrics']
+           'step_metrics', 'StepMetrics']
 
 
 def square_wave(steps: int, amplitudes: ArrayLike, periods: ArrayLike,
@@ -82,7 +82,8 @@ class SimulationRecord:
     prediction_error: Optional[NDArray] = None
 
 
-def loop_matrix(A: NDArray, B: NDArray, C: NDArray, form, K: NDArray) -> NDArray:
+def loop_matrix(A: NDArray, B: NDArray, C: NDArray, form: InnovationsForm,
+                K: NDArray) -> NDArray:
     """Plant ``(A, B, C)`` with the adaptive observer of ``form`` and gain ``K`` (2n states).
 
     ``[x; x_bar](k+1) = [[A, -B K], [L_o C, A_o - B_o K - L_o C_o]] [x; x_bar]``.
@@ -92,7 +93,7 @@ def loop_matrix(A: NDArray, B: NDArray, C: NDArray, form, K: NDArray) -> NDArray
     return np.vstack([top, bottom])
 
 
-def reference_dc_gain(A: NDArray, B: NDArray, C: NDArray, form, K: NDArray,
+def reference_dc_gain(A: NDArray, B: NDArray, C: NDArray, form: InnovationsForm, K: NDArray,
                       F: NDArray) -> NDArray[np.float64]:
     """The DC gain from ``r`` to ``y`` of plant ``(A, B, C)``, the adaptive observer and the gains.
 
@@ -157,7 +158,7 @@ def closed_loop_matrix(plant: StateSpacePlant, controller: SelfTuningController)
                        controller.design.K)
 
 
-def state_feedback_poles(model, K: NDArray) -> NDArray:
+def state_feedback_poles(model: ArmaxModel, K: NDArray) -> NDArray:
     """``eig(A_o - B_o K)`` of an ARMAX model's block observable form."""
     form = model.innovations_form()
     return np.linalg.eigvals(form.A_o - form.B_o @ K)
@@ -216,7 +217,23 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
     return record
 
 
-def step_metrics(y: NDArray, r: NDArray, start: int, settle_fraction: float = 0.25):
+class StepMetrics(NamedTuple):
+    """Per output, the worst over the reference steps (NaN where there is no full step).
+
+    Attributes
+    ----------
+    steady_error : (p,) ndarray
+        ``|mean(y - r)|`` over the settled part of a step, over the step size.
+    overshoot : (p,) ndarray
+        How far ``y`` passes the new level in the step's direction, over the step size.
+    """
+
+    steady_error: NDArray[np.float64]
+    overshoot: NDArray[np.float64]
+
+
+def step_metrics(y: NDArray, r: NDArray, start: int, settle_fraction: float = 0.25
+                 ) -> StepMetrics:
     """Per reference step after ``start``: steady-state error and overshoot, as step fractions.
 
     The steady-state error of a step is ``|mean(y - r)|`` over the last
@@ -226,8 +243,9 @@ def step_metrics(y: NDArray, r: NDArray, start: int, settle_fraction: float = 0.
 
     Returns
     -------
-    steady_error, overshoot : (p,) ndarray
-        The worst over the steps of each output (NaN where no full step).
+    StepMetrics
+        ``(steady_error, overshoot)``, each ``(p,)``: the worst over the steps of
+        each output (NaN where no full step).
     """
     outputs = r.shape[1]
     steady = np.full(outputs, np.nan)
@@ -246,7 +264,7 @@ def step_metrics(y: NDArray, r: NDArray, start: int, settle_fraction: float = 0.
             passed = max(0.0, float(np.max((segment - target) * np.sign(size)))) / abs(size)
             steady[channel] = np.nanmax([steady[channel], error])
             overshoot[channel] = np.nanmax([overshoot[channel], passed])
-    return steady, overshoot
+    return StepMetrics(steady, overshoot)
 
 
 def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
