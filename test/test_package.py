@@ -108,3 +108,31 @@ def test_a_setting_out_of_range_is_a_parameter_error():
         RecursiveArmax(2, 2, order=2, forgetting=2)
     with pytest.raises(ParameterError, match='lags must be a positive integer, got 0'):
         whiteness_test([[0.0]] * 50, lags=0)
+
+
+def test_the_cores_public_functions_carry_type_hints():
+    import ast
+
+    missing = []
+    for path in sorted((ROOT / 'blockroots_ros/core').glob('*.py')):
+        tree = ast.parse(path.read_text())
+        public = set()
+        for statement in tree.body:
+            if isinstance(statement, ast.Assign) and any(
+                    getattr(target, 'id', None) == '__all__' for target in statement.targets):
+                public = {element.value for element in statement.value.elts}
+        functions = [(statement.name, statement) for statement in tree.body
+                     if isinstance(statement, ast.FunctionDef) and statement.name in public]
+        for statement in tree.body:
+            if isinstance(statement, ast.ClassDef) and statement.name in public:
+                functions += [(f'{statement.name}.{method.name}', method)
+                              for method in statement.body
+                              if isinstance(method, ast.FunctionDef)
+                              and (not method.name.startswith('_') or method.name == '__init__')]
+        for name, function in functions:
+            arguments = [argument for argument in function.args.args + function.args.kwonlyargs
+                         if argument.arg not in ('self', 'cls')]
+            unannotated = [argument.arg for argument in arguments if argument.annotation is None]
+            if unannotated or (function.returns is None and not name.endswith('__init__')):
+                missing.append(f'{path.name}: {name} {unannotated or "return"}')
+    assert missing == []
