@@ -306,3 +306,40 @@ def test_pole_distance_of_a_placement(rng):
 def test_pole_distance_refuses_bad_input(achieved, desired, error, message):
     with pytest.raises(error, match=message):
         pole_distance(achieved, desired)
+
+
+def nearly_uncontrollable(rng, gap):
+    """Two modes 0.7 and 0.7 + gap driven through nearly equal rows of B."""
+    A = np.diag([0.5, 0.6, 0.7, 0.7 + gap])
+    B = rng.normal(size=(4, 2))
+    B[3] = B[2] * (1 + gap)
+    return A, B
+
+
+@pytest.mark.parametrize('gap, warns', [(1e-2, False), (1e-4, False), (1e-6, True)])
+def test_an_inaccurate_placement_is_warned_about(rng, gap, warns):
+    """The residual of T^-1 (A - B K) T against the desired companion matrix is checked;
+    a nearly uncontrollable pair (condition number 4e8 at 1e-6) loses that many digits."""
+    import warnings
+
+    from blockroots_ros.core import IllConditionedWarning
+
+    A, B = nearly_uncontrollable(rng, gap)
+    solvents = solvents_from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        K = feedback_gain(A, B, solvents)
+        L = observer_gain(A.T, B.T, solvents)  # the dual pair is as ill-conditioned
+    messages = [str(item.message) for item in caught
+                if issubclass(item.category, IllConditionedWarning)]
+    if not warns:
+        assert messages == []
+        assert match_error(np.linalg.eigvals(A - B @ K), [0.95, 0.9, 0.86, 0.82]) < 1e-6
+        return
+    assert len(messages) == 2
+    assert all(item.filename == __file__ for item in caught)  # stacklevel: the caller's line
+    assert 'feedback_gain: the closed loop misses the coefficients of the desired block ' \
+           'roots by' in messages[0]
+    assert 'in controllable form, whose transform has condition number' in messages[0]
+    assert messages[1].startswith('observer_gain:') and 'in observable form' in messages[1]
+    assert np.linalg.norm(K) > 1e5 and np.linalg.norm(L) > 1e5

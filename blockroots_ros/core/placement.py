@@ -7,6 +7,7 @@
 * :func:`pole_distance` says how far placed poles are from the requested set.
 """
 
+import warnings
 from typing import Literal, Optional
 
 import numpy as np
@@ -15,12 +16,37 @@ from numpy.typing import ArrayLike, NDArray
 
 from .canonical_forms import _controllability_transform, _observability_transform
 from .canonical_forms import observable_form_coefficients
-from .exceptions import DesignError, ParameterError, ShapeError
-from .matrix_polynomial import Side, _vandermonde, as_solvent_stack, monic_coefficients
+from .exceptions import DesignError, IllConditionedWarning, ParameterError, ShapeError
+from .matrix_polynomial import Side, _vandermonde, as_solvent_stack, block_companion
+from .matrix_polynomial import monic_coefficients
 from .validation import as_complex_array, as_real_array, as_square_matrix, shape_text
 
 __all__ = ['observer_gain', 'feedback_gain', 'feedforward_gain', 'block_transpose',
-           'pole_distance']
+           'pole_distance', 'PLACEMENT_RESIDUAL_LIMIT']
+
+#: Above this relative residual a placed loop's coefficients count as inaccurate and
+#: :func:`observer_gain` and :func:`feedback_gain` warn (well-conditioned designs give
+#: about 1e-13; the residual grows with the condition number of the canonical transform).
+PLACEMENT_RESIDUAL_LIMIT = 1e-6
+
+
+def _check_placement(function: str, closed_loop: NDArray, transform: NDArray,
+                     desired_coefficients: NDArray, form: str) -> None:
+    """Warn if ``T^-1 closed_loop T`` is not the desired block companion matrix.
+
+    An exact design makes the closed loop, in the canonical coordinates of
+    ``transform``, the block companion matrix of the desired lambda-matrix; the
+    largest entry of the difference, relative to that matrix, measures how much
+    of the design the rounding in an ill-conditioned transform has lost.
+    """
+    target = block_companion(desired_coefficients, form)
+    in_form = np.linalg.solve(transform, closed_loop @ transform)
+    residual = float(np.abs(in_form - target).max() / max(1.0, np.abs(target).max()))
+    if not residual <= PLACEMENT_RESIDUAL_LIMIT:
+        warnings.warn(f'{function}: the closed loop misses the coefficients of the desired '
+                      f'block roots by {residual:.2g} (relative) in {form} form, whose '
+                      f'transform has condition number {np.linalg.cond(transform):.2g}; the '
+                      'gain may be inaccurate', IllConditionedWarning, stacklevel=3)
 
 
 def _solvent_stack_for(name: str, solvents: ArrayLike, degree: int, order: int) -> NDArray:
@@ -87,6 +113,12 @@ def observer_gain(
         If ``(A, C)`` is not block observable.
     SingularVandermondeError
         If the solvents do not form a complete set (e.g. repeated).
+
+    Warns
+    -----
+    IllConditionedWarning
+        If ``T_o^-1 (A - L C) T_o`` misses the desired block companion matrix by more
+        than :data:`PLACEMENT_RESIDUAL_LIMIT` (an ill-conditioned ``T_o``).
     """
     state_matrix = as_square_matrix('A', A)
     output_matrix = as_real_array('C', C, (None, state_matrix.shape[0]))
@@ -100,7 +132,10 @@ def observer_gain(
     # eq. 20: L_oi = A_di - A_i, stacked as [L_ol; ...; L_o1]
     gain_blocks = (desired_coefficients - plant_coefficients)[::-1]
     observable_gain = np.concatenate(list(gain_blocks), axis=0)
-    return transform @ observable_gain  # eq. 21: L = T_o L_o
+    gain = transform @ observable_gain  # eq. 21: L = T_o L_o
+    _check_placement('observer_gain', state_matrix - gain @ output_matrix, transform,
+                     desired_coefficients, 'observable')
+    return gain
 
 
 def feedback_gain(
@@ -149,6 +184,13 @@ def feedback_gain(
         For ``'controllable'``, if ``(A, B)`` is not block controllable.
     SingularVandermondeError
         If the solvents do not form a complete set.
+
+    Warns
+    -----
+    IllConditionedWarning
+        For ``'controllable'``, if ``T_c^-1 (A - B K) T_c`` misses the desired block
+        companion matrix by more than :data:`PLACEMENT_RESIDUAL_LIMIT` (a nearly
+        uncontrollable ``(A, B)``).
     """
     state_matrix = as_square_matrix('A', A)
     size = state_matrix.shape[0]
@@ -157,7 +199,11 @@ def feedback_gain(
     if method == 'controllable':
         transform = _controllability_transform(state_matrix, input_matrix)
         stack = _solvent_stack_for('solvents', solvents, size // inputs, inputs)
-        return _controllable_gain(state_matrix, transform, monic_coefficients(stack, side))
+        desired_coefficients = monic_coefficients(stack, side)
+        gain = _controllable_gain(state_matrix, transform, desired_coefficients)
+        _check_placement('feedback_gain', state_matrix - input_matrix @ gain, transform,
+                         desired_coefficients, 'controllable')
+        return gain
     if method == 'paper':
         return _paper_feedback_gain(state_matrix, inputs, solvents, C)
     raise ParameterError(f"method must be 'controllable' or 'paper', got {method!r}")
