@@ -10,7 +10,7 @@ from typing import Literal, Optional, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ParameterError, ShapeError
+from .exceptions import NonFiniteError, ShapeError
 from .matrix_polynomial import monic_coefficients
 from .solvents import check_conjugate_closed, check_stable, group_eigenvalues
 from .solvents import solvent_eigenvalues, solvents_from_eigenvalues
@@ -71,7 +71,7 @@ class DesiredRoots:
         if stack.ndim != 3 or stack.shape[1] != stack.shape[2]:
             raise ShapeError(f'desired solvents must have shape (l, m, m), got {stack.shape}')
         if not np.all(np.isfinite(stack)):
-            raise ParameterError('desired solvents hold NaN or Inf')
+            raise NonFiniteError('desired solvents hold NaN or Inf')
         values = solvent_eigenvalues(stack)
         check_stable('desired poles (eigenvalues of the solvents)', values)
         monic_coefficients(stack)  # raises on a singular Vandermonde or unpaired conjugates
