@@ -878,3 +878,22 @@ def test_the_engine_runs_a_single_input_single_output_plant(poles):
     np.testing.assert_allclose(np.sort_complex(placed), np.sort_complex(poles), atol=1e-8)
     achieved = state_feedback_poles(truth, controller.design.K)
     np.testing.assert_allclose(np.sort_complex(achieved), np.sort_complex(poles), atol=0.02)
+
+
+def test_simulate_refuses_a_reference_or_lengths_that_do_not_fit():
+    from blockroots_ros.core import ParameterError
+    from blockroots_ros.core.simulation import simulate
+
+    parameters = load_parameters(ROBOT, {'seed': 0})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    with pytest.raises(ShapeError, match=r'reference must have shape \(any, 2\), got \(10, 3\)'):
+        simulate(plant, controller, np.zeros((10, 3)))
+    with pytest.raises(ShapeError, match=r'steps must lie in 0..10 \(the reference has 10 '
+                                         r'samples\), got 20'):
+        simulate(plant, controller, np.zeros((10, 2)), steps=20)
+    with pytest.raises(ParameterError, match='pole_interval must be an integer of at least 1'):
+        simulate(plant, controller, np.zeros((10, 2)), pole_interval=0)
+    assert plant.k == 0  # nothing ran
+    record = simulate(plant, controller, np.zeros((10, 2)), steps=5)
+    assert record.y.shape == (5, 2) and plant.k == 5

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from blockroots_ros.core import feedback_gain
-from blockroots_ros.core.exceptions import DesignError, ShapeError
+from blockroots_ros.core.exceptions import DesignError, ParameterError, ShapeError
 from blockroots_ros.core.plants import jet
 from blockroots_ros.core.solvent_design import choose_solvents, minimum_gain_solvents
 
@@ -122,3 +122,10 @@ def test_a_single_input_solvent_is_its_eigenvalue(rng, objective, poles):
     np.testing.assert_allclose(K.ravel(), np.ravel(control.acker(A, B, poles)), rtol=1e-8,
                                atol=1e-10)
     assert choice.gain_norm == pytest.approx(np.linalg.norm(K), rel=1e-10)
+
+
+def test_an_unknown_objective_is_refused_with_the_three_choices():
+    plant = jet()
+    with pytest.raises(ParameterError, match="objective must be 'robust', 'gain' or "
+                                             "'balanced', got 'smallest'"):
+        choose_solvents(plant.A, plant.B, [0.95, 0.9, 0.86, 0.82], objective='smallest')

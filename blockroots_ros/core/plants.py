@@ -406,6 +406,25 @@ def robot_variant(A: NDArray, B: NDArray, C: NDArray, kind: str
     0.3 N m). ``'nonminimum_phase'`` moves the largest transmission zero, an
     eigenvalue of ``-B_1^-1 B_2``, to 1.3 by changing ``B_2``; a complex pair of
     zeros ``z, conj(z)`` becomes the real zeros ``{1.3, |z|}``.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+        The plant in block observable form (``n = 2 l``).
+    B : (n, 2) ndarray
+    C : (2, n) ndarray
+    kind : {'unstable', 'unstable_real', 'nonminimum_phase'}
+
+    Returns
+    -------
+    A, B, C : ndarray
+        The variant, of the same shapes: ``A`` changed for the unstable kinds,
+        ``B`` for ``'nonminimum_phase'``.
+
+    Raises
+    ------
+    ParameterError
+        For another ``kind``, or ``'unstable_real'`` on a plant without a real pole.
     """
     if kind in ('unstable', 'unstable_real'):
         values, vectors = np.linalg.eig(A)
@@ -479,7 +498,24 @@ def _checked_switch_step(item: Mapping, keys: frozenset = _SWITCH_KEYS) -> int:
 
 def zero_order_hold(A: ArrayLike, B: ArrayLike, dt: float
                     ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Zero-order-hold discretisation ``(e^(A T), int_0^T e^(A s) ds B)``."""
+    """Zero-order-hold discretisation ``(e^(A T), int_0^T e^(A s) ds B)``.
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+        Continuous-time state matrix.
+    B : (n, m) array_like
+        Continuous-time input matrix.
+    dt : float
+        The sample time ``T``, seconds.
+
+    Returns
+    -------
+    A_d : (n, n) ndarray
+    B_d : (n, m) ndarray
+        From one block matrix exponential, as :func:`scipy.signal.cont2discrete`
+        with ``method='zoh'``.
+    """
     state = as_square_matrix('A', A)
     inputs = as_real_array('B', B, (state.shape[0], None))
     size, width = inputs.shape
@@ -495,6 +531,24 @@ def jet(seed: int = 0, snr_db: float = 30.0, dt: float = 0.05, process_fraction:
     """Example 1's jet (Mach 0.8, 40,000 ft; Stevens and Lewis, 2003), ZOH at ``dt``.
 
     States (beta, yaw rate, roll rate, bank angle), inputs (rudder, aileron).
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the noise.
+    snr_db : float
+        Per output, against a unit-variance white input on both surfaces.
+    dt : float
+        The sample time, seconds.
+    process_fraction : float
+        Share of each output's noise variance (at most) from process noise entering
+        with the inputs; the rest is measurement noise.
+    schedule : sequence of PlantSwitch or str
+        Switches such as ``'nonminimum_phase@1500'`` (:func:`robot_variant`).
+
+    Returns
+    -------
+    StateSpacePlant
     """
     model = example1_jet()
     A, B = zero_order_hold(model.A, model.B, dt)
@@ -519,6 +573,20 @@ def armax_example(seed: int = 0, snr_db: float = 20.0,
 
     The innovations covariance is diagonal and sized as in :func:`example2_data`
     (against a unit-amplitude PRBS on both inputs).
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the innovations.
+    snr_db : float
+        Per output.
+    schedule : sequence of PlantSwitch or str
+        Switches (:func:`robot_variant` kinds, ``'<kind>@<step>'``).
+
+    Returns
+    -------
+    StateSpacePlant
+        With ``dt = 1`` s, as the example's.
     """
     from .armax_data import simulate_armax_snr
     from .signals import prbs
@@ -531,7 +599,25 @@ def armax_example(seed: int = 0, snr_db: float = 20.0,
 
 
 def make_plant(name: str, **options) -> StateSpacePlant:
-    """Build a plant by name (:data:`PLANT_NAMES`) or from a YAML file path."""
+    """Build a plant by name (:data:`PLANT_NAMES`) or from a YAML file path.
+
+    Parameters
+    ----------
+    name : str
+        ``'two_link_robot'``, ``'jet'``, ``'armax_example'``, ``'two_link_arm'``, or
+        a ``.yaml``/``.yml`` plant file (:func:`load_plant_file`).
+    **options
+        Passed on to the builder (``seed``, ``snr_db``, ``schedule``, ...).
+
+    Returns
+    -------
+    StateSpacePlant
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name.
+    """
     from .arm import two_link_arm
     builders = {'two_link_robot': two_link_robot, 'jet': jet, 'armax_example': armax_example,
                 'two_link_arm': two_link_arm}

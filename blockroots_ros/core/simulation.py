@@ -8,9 +8,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, InnovationsForm, relative_parameter_error
 from .placement import pole_distance
-from .exceptions import DesignError, ParameterError
+from .exceptions import DesignError, ParameterError, ShapeError
 from .plants import StateSpacePlant
 from .self_tuning import SelfTuningController
+from .validation import as_real_array
 
 __all__ = ['square_wave', 'SimulationRecord', 'simulate', 'summarize', 'closed_loop_matrix',
            'loop_matrix', 'reference_dc_gain', 'state_feedback_poles', 'static_error',
@@ -87,6 +88,22 @@ def loop_matrix(A: NDArray, B: NDArray, C: NDArray, form: InnovationsForm,
     """Plant ``(A, B, C)`` with the adaptive observer of ``form`` and gain ``K`` (2n states).
 
     ``[x; x_bar](k+1) = [[A, -B K], [L_o C, A_o - B_o K - L_o C_o]] [x; x_bar]``.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+    B : (n, m) ndarray
+    C : (p, n) ndarray
+        The true plant.
+    form : InnovationsForm
+        The estimated model's block observable innovations form (eq. 39-40), on
+        which the observer runs.
+    K : (m, l p) ndarray
+        The feedback gain acting on ``x_bar``.
+
+    Returns
+    -------
+    (n + l p, n + l p) ndarray
     """
     top = np.hstack([A, -B @ K])
     bottom = np.hstack([form.L_o @ C, form.A_o - form.B_o @ K - form.L_o @ form.C_o])
@@ -153,22 +170,79 @@ def static_error(dc_gain: NDArray, reference: NDArray) -> NDArray[np.float64]:
 
 
 def closed_loop_matrix(plant: StateSpacePlant, controller: SelfTuningController) -> NDArray:
-    """The true loop of plant and adaptive observer with the current gains (2n states)."""
+    """The true loop of plant and adaptive observer with the current gains (2n states).
+
+    Parameters
+    ----------
+    plant : StateSpacePlant
+        The true plant, in its current regime.
+    controller : SelfTuningController
+        Its current model and design (:func:`loop_matrix`).
+
+    Returns
+    -------
+    (2 n, 2 n) ndarray
+    """
     return loop_matrix(plant.A, plant.B, plant.C, controller.model.innovations_form(),
                        controller.design.K)
 
 
 def state_feedback_poles(model: ArmaxModel, K: NDArray) -> NDArray:
-    """``eig(A_o - B_o K)`` of an ARMAX model's block observable form."""
+    """``eig(A_o - B_o K)`` of an ARMAX model's block observable form.
+
+    Parameters
+    ----------
+    model : ArmaxModel
+    K : (m, l p) ndarray
+
+    Returns
+    -------
+    (l p,) complex ndarray
+    """
     form = model.innovations_form()
     return np.linalg.eigvals(form.A_o - form.B_o @ K)
 
 
 def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference: NDArray,
              steps: Optional[int] = None, pole_interval: int = 10) -> SimulationRecord:
-    """Run the loop for ``steps`` samples (the length of ``reference`` by default)."""
-    reference = np.asarray(reference, dtype=float)
-    steps = reference.shape[0] if steps is None else steps
+    """Run the loop for ``steps`` samples (the length of ``reference`` by default).
+
+    Each sample is ``y(k) = plant.output()``, ``u(k) = controller.step(y(k), r(k))``,
+    ``plant.step(u(k))``; ``xi(k)`` is measured against the plant's own
+    innovations-form ARMAX at ``k``, and every ``pole_interval`` steps the poles of
+    the true plant with the gains in use are recorded.
+
+    Parameters
+    ----------
+    plant : StateSpacePlant
+    controller : SelfTuningController
+    reference : (N, p) array_like
+        ``r(k)``.
+    steps : int, optional
+        At most ``N``.
+    pole_interval : int, optional
+        Samples between pole records (at least 1).
+
+    Returns
+    -------
+    SimulationRecord
+
+    Raises
+    ------
+    ShapeError
+        If ``reference`` is not ``(N, p)`` or ``steps`` exceeds ``N``.
+    ParameterError
+        If ``pole_interval`` is below 1.
+    """
+    reference = as_real_array('reference', reference, (None, plant.p))
+    steps = reference.shape[0] if steps is None else int(steps)
+    if not 0 <= steps <= reference.shape[0]:
+        raise ShapeError(f'steps must lie in 0..{reference.shape[0]} (the reference has '
+                         f'{reference.shape[0]} samples), got {steps}')
+    if isinstance(pole_interval, bool) or not isinstance(pole_interval, (int, np.integer)) \
+            or pole_interval < 1:
+        raise ParameterError(f'pole_interval must be an integer of at least 1, '
+                             f'got {pole_interval!r}')
     y = np.zeros((steps, plant.p))
     u = np.zeros((steps, plant.m))
     prediction_error = np.full((steps, plant.p), np.nan)
@@ -241,6 +315,15 @@ def step_metrics(y: NDArray, r: NDArray, start: int, settle_fraction: float = 0.
     is how far ``y`` passes the new level in the step's direction, divided by
     the step size.
 
+    Parameters
+    ----------
+    y, r : (N, p) ndarray
+        Outputs and references.
+    start : int
+        Only steps that begin at or after this sample count.
+    settle_fraction : float, optional
+        The share of each step, at its end, over which the error is averaged.
+
     Returns
     -------
     StepMetrics
@@ -285,6 +368,17 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     unstable modes back), ``solvent_choices`` and ``solvent_searches`` (the full
     searches among the choices); these five are ``None`` when the record does not say
     (the ROS demo's).
+
+    Parameters
+    ----------
+    record : SimulationRecord
+    extra : dict, optional
+        More keys (``seed``, ``wall_time_s``, ...), written over the computed ones.
+
+    Returns
+    -------
+    dict
+        JSON-ready: floats, lists and ``None``, no arrays.
     """
     steps = record.y.shape[0]
     third = steps - steps // 3

@@ -385,6 +385,26 @@ def robust_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike) -> Solve
     ``v_i = T_c1 X_i``; eq. 5 then builds the solvents from the default
     grouping of :func:`group_eigenvalues`. The block-root gain of these
     solvents is the robust gain: same eigenvalues, same eigenvectors.
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+    B : (n, m) array_like
+        A block controllable pair, ``n = m l``.
+    eigenvalues : (n,) array_like
+        The closed-loop eigenvalues, closed under conjugation.
+
+    Returns
+    -------
+    SolventChoice
+        ``gain_norm`` is ``|K_FB|_F`` of these solvents on ``(A, B)``.
+
+    Raises
+    ------
+    NotBlockControllableError
+        If ``(A, B)`` is not block controllable.
+    DesignError
+        If the robust placement fails or its latent vectors give a complex solvent.
     """
     state = as_square_matrix('A', A)
     inputs = as_real_array('B', B, (state.shape[0], None))
@@ -427,7 +447,32 @@ def choose_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
     ``'gain'`` and ``'balanced'`` -- :func:`minimum_gain_solvents` with
     ``SEARCH_STARTS`` random starts per grouping (seconds), which also starts from
     ``initial``, the solvents in use.
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+    B : (n, m) array_like
+        A block controllable pair, ``n = m l``.
+    eigenvalues : (n,) array_like
+        The closed-loop eigenvalues, closed under conjugation.
+    objective : {'robust', 'gain', 'balanced'}
+    seed : int
+        Seeds the random starts of the searches.
+    initial : (l, m, m) array_like, optional
+        For the searches: solvents to start from as well.
+
+    Returns
+    -------
+    SolventChoice
+
+    Raises
+    ------
+    ParameterError
+        For another ``objective``.
+    NotBlockControllableError, DesignError
+        As :func:`robust_solvents` and :func:`minimum_gain_solvents`.
     """
+    check_choice('objective', objective, ('robust', 'gain', 'balanced'))
     if objective == 'robust':
         return robust_solvents(A, B, eigenvalues)
     return minimum_gain_solvents(A, B, eigenvalues, seed=seed, objective=objective,
