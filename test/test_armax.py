@@ -4,6 +4,7 @@ import pytest
 from blockroots_ros.core import (
     ArmaxModel,
     NonFiniteError,
+    ParameterError,
     RecursiveArmax,
     ShapeError,
     example2_model,
@@ -73,6 +74,12 @@ def test_relative_parameter_error():
     assert relative_parameter_error([1.0, 0.0], [1.0, 0.1]) == pytest.approx(0.01)
     with pytest.raises(ShapeError, match=r'theta_hat must have shape \(2,\)'):
         relative_parameter_error([1.0, 0.0], [1.0])
+    with pytest.raises(ParameterError, match='theta is all zero, so xi .* is undefined'):
+        relative_parameter_error([0.0, 0.0], [1.0, 0.0])
+    with pytest.raises(NonFiniteError, match='theta holds 1 NaN'):
+        relative_parameter_error([np.nan, 1.0], [1.0, 0.0])
+    # an estimate that blew up is reported, not refused
+    assert relative_parameter_error([1.0, 0.0], [np.inf, 0.0]) == np.inf
 
 
 @pytest.mark.parametrize('kwargs, error, message', [

@@ -143,3 +143,17 @@ def test_switch_steps_must_increase():
     with pytest.raises(ValueError, match='increasing'):
         type(plant)(plant.A, plant.B, plant.C, plant.G, plant.H, 0.05,
                     schedule=[PlantSwitch(5), PlantSwitch(5)])
+
+
+def test_frequency_response_checks_its_system():
+    from blockroots_ros.core import ParameterError
+
+    plant = jet()
+    response = frequency_response(plant.A, plant.B, plant.C, points=3)
+    assert response.shape == (3, 2, 2)
+    np.testing.assert_allclose(response[0], plant.C @ np.linalg.solve(
+        np.eye(4) - plant.A, plant.B), rtol=1e-12)  # w = 0: the DC gain
+    with pytest.raises(ShapeError, match=r'B must have shape \(4, any\), got \(3, 2\)'):
+        frequency_response(plant.A, plant.B[:3], plant.C)
+    with pytest.raises(ParameterError, match='points must be an integer of at least 2'):
+        frequency_response(plant.A, plant.B, plant.C, points=1)

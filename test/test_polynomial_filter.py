@@ -57,6 +57,9 @@ def test_spectral_radius_matches_latent_roots(rng):
     coefficients = rng.normal(size=(2, 2, 2))
     assert spectral_radius(coefficients) == pytest.approx(
         np.abs(latent_roots(coefficients)).max(), rel=1e-12)
+    with pytest.raises(ShapeError, match=r'coefficients must have shape \(l, p, p\) with '
+                                         r'l >= 1, got \(4, 4\)'):
+        spectral_radius(np.eye(4))  # a matrix is not a stack of coefficients
 
 
 def test_bad_sequence_shape():

@@ -46,19 +46,53 @@ class InnovationsForm(NamedTuple):
 
 
 def theta_size(outputs: int, inputs: int, order: int) -> int:
-    """Length of ``theta`` for ``p`` outputs, ``m`` inputs and order ``l``."""
+    """Length of ``theta`` for ``p`` outputs, ``m`` inputs and order ``l``.
+
+    Parameters
+    ----------
+    outputs, inputs, order : int
+        ``p``, ``m`` and ``l``.
+
+    Returns
+    -------
+    int
+        ``l (2 p^2 + p m)``: the entries of ``A_1 .. A_l``, ``B_1 .. B_l`` and
+        ``D_1 .. D_l`` (eq. 42).
+    """
     return order * (2 * outputs * outputs + outputs * inputs)
 
 
 def relative_parameter_error(theta: ArrayLike, theta_hat: ArrayLike) -> float:
-    """``xi = |theta - theta_hat|^2 / |theta|^2``, the paper's convergence measure."""
-    reference = np.asarray(theta, dtype=float)
-    estimate = np.asarray(theta_hat, dtype=float)
-    if reference.shape != estimate.shape:
-        raise ShapeError(
-            f'theta_hat must have shape {shape_text(reference.shape)}, '
-            f'got {shape_text(estimate.shape)}')
-    return float(np.sum((reference - estimate) ** 2) / np.sum(reference ** 2))
+    """``xi = |theta - theta_hat|^2 / |theta|^2``, the paper's convergence measure.
+
+    Parameters
+    ----------
+    theta : (d,) array_like
+        The true parameters (:attr:`ArmaxModel.theta`), not all zero.
+    theta_hat : (d,) array_like
+        The estimate.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ShapeError
+        If the two do not have the same shape.
+    NonFiniteError
+        If ``theta`` holds NaN or Inf (an estimate that does gives ``inf`` or NaN).
+    ParameterError
+        If ``theta`` is all zero (``xi`` is undefined).
+    """
+    reference = as_real_array('theta', theta)
+    # an estimate that has blown up gives xi = inf or NaN, which says so
+    estimate = as_real_array('theta_hat', theta_hat, reference.shape, finite=False)
+    scale = float(np.sum(reference ** 2))
+    if scale == 0.0:
+        raise ParameterError('theta is all zero, so xi = |theta - theta_hat|^2 / |theta|^2 '
+                             'is undefined')
+    return float(np.sum((reference - estimate) ** 2) / scale)
 
 
 class ArmaxModel:

@@ -41,6 +41,23 @@ def simulate_armax_snr(model: ArmaxModel, u: NDArray, snr_db: float,
     SNR (NOTES.md): per output, the variance of the noise-free output
     ``A^-1 B u`` is ``10^(snr/10)`` times the variance of ``A^-1 D e``.
     The innovations have a diagonal covariance chosen for that.
+
+    Parameters
+    ----------
+    model : ArmaxModel
+        ``A``, ``B`` and ``D``; its ``noise_cov`` is not used.
+    u : (N, m) ndarray
+        The input.
+    snr_db : float
+        Per output.
+    rng : numpy.random.Generator
+        Draws the innovations.
+
+    Returns
+    -------
+    ArmaxData
+        ``y``, ``u``, the innovations ``e`` and the model with the ``noise_cov``
+        used.
     """
     clean = inverse_polynomial_filter(model.A, polynomial_filter(model.B, u, monic=False))
     energy = impulse_response_energy(
@@ -61,7 +78,22 @@ def example2_model() -> ArmaxModel:
 
 def example2_data(rng: np.random.Generator, samples: int = 1000, snr_db: float = 20.0,
                   model: Optional[ArmaxModel] = None) -> ArmaxData:
-    """Example 2's experiment: ``samples`` of PRBS input at ``snr_db`` per output."""
+    """Example 2's experiment: ``samples`` of PRBS input at ``snr_db`` per output.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Draws the PRBS and the innovations.
+    samples : int
+    snr_db : float
+        Per output (:func:`simulate_armax_snr`).
+    model : ArmaxModel, optional
+        Another process to drive the same way; Example 2's by default.
+
+    Returns
+    -------
+    ArmaxData
+    """
     process = example2_model() if model is None else model
     return simulate_armax_snr(process, prbs(samples, process.inputs, rng), snr_db, rng)
 

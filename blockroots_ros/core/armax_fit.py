@@ -191,6 +191,17 @@ def armax_loss(model: ArmaxModel, y: ArrayLike, u: ArrayLike) -> float:
     """``det`` of the residual covariance of ``model`` on ``(y, u)``, as :func:`fit_armax` uses.
 
     The first ``l`` samples, whose predictions lack past data, are left out.
+
+    Parameters
+    ----------
+    model : ArmaxModel
+    y : (N, p) array_like
+    u : (N, m) array_like
+
+    Returns
+    -------
+    float
+        The ML criterion of Algorithm 2: smaller is likelier.
     """
     return _loss(model.residuals(y, u), model.order)[0]
 

@@ -198,7 +198,19 @@ def evaluate_right(coefficients: ArrayLike, X: ArrayLike) -> NDArray:
 
 
 def evaluate_left(coefficients: ArrayLike, X: ArrayLike) -> NDArray:
-    """Left evaluation ``X^l + X^(l-1) A_1 + ... + A_l`` (eq. 4, right-hand sum)."""
+    """Left evaluation ``X^l + X^(l-1) A_1 + ... + A_l`` (eq. 4, right-hand sum).
+
+    Parameters
+    ----------
+    coefficients : (l, m, m) array_like
+    X : (m, m) array_like
+        Real or complex.
+
+    Returns
+    -------
+    (m, m) ndarray
+        Zero when ``X`` is a left solvent; real when it is close to real.
+    """
     stack = _as_coefficients(coefficients)
     order = stack.shape[1]
     matrix = as_complex_array('X', X, (order, order))
@@ -218,9 +230,20 @@ def block_companion(
     ``'controllable'`` is its block transpose: identity blocks on the
     super-diagonal and last block row ``[-A_l, ..., -A_1]``.
 
+    Parameters
+    ----------
+    coefficients : (l, m, m) array_like
+        ``A_1 .. A_l``.
+    form : {'observable', 'controllable'}
+
     Returns
     -------
     companion : (l m, l m) ndarray
+
+    Raises
+    ------
+    ParameterError
+        For another ``form``.
     """
     stack = _as_coefficients(coefficients)
     degree, order, _ = stack.shape
@@ -238,5 +261,16 @@ def block_companion(
 
 
 def latent_roots(coefficients: ArrayLike) -> NDArray[np.complex128]:
-    """Latent roots of a monic lambda-matrix: the zeros of ``det A(lambda)`` (Def. 2)."""
+    """Latent roots of a monic lambda-matrix: the zeros of ``det A(lambda)`` (Def. 2).
+
+    Parameters
+    ----------
+    coefficients : (l, m, m) array_like
+        ``A_1 .. A_l`` of ``lambda^l I + A_1 lambda^(l-1) + ... + A_l``.
+
+    Returns
+    -------
+    (l m,) complex ndarray
+        The eigenvalues of its block companion matrix.
+    """
     return np.linalg.eigvals(block_companion(coefficients)).astype(np.complex128)

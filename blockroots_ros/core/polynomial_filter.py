@@ -163,8 +163,20 @@ def spectral_radius(coefficients: ArrayLike) -> float:
     """Largest modulus of the roots of ``z^l I + P_1 z^(l-1) + ... + P_l``.
 
     Below 1 means ``P(q^-1)`` is stable and inversely stable (minimum phase).
+
+    Parameters
+    ----------
+    coefficients : (l, p, p) array_like
+        ``P_1 .. P_l``, e.g. :attr:`ArmaxModel.A` or :attr:`ArmaxModel.D`.
+
+    Returns
+    -------
+    float
     """
     stack = np.asarray(coefficients, dtype=np.float64)
+    if stack.ndim != 3 or stack.shape[1] != stack.shape[2] or stack.shape[0] == 0:
+        raise ShapeError(f'coefficients must have shape (l, p, p) with l >= 1, got '
+                         f'{shape_text(stack.shape)}')
     degree, size, _ = stack.shape
     companion = np.zeros((degree * size, degree * size))
     companion[:size, :] = -np.concatenate(list(stack), axis=1)

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ParameterError, ShapeError
-from .validation import as_real_array, shape_text
+from .validation import as_real_array, as_square_matrix, shape_text
 
 __all__ = ['Realization', 'markov_parameters', 'ho_kalman', 'frequency_response', 'hinf_norm']
 
@@ -93,14 +93,42 @@ def ho_kalman(markov: ArrayLike, order: int) -> Realization:
 
 
 def frequency_response(A: ArrayLike, B: ArrayLike, C: ArrayLike, points: int = 512) -> NDArray:
-    """``H(e^jw) = C (e^jw I - A)^-1 B`` on ``points`` frequencies in ``[0, pi]``."""
-    state = np.asarray(A, dtype=float)
+    """``H(e^jw) = C (e^jw I - A)^-1 B`` on ``points`` frequencies in ``[0, pi]``.
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+    B : (n, m) array_like
+    C : (p, n) array_like
+    points : int, optional
+        Frequencies, evenly spaced from 0 to ``pi`` rad per sample (at least 2).
+
+    Returns
+    -------
+    (points, p, m) complex ndarray
+    """
+    state = as_square_matrix('A', A)
+    size = state.shape[0]
+    inputs = as_real_array('B', B, (size, None))
+    outputs = as_real_array('C', C, (None, size))
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
+        raise ParameterError(f'points must be an integer of at least 2, got {points!r}')
     frequencies = np.exp(1j * np.linspace(0.0, np.pi, points))
-    identity = np.eye(state.shape[0])
-    return np.array([np.asarray(C) @ np.linalg.solve(z * identity - state, B)
+    identity = np.eye(size)
+    return np.array([outputs @ np.linalg.solve(z * identity - state, inputs)
                      for z in frequencies])
 
 
 def hinf_norm(response: NDArray) -> float:
-    """Largest singular value over a frequency grid from :func:`frequency_response`."""
+    """Largest singular value over a frequency grid from :func:`frequency_response`.
+
+    Parameters
+    ----------
+    response : (points, p, m) ndarray
+
+    Returns
+    -------
+    float
+        The H-infinity norm on that grid (a lower bound of the true one).
+    """
     return float(np.linalg.svd(response, compute_uv=False).max())

@@ -259,7 +259,17 @@ def solvents_from_eigenvalues(
 
 
 def solvent_eigenvalues(solvents: ArrayLike) -> NDArray[np.complex128]:
-    """The union of the solvents' eigenvalues: the roots a placement assigns."""
+    """The union of the solvents' eigenvalues: the roots a placement assigns.
+
+    Parameters
+    ----------
+    solvents : (l, m, m) array_like
+
+    Returns
+    -------
+    (l m,) complex ndarray
+        Solvent by solvent, in order.
+    """
     stack = np.asarray(solvents)
     if stack.ndim == 2:
         stack = stack[np.newaxis]
