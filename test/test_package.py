@@ -136,3 +136,24 @@ def test_the_cores_public_functions_carry_type_hints():
             if unannotated or (function.returns is None and not name.endswith('__init__')):
                 missing.append(f'{path.name}: {name} {unannotated or "return"}')
     assert missing == []
+
+
+def test_the_cores_public_functions_document_their_parameters():
+    """numpydoc: every public function of the core that takes arguments has a Parameters
+    section (the classes document theirs in the class docstring)."""
+    import ast
+
+    undocumented = []
+    for path in sorted((ROOT / 'blockroots_ros/core').glob('*.py')):
+        tree = ast.parse(path.read_text())
+        public = set()
+        for statement in tree.body:
+            if isinstance(statement, ast.Assign) and any(
+                    getattr(target, 'id', None) == '__all__' for target in statement.targets):
+                public = {element.value for element in statement.value.elts}
+        for statement in tree.body:
+            if isinstance(statement, ast.FunctionDef) and statement.name in public \
+                    and statement.args.args + statement.args.kwonlyargs:
+                if 'Parameters\n' not in (ast.get_docstring(statement) or ''):
+                    undocumented.append(f'{path.name}: {statement.name}')
+    assert undocumented == []

@@ -246,6 +246,21 @@ def mackey_glass(samples: int, tau: float = 17.0, dt: float = 0.1, x0: float = 1
 
     Fourth-order Runge-Kutta with step ``dt``; ``x(t) = 0`` for ``t < 0``. The delayed
     value is held over each step.
+
+    Parameters
+    ----------
+    samples : int
+        How many unit-spaced values.
+    tau : float
+        The delay (17 gives the chaotic series of the ANFIS literature).
+    dt : float
+        The integration step; ``1 / dt`` steps per sample.
+    x0 : float
+        ``x(0)``.
+
+    Returns
+    -------
+    (samples,) ndarray
     """
     per_unit = int(round(1 / dt))
     delay = int(round(tau / dt))
@@ -268,7 +283,16 @@ def mackey_glass(samples: int, tau: float = 17.0, dt: float = 0.1, x0: float = 1
 
 
 def ndei(target: ArrayLike, prediction: ArrayLike) -> float:
-    """Non-dimensional error index: RMSE divided by the standard deviation of the target."""
+    """Non-dimensional error index: RMSE divided by the standard deviation of the target.
+
+    Parameters
+    ----------
+    target, prediction : (N,) array_like
+
+    Returns
+    -------
+    float
+    """
     truth = np.asarray(target, dtype=float).ravel()
     return float(np.sqrt(np.mean((truth - np.asarray(prediction).ravel()) ** 2)) / truth.std())
 

@@ -57,7 +57,21 @@ def _mass_coriolis_gravity(q, dq, p=ARM):
 
 
 def arm_dynamics(state: NDArray, torque: NDArray, p: SimpleNamespace = ARM) -> NDArray:
-    """``d/dt [q, q']`` for absolute torques ``tau``."""
+    """``d/dt [q, q']`` for absolute torques ``tau``.
+
+    Parameters
+    ----------
+    state : (4,) ndarray
+        ``[q1, q2, q1', q2']``, rad and rad/s.
+    torque : (2,) ndarray
+        Joint torques, N m (absolute, not deviations).
+    p : SimpleNamespace
+        The arm's masses, lengths, inertias and gravity (:data:`ARM`).
+
+    Returns
+    -------
+    (4,) ndarray
+    """
     q, dq = state[:2], state[2:]
     mass, coriolis, gravity = _mass_coriolis_gravity(q, dq, p)
     ddq = np.linalg.solve(mass, torque - coriolis @ dq - gravity - p.friction * dq)
@@ -82,7 +96,21 @@ def _step(state, torque, p=ARM):
 
 def linearize_arm(p: SimpleNamespace = ARM
                   ) -> Tuple[NDArray, NDArray, NDArray, NDArray]:
-    """Continuous ``(A, B)`` at ``q0`` (central differences) and the ZOH ``(A_d, B_d)``."""
+    """Continuous ``(A, B)`` at ``q0`` (central differences) and the ZOH ``(A_d, B_d)``.
+
+    Parameters
+    ----------
+    p : SimpleNamespace
+        The arm's parameters (:data:`ARM`), with its operating point ``q0`` and
+        ``sample_time``.
+
+    Returns
+    -------
+    A : (4, 4) ndarray
+    B : (4, 2) ndarray
+    A_d : (4, 4) ndarray
+    B_d : (4, 2) ndarray
+    """
     base = np.concatenate([p.q0, np.zeros(2)])
     torque = hold_torque(p)
     A = np.zeros((4, 4))
@@ -165,7 +193,26 @@ class TwoLinkArm(StateSpacePlant):
 
 
 def two_link_arm(seed: int = 0, snr_db: float = 30.0, schedule: Sequence = ()) -> TwoLinkArm:
-    """The nonlinear two-link arm plant (see the module doc)."""
+    """The nonlinear two-link arm plant (see the module doc).
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the noise.
+    snr_db : float
+        Per output, sized on the linearisation against unit white torques.
+    schedule : sequence
+        Must be empty: the nonlinear arm has no switches.
+
+    Returns
+    -------
+    TwoLinkArm
+
+    Raises
+    ------
+    ParameterError
+        For a non-empty ``schedule``.
+    """
     if schedule:
         raise ParameterError('the two_link_arm plant has no schedule')
     return TwoLinkArm(seed=seed, snr_db=snr_db)

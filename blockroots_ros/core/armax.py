@@ -275,6 +275,18 @@ def check_model_dimensions(name: str, model: 'ArmaxModel', p: int, m: int,
                            order: int) -> 'ArmaxModel':
     """Return ``model`` if it has ``p`` outputs, ``m`` inputs and order ``l``.
 
+    Parameters
+    ----------
+    name : str
+        What the model is, for the message (``'initial'``, ``'model'``).
+    model : ArmaxModel
+    p, m, order : int
+
+    Returns
+    -------
+    ArmaxModel
+        ``model`` itself.
+
     Raises
     ------
     ShapeError

@@ -56,10 +56,24 @@ def check_fit_data(y: ArrayLike, u: ArrayLike, order: int
                    ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Validate identification data; return float arrays ``(y, u)``.
 
+    Parameters
+    ----------
+    y : (N, p) array_like
+    u : (N, m) array_like
+    order : int
+        ``l``, a positive integer.
+
+    Returns
+    -------
+    y : (N, p) ndarray
+    u : (N, m) ndarray
+
     Raises
     ------
     ShapeError, NonFiniteError
         For wrong shapes or NaN/Inf.
+    ParameterError
+        For an order that is not a positive integer.
     InsufficientDataError
         If there are too few samples for ``order`` or ``u`` is not
         persistently exciting of order ``order`` (e.g. constant).

@@ -653,6 +653,15 @@ class BlockRootController:
 def check_max_gain_norm(value: float) -> float:
     """``value`` as a float if it is a valid ``max_gain_norm``: positive, ``inf`` for no limit.
 
+    Parameters
+    ----------
+    value : float
+        The largest ``|K_FB|_F`` a design may have to be taken.
+
+    Returns
+    -------
+    float
+
     Raises
     ------
     ParameterError

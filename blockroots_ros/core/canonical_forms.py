@@ -130,6 +130,12 @@ def controllability_transform(A: ArrayLike, B: ArrayLike) -> NDArray[np.float64]
     ``T_c1 = [0 ... 0 I_m] [B, AB, ..., A^(l-1) B]^-1`` (Theorem 1) and
     ``T^-1 = [T_c1; T_c1 A; ...; T_c1 A^(l-1)]``.
 
+    Parameters
+    ----------
+    A : (n, n) array_like
+    B : (n, m) array_like
+        ``n`` must equal ``m l``.
+
     Returns
     -------
     T : (n, n) ndarray
@@ -203,6 +209,13 @@ def block_observable_form(A: ArrayLike, B: ArrayLike, C: ArrayLike) -> Canonical
 def block_controllable_form(A: ArrayLike, B: ArrayLike, C: ArrayLike) -> CanonicalForm:
     """Transform ``(A, B, C)`` to block controllable form, the dual of eq. 20-21.
 
+    Parameters
+    ----------
+    A : (n, n) array_like
+    B : (n, m) array_like
+        ``n`` must equal ``m l``.
+    C : (p, n) array_like
+
     Returns
     -------
     CanonicalForm
@@ -265,6 +278,17 @@ def observable_realization(
 
 def observable_form_coefficients(A_o: ArrayLike, outputs: int) -> NDArray[np.float64]:
     """Read ``A_1 .. A_l`` back from a block observable ``A_o`` (its last block column).
+
+    Parameters
+    ----------
+    A_o : (l p, l p) array_like
+    outputs : int
+        ``p``, the block size.
+
+    Returns
+    -------
+    (l, p, p) ndarray
+        ``A_1 .. A_l``.
 
     Raises
     ------

@@ -19,7 +19,22 @@ UNSTABLE_EVIDENCE = 4.0
 
 
 def check_unstable_evidence(value: float) -> float:
-    """``value`` as a float if it is a valid ``unstable_evidence`` (positive, finite)."""
+    """``value`` as a float if it is a valid ``unstable_evidence`` (positive, finite).
+
+    Parameters
+    ----------
+    value : float
+        Standard deviations of the estimated unstable root beyond the unit circle.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        For zero, a negative or non-finite number, or a value that is not a number.
+    """
     return check_number('unstable_evidence', value, 'a positive number of standard deviations',
                         lambda number: np.isfinite(number) and number > 0)
 

@@ -42,6 +42,23 @@ def as_solvent_stack(name: str, solvents: ArrayLike) -> NDArray[np.complex128]:
     A single ``(m, m)`` matrix is read as ``l = 1``. Complex solvents are
     allowed only where their conjugates are in the stack too, so that the
     matrix polynomial they define is real.
+
+    Parameters
+    ----------
+    name : str
+        For the messages.
+    solvents : (l, m, m) or (m, m) array_like
+
+    Returns
+    -------
+    (l, m, m) complex ndarray
+
+    Raises
+    ------
+    ShapeError, NonFiniteError
+        For another shape or NaN/Inf.
+    ConjugatePairError
+        For a complex solvent whose conjugate is not in the stack.
     """
     stack = as_complex_array(name, solvents)
     if stack.ndim == 2:

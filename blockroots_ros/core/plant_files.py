@@ -71,6 +71,21 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
     ``noise_cov``. The noise sizing of a state-space plant stays that of its first
     regime.
 
+    Parameters
+    ----------
+    config : mapping
+        The plant description above.
+    seed : int
+        Seeds the noise.
+    snr_db : float, optional
+        Overrides ``snr_db`` of a state-space plant.
+    where : str
+        Names the source (the file) in the messages.
+
+    Returns
+    -------
+    StateSpacePlant
+
     Raises
     ------
     ParameterError
@@ -131,7 +146,26 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
 
 
 def load_plant_file(path: str, seed: int = 0, snr_db: Optional[float] = None) -> StateSpacePlant:
-    """Read and validate a plant YAML file (see :func:`plant_from_config`)."""
+    """Read and validate a plant YAML file (see :func:`plant_from_config`).
+
+    Parameters
+    ----------
+    path : str
+    seed : int
+        Seeds the plant's noise.
+    snr_db : float, optional
+        Overrides the file's ``snr_db`` (state-space plants).
+
+    Returns
+    -------
+    StateSpacePlant
+
+    Raises
+    ------
+    ParameterError
+        If the file cannot be read, is not YAML, or holds a malformed plant (the
+        message names the file and the key).
+    """
     import yaml
 
     try:

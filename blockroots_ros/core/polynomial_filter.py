@@ -147,7 +147,18 @@ def inverse_polynomial_filter(coefficients: ArrayLike, x: ArrayLike) -> NDArray:
 
 
 def inverse_polynomial_filter_recursive(coefficients: ArrayLike, x: ArrayLike) -> NDArray:
-    """Reference loop for :func:`inverse_polynomial_filter`: ``z[k] = x[k] - sum P_i z[k-i]``."""
+    """Reference loop for :func:`inverse_polynomial_filter`: ``z[k] = x[k] - sum P_i z[k-i]``.
+
+    Parameters
+    ----------
+    coefficients : (l, p, p) array_like
+    x : (N, p) array_like
+
+    Returns
+    -------
+    (N, p) ndarray
+        From zero initial conditions, one sample at a time (slow; for tests).
+    """
     stack = np.asarray(coefficients, dtype=np.float64)
     sequence = _as_sequence('x', x, stack.shape[1])
     out = np.zeros_like(sequence)

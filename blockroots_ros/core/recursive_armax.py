@@ -70,6 +70,17 @@ def check_change_threshold(value: Optional[float], outputs: int) -> Optional[flo
     over its window, is ``p`` on average, so a threshold at or below ``p`` would
     restart the estimator on almost every window.
 
+    Parameters
+    ----------
+    value : float or None
+        ``None`` turns the detector off (the parameter files write 0 for that).
+    outputs : int
+        ``p``.
+
+    Returns
+    -------
+    float or None
+
     Raises
     ------
     ParameterError

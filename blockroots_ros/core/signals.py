@@ -64,8 +64,20 @@ def impulse_response_energy(simulate: Callable[[NDArray], NDArray], inputs: int,
     """``E[i, j] = sum_k h_ij(k)^2`` for a linear system given by ``simulate(u)``.
 
     This is the output variance of channel ``i`` when input ``j`` is unit
-    white noise. ``simulate`` maps an ``(horizon, inputs)`` array to an
-    ``(horizon, outputs)`` array.
+    white noise.
+
+    Parameters
+    ----------
+    simulate : callable
+        Maps an ``(horizon, inputs)`` array to an ``(horizon, outputs)`` array,
+        from zero initial conditions.
+    inputs, outputs : int
+    horizon : int
+        Samples of each impulse response summed.
+
+    Returns
+    -------
+    (outputs, inputs) ndarray
     """
     energy = np.zeros((outputs, inputs))
     for channel in range(inputs):

@@ -34,6 +34,16 @@ def _close(a: complex, b: complex) -> bool:
 def check_conjugate_closed(name: str, eigenvalues: ArrayLike) -> NDArray[np.complex128]:
     """Return ``eigenvalues`` as a complex vector after checking conjugate pairs.
 
+    Parameters
+    ----------
+    name : str
+        For the message.
+    eigenvalues : (n,) array_like
+
+    Returns
+    -------
+    (n,) complex ndarray
+
     Raises
     ------
     ConjugatePairError
@@ -61,6 +71,19 @@ def check_stable(name: str, eigenvalues: ArrayLike, margin: float = 0.0) -> None
     """Raise :class:`UnstableRootsError` unless every ``|lambda| < 1 - margin``.
 
     Discrete-time stability (Remark 3): every root strictly inside the unit circle.
+
+    Parameters
+    ----------
+    name : str
+        For the message.
+    eigenvalues : (n,) array_like
+    margin : float, optional
+        How far inside the unit circle the roots must be.
+
+    Raises
+    ------
+    UnstableRootsError
+        Naming the roots on or outside ``|z| = 1 - margin``.
     """
     values = np.asarray(eigenvalues, dtype=np.complex128).ravel()
     bad = values[np.abs(values) >= 1.0 - margin]

@@ -19,7 +19,17 @@ Dimension = Optional[int]
 
 
 def shape_text(shape: Sequence[Union[int, str, None]]) -> str:
-    """Format a shape such as ``(4, None)`` as ``'(4, any)'``."""
+    """Format a shape such as ``(4, None)`` as ``'(4, any)'``.
+
+    Parameters
+    ----------
+    shape : sequence of int, str or None
+        ``None`` is printed as ``any``.
+
+    Returns
+    -------
+    str
+    """
     parts = ['any' if size is None else str(size) for size in shape]
     if len(parts) == 1:
         return f'({parts[0]},)'
@@ -100,7 +110,21 @@ def as_complex_array(
     value: ArrayLike,
     shape: Optional[Sequence[Dimension]] = None,
 ) -> NDArray[np.complex128]:
-    """Return ``value`` as a finite complex128 array, checked like :func:`as_real_array`."""
+    """Return ``value`` as a finite complex128 array, checked like :func:`as_real_array`.
+
+    Parameters
+    ----------
+    name : str
+        Used in error messages.
+    value : array_like
+    shape : sequence of int or None, optional
+        Expected shape; ``None`` entries match any size.
+
+    Returns
+    -------
+    ndarray of complex128
+        A copy.
+    """
     try:
         array = np.array(value, dtype=np.complex128, copy=True)
     except (TypeError, ValueError) as error:
@@ -111,7 +135,26 @@ def as_complex_array(
 
 
 def as_square_matrix(name: str, value: ArrayLike, size: Dimension = None) -> NDArray[np.float64]:
-    """Return a finite real square matrix, of order ``size`` when given."""
+    """Return a finite real square matrix, of order ``size`` when given.
+
+    Parameters
+    ----------
+    name : str
+        Used in error messages.
+    value : (n, n) array_like
+    size : int, optional
+        The order ``n`` required.
+
+    Returns
+    -------
+    (n, n) ndarray of float64
+        A copy.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, NotRealError
+        As :func:`as_real_array`, or for a matrix that is not square.
+    """
     matrix = as_real_array(name, value)
     if matrix.ndim != 2 or matrix.shape[0] != matrix.shape[1]:
         raise ShapeError(f'{name} must be a square matrix, got shape {shape_text(matrix.shape)}')
