@@ -99,7 +99,13 @@ class Anfis:
         return inputs, target
 
     def initialise(self, X: ArrayLike) -> None:
-        """Spread the membership functions evenly over the range of ``X``."""
+        """Spread the membership functions evenly over the range of ``X``.
+
+        Parameters
+        ----------
+        X : (N, n_inputs) array_like
+            Representative inputs.
+        """
         inputs = self._check(X)
         low, high = inputs.min(axis=0), inputs.max(axis=0)
         span = np.where(high > low, high - low, 1.0)
@@ -133,7 +139,21 @@ class Anfis:
         return membership, derivative, chosen, strength, total, normalised, regressor
 
     def predict(self, X: ArrayLike) -> NDArray[np.float64]:
-        """Outputs for ``X`` of shape (N, n_inputs)."""
+        """Outputs for ``X`` of shape (N, n_inputs).
+
+        Parameters
+        ----------
+        X : (N, n_inputs) array_like
+
+        Returns
+        -------
+        (N,) ndarray
+
+        Raises
+        ------
+        StepOrderError
+            Before :meth:`fit` or :meth:`initialise`.
+        """
         if self.premise is None:
             raise StepOrderError('the model has not been fitted')
         inputs = self._check(X)
@@ -170,8 +190,25 @@ class Anfis:
             validation: Optional[tuple] = None, adapt_step: bool = True) -> FitHistory:
         """Hybrid batch learning (least squares forward, gradient descent backward).
 
-        Returns the training (and validation) RMSE per epoch and the step sizes.
         The parameters of the epoch with the lowest training RMSE are kept.
+
+        Parameters
+        ----------
+        X : (N, n_inputs) array_like
+        y : (N,) array_like
+        epochs : int
+        step_size : float
+            The initial length of the premise step (normalised gradient).
+        validation : (X_val, y_val), optional
+            Data whose RMSE is recorded each epoch (not used for the fit).
+        adapt_step : bool
+            Grow the step by 10 % after four decreases of the RMSE in a row and shrink
+            it by 10 % after two up-down alternations (Jang's rule).
+
+        Returns
+        -------
+        FitHistory
+            The training (and validation) RMSE per epoch and the step sizes.
         """
         inputs, target = self._check(X, y)
         if self.premise is None:
@@ -214,8 +251,25 @@ class Anfis:
     def partial_fit(self, x: ArrayLike, y: float, step_size: float = 1e-3) -> float:
         """One online step: RLS on the consequents, a gradient step on the premise.
 
-        Returns the prediction error before the update. The model must have been
-        initialised (:meth:`initialise` or :meth:`fit`).
+        The model must have been initialised (:meth:`initialise` or :meth:`fit`).
+
+        Parameters
+        ----------
+        x : (n_inputs,) array_like
+        y : float
+            The target for ``x``.
+        step_size : float
+            The premise gradient step.
+
+        Returns
+        -------
+        float
+            The prediction error before the update.
+
+        Raises
+        ------
+        StepOrderError
+            Before :meth:`initialise` or :meth:`fit`.
         """
         if self.premise is None:
             raise StepOrderError('call initialise(X) with representative inputs first')

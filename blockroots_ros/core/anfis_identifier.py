@@ -67,7 +67,20 @@ class AnfisArmax:
         self._buffer = []
 
     def update(self, y: ArrayLike, u_prev: ArrayLike) -> ArmaxModel:
-        """``y(k)``, ``u(k-1)``: correct, update the estimator, train the ANFIS models."""
+        """``y(k)``, ``u(k-1)``: correct, update the estimator, train the ANFIS models.
+
+        Parameters
+        ----------
+        y : (p,) array_like
+            ``y(k)``; NaN or Inf marks a lost sample.
+        u_prev : (m,) array_like
+            ``u(k-1)``.
+
+        Returns
+        -------
+        ArmaxModel
+            The estimate after ``y(k)``.
+        """
         output = as_real_array('y', y, (self.estimator.p,), finite=False)
         control = as_real_array('u_prev', u_prev, (self.estimator.m,), finite=False)
         z = np.concatenate([self._y_previous, control])

@@ -165,12 +165,24 @@ class TwoLinkArm(StateSpacePlant):
         self._sigma_w = float(np.sqrt(np.sum(G[:, :2] ** 2) / np.sum(B_d ** 2)))
 
     def set_noise_scale(self, factor: float) -> None:
-        """Scale the torque disturbance and the measurement noise by ``factor``."""
+        """Scale the torque disturbance and the measurement noise by ``factor``.
+
+        Parameters
+        ----------
+        factor : float
+            Positive.
+        """
         super().set_noise_scale(factor)
         self._sigma_w *= factor
 
     def reset(self, seed: Optional[int] = None) -> None:
-        """Back to rest at ``q0``."""
+        """Back to rest at ``q0``.
+
+        Parameters
+        ----------
+        seed : int, optional
+            A new seed for the noise; the plant's own by default.
+        """
         super().reset(seed)
         self.physical = np.concatenate([self.params.q0, np.zeros(2)])
         self.x = np.zeros(4)
@@ -180,7 +192,13 @@ class TwoLinkArm(StateSpacePlant):
         return OUTPUT @ (self.physical[:2] - self.params.q0) + self.H @ self._noise
 
     def step(self, u: ArrayLike) -> None:
-        """Apply the torque deviation ``u(k)`` (plus the torque disturbance) for one sample."""
+        """Apply the torque deviation ``u(k)`` (plus the torque disturbance) for one sample.
+
+        Parameters
+        ----------
+        u : (2,) array_like
+            Finite torque deviations about the holding torques, N m.
+        """
         control = as_real_array('u', u, (2,))
         disturbance = self._sigma_w * self._noise[:2]
         torque = hold_torque(self.params) + control + disturbance

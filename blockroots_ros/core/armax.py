@@ -174,7 +174,22 @@ class ArmaxModel:
     @classmethod
     def from_theta(cls, theta: ArrayLike, outputs: int, inputs: int, order: int,
                    noise_cov: Optional[ArrayLike] = None, dt: float = 1.0) -> 'ArmaxModel':
-        """Inverse of :attr:`theta`."""
+        """Inverse of :attr:`theta`.
+
+        Parameters
+        ----------
+        theta : (d,) array_like
+            ``d = l (2 p^2 + p m)`` entries in eq. 42's order (:func:`theta_size`).
+        outputs, inputs, order : int
+            ``p``, ``m`` and ``l``.
+        noise_cov : (p, p) array_like, optional
+        dt : float
+            Seconds.
+
+        Returns
+        -------
+        ArmaxModel
+        """
         vector = as_real_array('theta', theta, (theta_size(outputs, inputs, order),))
         a_end = order * outputs * outputs
         b_end = a_end + order * outputs * inputs
@@ -235,7 +250,18 @@ class ArmaxModel:
         return _residuals(self.A, self.B, self.D, outputs, inputs)
 
     def predict(self, y: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
-        """One-step-ahead predictions ``y_hat(k | k-1) = y(k) - e(k)``."""
+        """One-step-ahead predictions ``y_hat(k | k-1) = y(k) - e(k)``.
+
+        Parameters
+        ----------
+        y : (N, p) array_like
+        u : (N, m) array_like
+
+        Returns
+        -------
+        (N, p) ndarray
+            From zero initial conditions (:meth:`residuals`).
+        """
         outputs = self._check_data('y', y, self.outputs)
         return outputs - self.residuals(outputs, u)
 

@@ -351,6 +351,18 @@ class BlockRootController:
         for ``model``) is at most ``1 / RESEARCH_CERTAINTY`` of its value at the
         last search. This always chooses in line; :meth:`adapt` uses
         ``solvent_executor`` when there is one.
+
+        Parameters
+        ----------
+        model : ArmaxModel
+            The estimate to choose on.
+        xi_estimate : float
+            Its ``xi_hat``; ``inf`` when unknown.
+
+        Returns
+        -------
+        bool
+            Whether solvents were chosen (a failure is counted as a rejected design).
         """
         return self._take_choice(self._propose_solvents(model, xi_estimate))
 
@@ -450,8 +462,17 @@ class BlockRootController:
                  ) -> Optional[Design]:
         """Design ``K_FB, K_FF`` on ``model``; keep the last good ones on failure.
 
-        Returns the new design, or ``None`` if it was rejected (the reason is in
-        :attr:`counters`).
+        Parameters
+        ----------
+        model : ArmaxModel
+        form : InnovationsForm, optional
+            ``model.innovations_form()``, if the caller has it already.
+
+        Returns
+        -------
+        Design or None
+            The new design, or ``None`` if it was rejected (the reason is in
+            :attr:`counters` and :attr:`rejected_designs`).
         """
         form = model.innovations_form() if form is None else form
         try:

@@ -152,7 +152,13 @@ class StateSpacePlant:
 
     # ---------------------------------------------------------------- running
     def reset(self, seed: Optional[int] = None) -> None:
-        """Back to ``k = 0``, ``x = 0``, with the noise generator reseeded."""
+        """Back to ``k = 0``, ``x = 0``, with the noise generator reseeded.
+
+        Parameters
+        ----------
+        seed : int, optional
+            A new seed; the plant's own by default.
+        """
         if seed is not None:
             self.seed = seed
         self._rng = np.random.default_rng(self.seed)
@@ -191,7 +197,18 @@ class StateSpacePlant:
         return self.regime.C @ self.x + self.H @ self._noise
 
     def step(self, u: ArrayLike) -> None:
-        """Apply ``u(k)`` and advance to ``k + 1``."""
+        """Apply ``u(k)`` and advance to ``k + 1``.
+
+        Parameters
+        ----------
+        u : (m,) array_like
+            Finite.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            For another shape or NaN/Inf; the plant does not step.
+        """
         control = as_real_array('u', u, (self.m,))
         regime = self.regime
         self.x = regime.A @ self.x + regime.B @ control + regime.G @ self._noise
@@ -229,6 +246,16 @@ class StateSpacePlant:
         ``A_i, B_i`` come from the block observable form of ``(A, B, C)``
         (eq. 20-21), ``D_i = L_oi + A_i`` with ``L_o = T_o^-1 L`` and ``L`` the
         steady-state Kalman predictor gain of the noise model (eq. 34, 39).
+
+        Parameters
+        ----------
+        step : int, optional
+            A sample index; the regime in force then (after the switches up to it).
+
+        Returns
+        -------
+        ArmaxModel
+            With ``noise_cov`` the innovations covariance and the plant's ``dt``.
         """
         k = self.k if step is None else step
         regime = self._regimes[int(np.searchsorted(self._switch_steps, k, side='right'))]
@@ -246,7 +273,13 @@ class StateSpacePlant:
         return [regime.label for regime in self._regimes]
 
     def set_noise_scale(self, factor: float) -> None:
-        """Multiply ``G`` and ``H`` by ``factor`` (changes every SNR by ``-20 log10 factor``)."""
+        """Multiply ``G`` and ``H`` by ``factor`` (changes every SNR by ``-20 log10 factor``).
+
+        Parameters
+        ----------
+        factor : float
+            Positive.
+        """
         if not factor > 0:
             raise ParameterError(f'factor must be positive, got {factor!r}')
         self.H = self.H * factor

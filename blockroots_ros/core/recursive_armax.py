@@ -381,7 +381,13 @@ class RecursiveArmax:
 
     # ------------------------------------------------------------------ state
     def reset(self, initial: Optional[ArmaxModel] = None) -> None:
-        """Restart from ``theta(0)`` (or ``initial``) and ``P(0)``, clearing the history."""
+        """Restart from ``theta(0)`` (or ``initial``) and ``P(0)``, clearing the history.
+
+        Parameters
+        ----------
+        initial : ArmaxModel, optional
+            The estimate to start from, of this estimator's sizes.
+        """
         if initial is not None:
             check_model_dimensions('initial', initial, self.p, self.m, self.order)
             self._initial_theta = initial.theta
@@ -776,6 +782,15 @@ class RecursiveArmax:
         """Feed a whole record; return ``theta`` after every sample, shape (N, d).
 
         ``y[k]`` is paired with ``u[k-1]`` (zero before the start).
+
+        Parameters
+        ----------
+        y : (N, p) array_like
+        u : (N, m) array_like
+
+        Returns
+        -------
+        (N, d) ndarray
         """
         outputs = as_real_array('y', y, (None, self.p), finite=False)
         inputs = as_real_array('u', u, (outputs.shape[0], self.m), finite=False)

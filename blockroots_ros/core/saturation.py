@@ -111,7 +111,17 @@ class UnstableModes(NamedTuple):
 
     @classmethod
     def of(cls, A: ArrayLike, B: ArrayLike) -> Optional['UnstableModes']:
-        """The unstable modes of ``(A, B)``, or ``None`` if ``A`` is Schur stable."""
+        """The unstable modes of ``(A, B)``, or ``None`` if ``A`` is Schur stable.
+
+        Parameters
+        ----------
+        A : (n, n) array_like
+        B : (n, m) array_like
+
+        Returns
+        -------
+        UnstableModes or None
+        """
         matrix = as_square_matrix('A', A)
         inputs = as_real_array('B', B, (matrix.shape[0], None))
         W = unstable_left_basis(matrix)
