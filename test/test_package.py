@@ -139,8 +139,8 @@ def test_the_cores_public_functions_carry_type_hints():
 
 
 def test_the_cores_public_functions_document_their_parameters():
-    """numpydoc: every public function of the core that takes arguments has a Parameters
-    section (the classes document theirs in the class docstring)."""
+    """numpydoc: every public function and method of the core that takes arguments has a
+    Parameters section (constructors document theirs in the class docstring)."""
     import ast
 
     undocumented = []
@@ -151,9 +151,19 @@ def test_the_cores_public_functions_document_their_parameters():
             if isinstance(statement, ast.Assign) and any(
                     getattr(target, 'id', None) == '__all__' for target in statement.targets):
                 public = {element.value for element in statement.value.elts}
+        functions = [(statement.name, statement, 0) for statement in tree.body
+                     if isinstance(statement, ast.FunctionDef) and statement.name in public]
         for statement in tree.body:
-            if isinstance(statement, ast.FunctionDef) and statement.name in public \
-                    and statement.args.args + statement.args.kwonlyargs:
-                if 'Parameters\n' not in (ast.get_docstring(statement) or ''):
-                    undocumented.append(f'{path.name}: {statement.name}')
+            if isinstance(statement, ast.ClassDef) and statement.name in public:
+                functions += [(f'{statement.name}.{method.name}', method, 1)
+                              for method in statement.body
+                              if isinstance(method, ast.FunctionDef)
+                              and not method.name.startswith('_')
+                              and not any(getattr(decorator, 'attr', getattr(
+                                  decorator, 'id', '')) in ('property', 'setter')
+                                  for decorator in method.decorator_list)]
+        for name, function, skipped in functions:  # skipped: self or cls
+            if function.args.args[skipped:] + function.args.kwonlyargs \
+                    and 'Parameters\n' not in (ast.get_docstring(function) or ''):
+                undocumented.append(f'{path.name}: {name}')
     assert undocumented == []

@@ -52,6 +52,30 @@ class DesiredRoots:
         vectors to the controller, which picks those of smallest ``|K_FB|``;
         ``latent='unit'`` uses the default grouping of :func:`group_eigenvalues`
         with unit latent vectors (block-diagonal solvents).
+
+        Parameters
+        ----------
+        eigenvalues : (m l,) array_like
+            Inside the unit circle, closed under conjugation.
+        order : int
+            ``m``, the size of a solvent.
+        vectors : sequence of (m,) array_like, optional
+            A latent vector per eigenvalue (eq. 5).
+        groups : sequence of sequences of int, optional
+            Which eigenvalues (by index) form each solvent.
+        latent : {'minimum_gain', 'unit'}
+
+        Returns
+        -------
+        DesiredRoots
+
+        Raises
+        ------
+        UnstableRootsError, ConjugatePairError, ShapeError
+            For roots on or outside the unit circle, without their conjugates, or
+            not a multiple of ``order``, or that cannot be grouped into real solvents.
+        ParameterError
+            For another ``latent``.
         """
         values = check_conjugate_closed('desired poles', eigenvalues)
         check_stable('desired poles', values)
@@ -66,7 +90,25 @@ class DesiredRoots:
 
     @classmethod
     def from_solvents(cls, solvents: ArrayLike) -> 'DesiredRoots':
-        """From the solvents themselves."""
+        """From the solvents themselves.
+
+        Parameters
+        ----------
+        solvents : (l, m, m) array_like
+
+        Returns
+        -------
+        DesiredRoots
+
+        Raises
+        ------
+        ShapeError, NonFiniteError
+            For another shape or NaN/Inf.
+        UnstableRootsError
+            If an eigenvalue of a solvent is on or outside the unit circle.
+        SingularVandermondeError, ConjugatePairError
+            If the solvents are not a complete set of a real lambda-matrix.
+        """
         stack = np.asarray(solvents)
         if stack.ndim != 3 or stack.shape[1] != stack.shape[2]:
             raise ShapeError(f'desired solvents must have shape (l, m, m), got {stack.shape}')
