@@ -43,7 +43,8 @@ from .polynomial_filter import (
     polynomial_filter,
     spectral_radius,
 )
-from .recursive_armax import RecursiveArmax, check_change_threshold
+from .recursive_armax import RecursiveArmax
+from .plant_change import ChangeDetector, check_change_threshold, refit_after_change
 from .signals import noise_scale_for_snr, prbs
 from .whiteness import WhitenessResult, whiteness_test
 from .matrix_polynomial import (
@@ -103,6 +104,8 @@ __all__ = [
     'spectral_radius',
     'RecursiveArmax',
     'check_change_threshold',
+    'ChangeDetector',
+    'refit_after_change',
     'check_max_gain_norm',
     'noise_scale_for_snr',
     'prbs',

@@ -26,7 +26,6 @@ thread, and the samples that come meanwhile are replayed from it once it is
 in, so the estimates are the same as with the fit in line, only later.
 """
 
-import collections
 import concurrent.futures
 import copy
 import warnings
@@ -37,11 +36,12 @@ import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, check_model_dimensions, theta_size
-from .armax_fit import ArmaxFitResult, _jacobian, _lags, _split, _stabilise, armax_loss
+from .armax_fit import ArmaxFitResult, _jacobian, _split, _stabilise, armax_loss
 from .armax_fit import fit_armax
 from .exceptions import InsufficientDataError, ParameterError
+from .plant_change import ChangeDetector, check_change_threshold, refit_after_change
 from .polynomial_filter import spectral_radius
-from .validation import as_real_array, check_choice, check_number
+from .validation import as_real_array, check_choice
 
 __all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax', 'check_change_threshold']
 
@@ -61,41 +61,6 @@ _WARMUP_RESTARTS = 8
 #: A batch check replaces the estimate when the likelihood-ratio statistic is beyond this
 #: quantile of chi^2 with d degrees of freedom (the default of batch_check_level).
 BATCH_CHECK_LEVEL = 0.999
-
-
-def check_change_threshold(value: Optional[float], outputs: int) -> Optional[float]:
-    """A valid change-detector threshold for ``outputs`` outputs, as a float (or ``None``).
-
-    While the model fits, the detector's statistic, the mean of ``e' Lambda^-1 e``
-    over its window, is ``p`` on average, so a threshold at or below ``p`` would
-    restart the estimator on almost every window.
-
-    Parameters
-    ----------
-    value : float or None
-        ``None`` turns the detector off (the parameter files write 0 for that).
-    outputs : int
-        ``p``.
-
-    Returns
-    -------
-    float or None
-
-    Raises
-    ------
-    ParameterError
-        For a threshold that is not a finite number above ``p = outputs``.
-    """
-    if value is None:
-        return None
-    value = check_number('change_threshold', value, 'positive (or None)',
-                         lambda number: np.isfinite(number) and number > 0)
-    if value <= outputs:
-        raise ParameterError(f'change_threshold {value:g} must exceed the number of outputs '
-                             f"p = {outputs}: the mean of e' Lambda^-1 e is p while the model "
-                             'fits, so the detector would restart the estimator on almost every '
-                             'window')
-    return value
 
 
 class RecursiveArmax:
@@ -289,10 +254,8 @@ class RecursiveArmax:
         self.warmup = int(warmup)
         self.dt = float(dt)
         self.change_threshold = change_threshold
-        if not isinstance(change_window, (int, np.integer)) or change_window < 1:
-            raise ParameterError(f'change_window must be a positive integer, '
-                                 f'got {change_window!r}')
-        self.change_window = int(change_window)
+        self._change_detector = ChangeDetector(change_window)  # validates the window
+        self.change_window = self._change_detector.window
         if not (restart_covariance > 0 and np.isfinite(restart_covariance)):
             raise ParameterError(f'restart_covariance must be positive, '
                                  f'got {restart_covariance!r}')
@@ -423,17 +386,12 @@ class RecursiveArmax:
         self._refit_due = 0  # samples since a change at which to re-fit; 0: none due
         self._check_due = 0  # record length of the next batch check; 0: none due
         self._checks_left = self.batch_checks
-        self._clear_change_window()
-
-    def _clear_change_window(self) -> None:
-        self._change_values = collections.deque(maxlen=self.change_window)
-        self._change_sum = 0.0
+        self._change_detector.clear()
 
     @property
     def change_statistic(self) -> float:
         """Mean of ``e' Lambda^-1 e`` over the last ``change_window`` samples, or NaN."""
-        values = self._change_values
-        return self._change_sum / len(values) if len(values) == values.maxlen else float('nan')
+        return self._change_detector.statistic
 
     def _restart(self) -> None:
         """Start again from the current estimate after a detected change."""
@@ -588,17 +546,8 @@ class RecursiveArmax:
 
     def _detect_change(self, error: NDArray) -> bool:
         """Add ``e' Lambda^-1 e`` of this sample to the window; whether it signals a change."""
-        try:
-            value = float(error @ np.linalg.solve(self.innovation_covariance, error))
-        except np.linalg.LinAlgError:
-            return False
-        values = self._change_values
-        if len(values) == values.maxlen:
-            self._change_sum -= values[0]
-        values.append(value)
-        self._change_sum += value
-        return len(values) == values.maxlen and \
-            self._change_sum / len(values) > self._change_threshold
+        return self._change_detector.add(error, self.innovation_covariance,
+                                         self._change_threshold)
 
     def _push(self, output, residual, psi) -> None:
         self._y_history[1:] = self._y_history[:-1]
@@ -713,63 +662,25 @@ class RecursiveArmax:
         self._u_history[:] = u[::-1][1:order + 1]  # u(k-2), u(k-3), ... before the next update
         self.warm_started = not provisional
         self.provisional = provisional
-        self._clear_change_window()  # judge the warm-started model on its own errors
+        self._change_detector.clear()  # judge the warm-started model on its own errors
         self._model = None
 
     def _refit_after_change(self) -> None:
         """Least-squares ``A, B`` on the samples since the change (see ``refit_samples``)."""
-        p, m, order = self.p, self.m, self.order
         y = np.array(self._record_y)
         u_prev = np.array(self._record_u)  # u_prev[j] = u(k - 1) for y[j] = y(k)
-        # y(k) = -sum A_i y(k-i) + sum B_i u(k-i) + noise, for the samples with all lags
-        # (u(k-i) = u_prev[j - i + 1])
-        samples = y.shape[0]
-        regressors = np.concatenate([-_lags(y, order).reshape(samples, -1),
-                                     _lags(u_prev, order, first=0).reshape(samples, -1)],
-                                    axis=1)[order:]
-        targets = y[order:]
-        try:
-            coefficients, _, rank, _ = np.linalg.lstsq(regressors, targets, rcond=None)
-            unscaled = np.linalg.pinv(regressors.T @ regressors)
-        except np.linalg.LinAlgError:
-            return
-        if rank < regressors.shape[1]:
+        refit = refit_after_change(y, u_prev, self.order, self._gain_before_change,
+                                   self.theta, _MINIMUM_PHASE_RADIUS)
+        if refit is None:
             return  # the samples do not excite every lag yet: wait for more
-        residuals = targets - regressors @ coefficients
-        # column r of the coefficients is [A_1[r,:] .. A_l[r,:], B_1[r,:] .. B_l[r,:]]
-        A = coefficients[:order * p].reshape(order, p, p).transpose(0, 2, 1)
-        B = coefficients[order * p:].reshape(order, m, p).transpose(0, 2, 1)
-        D = A + self._gain_before_change  # keep L_o = D - A (eq. 39)
-        theta = np.concatenate([A.ravel(), B.ravel(), D.ravel()])
-        keep_d = self._d_radius(theta) >= _MINIMUM_PHASE_RADIUS
-        if keep_d:
-            theta[-order * p * p:] = self.theta[-order * p * p:]
-        # P: the fit's covariance, by output row; D's entries move with A's
-        a_size, b_size = order * p * p, order * p * m
-        covariance = np.zeros((self.dimension, self.dimension))
-        variances = np.mean(residuals ** 2, axis=0) * targets.shape[0] / max(
-            targets.shape[0] - regressors.shape[1], 1)
-        for row in range(p):
-            a_index = [lag * p * p + row * p + column for lag in range(order)
-                       for column in range(p)]
-            b_index = [a_size + lag * p * m + row * m + column for lag in range(order)
-                       for column in range(m)]
-            index = np.array(a_index + b_index)
-            block = variances[row] * unscaled
-            covariance[np.ix_(index, index)] = block
-            if not keep_d:
-                d_index = np.array(a_index) + a_size + b_size
-                a_part = block[:len(a_index), :len(a_index)]
-                covariance[np.ix_(d_index, d_index)] = a_part
-                covariance[np.ix_(d_index, index)] = block[:len(a_index)]
-                covariance[np.ix_(index, d_index)] = block[:, :len(a_index)]
-        self.theta = theta
-        self.P = covariance + 1e-12 * np.eye(self.dimension)
-        if residuals.shape[0] > p:
-            self.innovation_covariance = np.cov(residuals.T) + 1e-12 * np.eye(p)
+        order = self.order
+        self.theta = refit.theta
+        self.P = refit.P
+        if refit.innovation_covariance is not None:
+            self.innovation_covariance = refit.innovation_covariance
         self._y_history[:] = y[::-1][:order]
         self._u_history[:] = u_prev[::-1][:order]
-        self._e_history[:] = residuals[::-1][:order]
+        self._e_history[:] = refit.residuals[::-1][:order]
         self._psi_history[:] = 0.0
         self._model = None
         self._refitted = True

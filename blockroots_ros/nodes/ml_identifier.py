@@ -24,7 +24,8 @@ from rclpy.node import Node
 
 from ..config import DEFAULTS
 from ..core.anfis_identifier import AnfisArmax
-from ..core.recursive_armax import RecursiveArmax, check_change_threshold
+from ..core.plant_change import check_change_threshold
+from ..core.recursive_armax import RecursiveArmax
 from ..core.estimator_status import EstimatorStatus, check_unstable_evidence
 from ..core.validation import check_choice
 from .common import (

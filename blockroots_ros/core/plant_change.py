@@ -1,0 +1,220 @@
+"""Detecting that the plant has changed, and re-fitting ``A, B`` on the samples since.
+
+:class:`RecursiveArmax` restarts when :class:`ChangeDetector` says the normalised
+prediction errors have grown, and until its next warm start it re-fits ``A`` and
+``B`` by least squares on the samples since the change
+(:func:`refit_after_change`): the recursion alone is too slow to follow a jump to
+an unstable plant.
+"""
+
+import collections
+from typing import NamedTuple, Optional
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .armax_fit import _lags
+from .exceptions import ParameterError
+from .polynomial_filter import spectral_radius
+from .validation import check_number
+
+__all__ = ['ChangeDetector', 'check_change_threshold', 'ChangeRefit', 'refit_after_change']
+
+
+def check_change_threshold(value: Optional[float], outputs: int) -> Optional[float]:
+    """A valid change-detector threshold for ``outputs`` outputs, as a float (or ``None``).
+
+    While the model fits, the detector's statistic, the mean of ``e' Lambda^-1 e``
+    over its window, is ``p`` on average, so a threshold at or below ``p`` would
+    restart the estimator on almost every window.
+
+    Parameters
+    ----------
+    value : float or None
+        ``None`` turns the detector off (the parameter files write 0 for that).
+    outputs : int
+        ``p``.
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    ParameterError
+        For a threshold that is not a finite number above ``p = outputs``.
+    """
+    if value is None:
+        return None
+    value = check_number('change_threshold', value, 'positive (or None)',
+                         lambda number: np.isfinite(number) and number > 0)
+    if value <= outputs:
+        raise ParameterError(f'change_threshold {value:g} must exceed the number of outputs '
+                             f"p = {outputs}: the mean of e' Lambda^-1 e is p while the model "
+                             'fits, so the detector would restart the estimator on almost every '
+                             'window')
+    return value
+
+
+class ChangeDetector:
+    """The mean of ``e' Lambda^-1 e`` over a sliding window, against a threshold.
+
+    For white Gaussian innovations ``e`` with covariance ``Lambda`` each term is
+    chi-square with ``p`` degrees of freedom, so the window mean has mean ``p``
+    and standard deviation ``sqrt(2 p / window)`` while the model fits; a plant
+    that has changed makes the prediction errors, and the mean, grow.
+
+    Parameters
+    ----------
+    window : int
+        Samples in the mean (at least 1).
+
+    Attributes
+    ----------
+    window : int
+    """
+
+    def __init__(self, window: int):
+        if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
+            raise ParameterError(f'change_window must be a positive integer, got {window!r}')
+        self.window = int(window)
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget the window (after a restart or a new fit, the model is judged afresh)."""
+        self._values = collections.deque(maxlen=self.window)
+        self._sum = 0.0
+
+    @property
+    def statistic(self) -> float:
+        """The window mean, or NaN until the window is full."""
+        return self._sum / len(self._values) if len(self._values) == self.window \
+            else float('nan')
+
+    def add(self, error: ArrayLike, innovation_covariance: ArrayLike, threshold: float) -> bool:
+        """Add ``e' Lambda^-1 e`` of one sample; whether the window's mean exceeds ``threshold``.
+
+        Only a full window signals.
+
+        Parameters
+        ----------
+        error : (p,) array_like
+            The prediction error ``e(k)``.
+        innovation_covariance : (p, p) array_like
+            ``Lambda``; a singular one adds nothing and signals nothing.
+        threshold : float
+
+        Returns
+        -------
+        bool
+        """
+        try:
+            value = float(error @ np.linalg.solve(innovation_covariance, error))
+        except np.linalg.LinAlgError:
+            return False
+        values = self._values
+        if len(values) == self.window:
+            self._sum -= values[0]
+        values.append(value)
+        self._sum += value
+        return len(values) == self.window and self._sum / len(values) > threshold
+
+
+class ChangeRefit(NamedTuple):
+    """The least-squares re-fit of :func:`refit_after_change`.
+
+    Attributes
+    ----------
+    theta : (d,) ndarray
+        ``A``, ``B`` fitted, ``D = A + (D - A)`` of before the change.
+    P : (d, d) ndarray
+        The fit's covariance, by output row; ``D``'s entries move with ``A``'s
+        (unless ``D`` was kept).
+    innovation_covariance : (p, p) ndarray or None
+        Of the residuals, when there are more than ``p`` of them.
+    residuals : (N - l, p) ndarray
+    """
+
+    theta: NDArray[np.float64]
+    P: NDArray[np.float64]
+    innovation_covariance: Optional[NDArray[np.float64]]
+    residuals: NDArray[np.float64]
+
+
+def refit_after_change(y: NDArray, u_prev: NDArray, order: int, gain_before_change: NDArray,
+                       current_theta: NDArray, minimum_phase_radius: float
+                       ) -> Optional[ChangeRefit]:
+    """Least-squares ``A, B`` on the samples since a change, with ``L_o = D - A`` kept.
+
+    ``y(k) = -sum A_i y(k-i) + sum B_i u(k-i) + noise`` is fitted on the samples
+    that have all their lags; ``D = A + gain_before_change`` keeps the Kalman gain
+    of eq. 39 that the model had before the change, unless that makes ``D`` reach
+    ``minimum_phase_radius``, in which case ``D`` is kept from ``current_theta``.
+
+    Parameters
+    ----------
+    y : (N, p) ndarray
+        ``y(k)`` since the change.
+    u_prev : (N, m) ndarray
+        ``u(k-1)`` beside each ``y(k)``.
+    order : int
+        ``l``.
+    gain_before_change : (l, p, p) ndarray
+        ``D_i - A_i`` of the estimate before the change.
+    current_theta : (d,) ndarray
+        The estimate now, whose ``D`` is kept if the new one is not minimum phase.
+    minimum_phase_radius : float
+        The largest root modulus of ``D`` accepted.
+
+    Returns
+    -------
+    ChangeRefit or None
+        ``None`` if the samples do not excite every lag yet (or the solve fails).
+    """
+    samples, p = y.shape
+    m = u_prev.shape[1]
+    # u(k-i) = u_prev[j - i + 1] for y[j] = y(k)
+    regressors = np.concatenate([-_lags(y, order).reshape(samples, -1),
+                                 _lags(u_prev, order, first=0).reshape(samples, -1)],
+                                axis=1)[order:]
+    targets = y[order:]
+    try:
+        coefficients, _, rank, _ = np.linalg.lstsq(regressors, targets, rcond=None)
+        unscaled = np.linalg.pinv(regressors.T @ regressors)
+    except np.linalg.LinAlgError:
+        return None
+    if rank < regressors.shape[1]:
+        return None  # the samples do not excite every lag yet: wait for more
+    residuals = targets - regressors @ coefficients
+    # column r of the coefficients is [A_1[r,:] .. A_l[r,:], B_1[r,:] .. B_l[r,:]]
+    A = coefficients[:order * p].reshape(order, p, p).transpose(0, 2, 1)
+    B = coefficients[order * p:].reshape(order, m, p).transpose(0, 2, 1)
+    D = A + gain_before_change  # keep L_o = D - A (eq. 39)
+    theta = np.concatenate([A.ravel(), B.ravel(), D.ravel()])
+    keep_d = spectral_radius(D) >= minimum_phase_radius
+    if keep_d:
+        theta[-order * p * p:] = current_theta[-order * p * p:]
+    # P: the fit's covariance, by output row; D's entries move with A's
+    a_size, b_size = order * p * p, order * p * m
+    dimension = theta.size
+    covariance = np.zeros((dimension, dimension))
+    variances = np.mean(residuals ** 2, axis=0) * targets.shape[0] / max(
+        targets.shape[0] - regressors.shape[1], 1)
+    for row in range(p):
+        a_index = [lag * p * p + row * p + column for lag in range(order)
+                   for column in range(p)]
+        b_index = [a_size + lag * p * m + row * m + column for lag in range(order)
+                   for column in range(m)]
+        index = np.array(a_index + b_index)
+        block = variances[row] * unscaled
+        covariance[np.ix_(index, index)] = block
+        if not keep_d:
+            d_index = np.array(a_index) + a_size + b_size
+            a_part = block[:len(a_index), :len(a_index)]
+            covariance[np.ix_(d_index, d_index)] = a_part
+            covariance[np.ix_(d_index, index)] = block[:len(a_index)]
+            covariance[np.ix_(index, d_index)] = block[:, :len(a_index)]
+    innovation_covariance = np.cov(residuals.T) + 1e-12 * np.eye(p) \
+        if residuals.shape[0] > p else None
+    return ChangeRefit(theta, covariance + 1e-12 * np.eye(dimension), innovation_covariance,
+                       residuals)
