@@ -110,10 +110,11 @@ def test_a_setting_out_of_range_is_a_parameter_error():
         whiteness_test([[0.0]] * 50, lags=0)
 
 
-def test_the_cores_public_functions_carry_type_hints():
+def core_public_functions():
+    """``(module, qualified name, ast node, is_method)`` of every function in a core module's
+    ``__all__`` and every public method (and ``__init__``) of a class in it."""
     import ast
 
-    missing = []
     for path in sorted((ROOT / 'blockroots_ros/core').glob('*.py')):
         tree = ast.parse(path.read_text())
         public = set()
@@ -121,49 +122,39 @@ def test_the_cores_public_functions_carry_type_hints():
             if isinstance(statement, ast.Assign) and any(
                     getattr(target, 'id', None) == '__all__' for target in statement.targets):
                 public = {element.value for element in statement.value.elts}
-        functions = [(statement.name, statement) for statement in tree.body
-                     if isinstance(statement, ast.FunctionDef) and statement.name in public]
         for statement in tree.body:
+            if isinstance(statement, ast.FunctionDef) and statement.name in public:
+                yield path.name, statement.name, statement, False
             if isinstance(statement, ast.ClassDef) and statement.name in public:
-                functions += [(f'{statement.name}.{method.name}', method)
-                              for method in statement.body
-                              if isinstance(method, ast.FunctionDef)
-                              and (not method.name.startswith('_') or method.name == '__init__')]
-        for name, function in functions:
-            arguments = [argument for argument in function.args.args + function.args.kwonlyargs
-                         if argument.arg not in ('self', 'cls')]
-            unannotated = [argument.arg for argument in arguments if argument.annotation is None]
-            if unannotated or (function.returns is None and not name.endswith('__init__')):
-                missing.append(f'{path.name}: {name} {unannotated or "return"}')
+                for method in statement.body:
+                    if isinstance(method, ast.FunctionDef) and (
+                            not method.name.startswith('_') or method.name == '__init__'):
+                        yield path.name, f'{statement.name}.{method.name}', method, True
+
+
+def test_the_cores_public_functions_carry_type_hints():
+    missing = []
+    for module, name, function, _ in core_public_functions():
+        arguments = [argument for argument in function.args.args + function.args.kwonlyargs
+                     if argument.arg not in ('self', 'cls')]
+        unannotated = [argument.arg for argument in arguments if argument.annotation is None]
+        if unannotated or (function.returns is None and not name.endswith('__init__')):
+            missing.append(f'{module}: {name} {unannotated or "return"}')
     assert missing == []
 
 
 def test_the_cores_public_functions_document_their_parameters():
     """numpydoc: every public function and method of the core that takes arguments has a
-    Parameters section (constructors document theirs in the class docstring)."""
+    Parameters section (constructors and properties document theirs in the class)."""
     import ast
 
     undocumented = []
-    for path in sorted((ROOT / 'blockroots_ros/core').glob('*.py')):
-        tree = ast.parse(path.read_text())
-        public = set()
-        for statement in tree.body:
-            if isinstance(statement, ast.Assign) and any(
-                    getattr(target, 'id', None) == '__all__' for target in statement.targets):
-                public = {element.value for element in statement.value.elts}
-        functions = [(statement.name, statement, 0) for statement in tree.body
-                     if isinstance(statement, ast.FunctionDef) and statement.name in public]
-        for statement in tree.body:
-            if isinstance(statement, ast.ClassDef) and statement.name in public:
-                functions += [(f'{statement.name}.{method.name}', method, 1)
-                              for method in statement.body
-                              if isinstance(method, ast.FunctionDef)
-                              and not method.name.startswith('_')
-                              and not any(getattr(decorator, 'attr', getattr(
-                                  decorator, 'id', '')) in ('property', 'setter')
-                                  for decorator in method.decorator_list)]
-        for name, function, skipped in functions:  # skipped: self or cls
-            if function.args.args[skipped:] + function.args.kwonlyargs \
-                    and 'Parameters\n' not in (ast.get_docstring(function) or ''):
-                undocumented.append(f'{path.name}: {name}')
+    for module, name, function, is_method in core_public_functions():
+        decorators = {getattr(decorator, 'attr', getattr(decorator, 'id', ''))
+                      for decorator in function.decorator_list}
+        if name.endswith('__init__') or decorators & {'property', 'setter'}:
+            continue
+        if function.args.args[int(is_method):] + function.args.kwonlyargs \
+                and 'Parameters\n' not in (ast.get_docstring(function) or ''):
+            undocumented.append(f'{module}: {name}')
     assert undocumented == []
