@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from blockroots_ros.core.validation import check_choice, check_number
+from blockroots_ros.core import NonFiniteError, NotRealError, ShapeError
+from blockroots_ros.core.validation import as_real_array, check_choice, check_number
 
 
 @pytest.mark.parametrize('choices, listed', [
@@ -30,3 +31,24 @@ def test_check_number_returns_a_float_of_any_real_number_it_accepts(value):
 def test_check_number_names_the_setting_and_what_it_must_be(value):
     with pytest.raises(ValueError, match=r'^gain must be positive, got '):
         check_number('gain', value, 'positive', lambda number: number > 0)
+
+
+@pytest.mark.parametrize('value', [np.array([1.0, 2.0]), np.array([1, 2]), [1.0, 2.0],
+                                   np.array([1.0 + 0j, 2.0]), np.matrix([[1.0, 2.0]])])
+def test_as_real_array_returns_a_plain_float_copy_whatever_it_is_given(value):
+    array = as_real_array('x', value)
+    assert type(array) is np.ndarray and array.dtype == np.float64
+    np.testing.assert_array_equal(array.ravel(), [1.0, 2.0])
+    array[...] = 0.0
+    assert np.asarray(value).ravel()[0] == 1.0  # the caller's data are untouched
+
+
+@pytest.mark.parametrize('value, error, message', [
+    (np.array([1.0, np.nan]), NonFiniteError, 'x holds 1 NaN or Inf'),
+    (np.array([1.0, 2.0, 3.0]), ShapeError, r'x must have shape \(2,\), got \(3,\)'),
+    (np.array([1.0, 1j]), NotRealError, 'x must be real'),
+    (np.array(['a', 'b']), NotRealError, 'x must be a real numeric array'),
+])
+def test_as_real_array_refuses_with_the_name(value, error, message):
+    with pytest.raises(error, match=message):
+        as_real_array('x', value, (2,))

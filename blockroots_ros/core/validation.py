@@ -87,18 +87,22 @@ def as_real_array(
     NonFiniteError
         If ``finite`` and the value holds NaN or Inf.
     """
-    try:
-        array = np.array(value, copy=True)
-    except (TypeError, ValueError) as error:
-        raise NotRealError(f'{name} must be a real numeric array: {error}') from error
-    if array.dtype == object or not np.issubdtype(array.dtype, np.number):
-        if array.dtype != bool:
-            raise NotRealError(f'{name} must be a real numeric array, got dtype {array.dtype}')
-    if np.iscomplexobj(array):
-        if np.any(array.imag != 0):
-            raise NotRealError(f'{name} must be real, got complex values')
-        array = array.real
-    array = array.astype(np.float64)
+    if type(value) is np.ndarray and value.dtype == np.float64:  # not a subclass (matrix)
+        array = value.copy()  # the common case, checked per sample in the loop: keep it quick
+    else:
+        try:
+            array = np.array(value, copy=True)
+        except (TypeError, ValueError) as error:
+            raise NotRealError(f'{name} must be a real numeric array: {error}') from error
+        if array.dtype == object or not np.issubdtype(array.dtype, np.number):
+            if array.dtype != bool:
+                raise NotRealError(f'{name} must be a real numeric array, got dtype '
+                                   f'{array.dtype}')
+        if np.iscomplexobj(array):
+            if np.any(array.imag != 0):
+                raise NotRealError(f'{name} must be real, got complex values')
+            array = array.real
+        array = array.astype(np.float64)
     _check_shape(name, array, shape)
     if finite:
         _check_finite(name, array)
