@@ -1,8 +1,10 @@
+import re
+
 import numpy as np
 import pytest
 
-from blockroots_ros.core import NonFiniteError, NotRealError, ShapeError
-from blockroots_ros.core.validation import as_real_array, check_choice, check_number
+from blockroots_ros.core import NonFiniteError, NotRealError, ParameterError, ShapeError
+from blockroots_ros.core.validation import as_real_array, check_choice, check_integer, check_number
 
 
 @pytest.mark.parametrize('choices, listed', [
@@ -52,3 +54,16 @@ def test_as_real_array_returns_a_plain_float_copy_whatever_it_is_given(value):
 def test_as_real_array_refuses_with_the_name(value, error, message):
     with pytest.raises(error, match=message):
         as_real_array('x', value, (2,))
+
+
+@pytest.mark.parametrize('value', [1, 7, np.int64(3)])
+def test_check_integer_returns_an_int_of_any_integer_it_accepts(value):
+    result = check_integer('hold', value, 'an integer of at least 1', 1)
+    assert result == int(value) and type(result) is int
+
+
+@pytest.mark.parametrize('value', [0, -2, True, 2.0, '3', None])
+def test_check_integer_names_the_setting_and_what_it_must_be(value):
+    with pytest.raises(ParameterError, match=f'hold must be an integer of at least 1, got '
+                                             f'{re.escape(repr(value))}'):
+        check_integer('hold', value, 'an integer of at least 1', 1)

@@ -107,7 +107,7 @@ class AdaptiveBlockObserver:
         StepOrderError
             If no :meth:`correct` came since the last :meth:`predict` (or the reset).
         """
-        if not self._corrected or self._form is None:
+        if not self._corrected:  # also before the first correct(): no form yet
             raise StepOrderError('predict() needs a correct() with y(k) first')
         form = self._form
         control = as_real_array('u', u, (form.B_o.shape[1],))

@@ -70,7 +70,7 @@ from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes
                          scale_into_limits)
 from .signals import prbs
 from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents
-from .validation import as_real_array, check_choice, check_number
+from .validation import as_real_array, check_choice, check_integer, check_number
 
 __all__ = ['BlockRootController', 'Design', 'REJECTION_REASONS', 'DESIGN_METHODS',
            'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY', 'check_max_gain_norm']
@@ -316,10 +316,8 @@ class BlockRootController:
 
     @excitation_hold.setter
     def excitation_hold(self, value: int) -> None:
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ParameterError(f'excitation_hold must be an integer of at least 1, '
-                                 f'got {value!r}')
-        self._excitation_hold = int(value)
+        self._excitation_hold = check_integer('excitation_hold', value,
+                                              'an integer of at least 1', 1)
 
     @property
     def rejected_designs(self) -> Dict[str, int]:

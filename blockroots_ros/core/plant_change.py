@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from .armax_fit import _lags
 from .exceptions import ParameterError
 from .polynomial_filter import spectral_radius
-from .validation import check_number
+from .validation import check_integer, check_number
 
 __all__ = ['ChangeDetector', 'check_change_threshold', 'ChangeRefit', 'refit_after_change']
 
@@ -75,9 +75,7 @@ class ChangeDetector:
     """
 
     def __init__(self, window: int):
-        if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
-            raise ParameterError(f'change_window must be a positive integer, got {window!r}')
-        self.window = int(window)
+        self.window = check_integer('change_window', window, 'a positive integer', 1)
         self.clear()
 
     def clear(self) -> None:

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ParameterError, ShapeError
-from .validation import as_real_array, as_square_matrix, shape_text
+from .validation import as_real_array, as_square_matrix, check_integer, shape_text
 
 __all__ = ['Realization', 'markov_parameters', 'ho_kalman', 'frequency_response', 'hinf_norm']
 
@@ -111,8 +111,7 @@ def frequency_response(A: ArrayLike, B: ArrayLike, C: ArrayLike, points: int = 5
     size = state.shape[0]
     inputs = as_real_array('B', B, (size, None))
     outputs = as_real_array('C', C, (None, size))
-    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
-        raise ParameterError(f'points must be an integer of at least 2, got {points!r}')
+    check_integer('points', points, 'an integer of at least 2', 2)
     frequencies = np.exp(1j * np.linspace(0.0, np.pi, points))
     identity = np.eye(size)
     return np.array([outputs @ np.linalg.solve(z * identity - state, inputs)

@@ -41,7 +41,7 @@ from .armax_fit import fit_armax
 from .exceptions import InsufficientDataError, ParameterError
 from .plant_change import ChangeDetector, check_change_threshold, refit_after_change
 from .polynomial_filter import spectral_radius
-from .validation import as_real_array, check_choice
+from .validation import as_real_array, check_choice, check_integer
 
 __all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax', 'check_change_threshold']
 
@@ -255,7 +255,6 @@ class RecursiveArmax:
         self.dt = float(dt)
         self.change_threshold = change_threshold
         self._change_detector = ChangeDetector(change_window)  # validates the window
-        self.change_window = self._change_detector.window
         if not (restart_covariance > 0 and np.isfinite(restart_covariance)):
             raise ParameterError(f'restart_covariance must be positive, '
                                  f'got {restart_covariance!r}')
@@ -268,11 +267,8 @@ class RecursiveArmax:
                                  f' = {self.order * (self.p + self.m) + self.order}, got '
                                  f'{refit_samples!r}')
         self.refit_samples = int(refit_samples)
-        if isinstance(batch_checks, bool) or not isinstance(batch_checks, (int, np.integer)) \
-                or batch_checks < 0:
-            raise ParameterError(f'batch_checks must be a non-negative integer, '
-                                 f'got {batch_checks!r}')
-        self.batch_checks = int(batch_checks)
+        self.batch_checks = check_integer('batch_checks', batch_checks,
+                                          'a non-negative integer', 0)
         self.batch_check_level = batch_check_level
         self._build_index()
         self.reset()
@@ -387,6 +383,11 @@ class RecursiveArmax:
         self._check_due = 0  # record length of the next batch check; 0: none due
         self._checks_left = self.batch_checks
         self._change_detector.clear()
+
+    @property
+    def change_window(self) -> int:
+        """Samples in the change detector's mean."""
+        return self._change_detector.window
 
     @property
     def change_statistic(self) -> float:

@@ -11,7 +11,7 @@ from .placement import pole_distance
 from .exceptions import DesignError, ParameterError, ShapeError
 from .plants import StateSpacePlant
 from .self_tuning import SelfTuningController
-from .validation import as_real_array
+from .validation import as_real_array, check_integer
 
 __all__ = ['square_wave', 'SimulationRecord', 'simulate', 'summarize', 'closed_loop_matrix',
            'loop_matrix', 'reference_dc_gain', 'state_feedback_poles', 'static_error',
@@ -239,10 +239,7 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
     if not 0 <= steps <= reference.shape[0]:
         raise ShapeError(f'steps must lie in 0..{reference.shape[0]} (the reference has '
                          f'{reference.shape[0]} samples), got {steps}')
-    if isinstance(pole_interval, bool) or not isinstance(pole_interval, (int, np.integer)) \
-            or pole_interval < 1:
-        raise ParameterError(f'pole_interval must be an integer of at least 1, '
-                             f'got {pole_interval!r}')
+    check_integer('pole_interval', pole_interval, 'an integer of at least 1', 1)
     y = np.zeros((steps, plant.p))
     u = np.zeros((steps, plant.m))
     prediction_error = np.full((steps, plant.p), np.nan)

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_choice',
-           'check_number', 'shape_text']
+           'check_number', 'check_integer', 'shape_text']
 
 Dimension = Optional[int]
 
@@ -193,6 +193,29 @@ def check_number(name: str, value: object, expected: str,
             or np.isnan(value) or not valid(float(value)):
         raise ParameterError(f'{name} must be {expected}, got {value!r}')
     return float(value)
+
+
+def check_integer(name: str, value: object, expected: str, minimum: int) -> int:
+    """Return ``value`` as an int if it is an integer of at least ``minimum``.
+
+    Parameters
+    ----------
+    name : str
+        The setting's name, for the message.
+    value : object
+        A Python or NumPy int; a bool, a float or a string is refused.
+    expected : str
+        What a valid value is, for the message (``'a positive integer'``).
+    minimum : int
+
+    Raises
+    ------
+    ParameterError
+        ``"<name> must be <expected>, got <value>"``.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ParameterError(f'{name} must be {expected}, got {value!r}')
+    return int(value)
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> str:

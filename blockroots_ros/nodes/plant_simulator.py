@@ -23,8 +23,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..config import DEFAULTS, ConfigError, build_plant, build_reference, check_loop_parameters
+from ..config import DEFAULTS, build_plant, build_reference, check_loop_parameters
 from ..core.plants import PLANT_NAMES
+from ..core.validation import check_choice
 from .common import (
     DropCounter,
     LATCHED_QOS,
@@ -106,9 +107,8 @@ class PlantSimulatorNode(Node):
         check_loop_parameters(values, self.plant)
         set_nice(self, self.get_parameter('nice').value)
         declare_realtime_priority(self)
-        self.mode = self.get_parameter('mode').value
-        if self.mode not in ('lockstep', 'realtime'):
-            raise ConfigError(f"mode must be 'lockstep' or 'realtime', got {self.mode!r}")
+        self.mode = check_choice('mode', self.get_parameter('mode').value,
+                                 ('lockstep', 'realtime'))
         self.dt = self.plant.dt
         self.total_steps = self.get_parameter('steps').value
         self.snr_db = self.get_parameter('snr_db').value
