@@ -29,7 +29,8 @@ import scipy.linalg
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 from blockroots_ros.core import ArmaxModel, parameter_error_bound, prbs  # noqa: E402
-from blockroots_ros.core.plants import jet, robot_variant, two_link_robot  # noqa: E402
+from blockroots_ros.core.plant_variants import robot_variant  # noqa: E402
+from blockroots_ros.core.plants import jet, two_link_robot  # noqa: E402
 from blockroots_ros.core.self_tuning import BlockRootController, DesiredRoots  # noqa: E402
 from blockroots_ros.core.placement import pole_distance  # noqa: E402
 from blockroots_ros.core.simulation import state_feedback_poles  # noqa: E402

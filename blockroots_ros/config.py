@@ -15,7 +15,8 @@ from typing import Any, Dict, Iterable, Mapping, Optional
 import numpy as np
 
 from .core.exceptions import ConfigError
-from .core.plants import PLANT_NAMES, StateSpacePlant, make_plant
+from .core.plants import PLANT_NAMES, make_plant
+from .core.state_space_plant import StateSpacePlant
 from .core.recursive_armax import BATCH_CHECK_LEVEL
 from .core.self_tuning import UNSTABLE_EVIDENCE, DesiredRoots, SelfTuningController
 from .core.simulation import square_wave

@@ -1,19 +1,16 @@
 import numpy as np
 import pytest
+import scipy.linalg
 import scipy.signal
 
-from blockroots_ros.core import NonFiniteError, ShapeError, example2_model
+from blockroots_ros.core import NonFiniteError, ParameterError, ShapeError, example2_model
 from blockroots_ros.core import relative_parameter_error
 from blockroots_ros.core import spectral_radius
 from blockroots_ros.core.paper_examples import example1_jet, example3_robot
-from blockroots_ros.core.plants import (
-    PlantSwitch,
-    armax_example,
-    jet,
-    robot_variant,
-    two_link_robot,
-)
+from blockroots_ros.core.plant_variants import robot_variant
+from blockroots_ros.core.plants import armax_example, jet, two_link_robot
 from blockroots_ros.core.realization import frequency_response, hinf_norm
+from blockroots_ros.core.state_space_plant import PlantSwitch, noise_for_snr
 
 
 def printed_robot_response(points=512):
@@ -157,3 +154,25 @@ def test_frequency_response_checks_its_system():
         frequency_response(plant.A, plant.B[:3], plant.C)
     with pytest.raises(ParameterError, match='points must be an integer of at least 2'):
         frequency_response(plant.A, plant.B, plant.C, points=1)
+
+
+@pytest.mark.parametrize('snr_db', [20.0, 30.0, 60.0])
+@pytest.mark.parametrize('process_fraction', [0.0, 0.5, 1.0])
+def test_noise_for_snr_gives_the_ratio_on_every_output(snr_db, process_fraction):
+    """Output variance from unit white inputs over that from G eps and H eps is the SNR."""
+    plant = jet()
+    A, B, C = plant.A, plant.B, plant.C
+    G, H = noise_for_snr(A, B, C, snr_db, process_fraction)
+    signal = np.diag(C @ scipy.linalg.solve_discrete_lyapunov(A, B @ B.T) @ C.T)
+    process = np.diag(C @ scipy.linalg.solve_discrete_lyapunov(A, G @ G.T) @ C.T)
+    noise = process + np.diag(H @ H.T)
+    np.testing.assert_allclose(10 * np.log10(signal / noise), snr_db, rtol=0, atol=1e-9)
+    # the process share is at most process_fraction on every output, and reached on one
+    np.testing.assert_array_less(process / noise, process_fraction + 1e-12)
+    np.testing.assert_allclose(np.max(process / noise), process_fraction, rtol=0, atol=1e-12)
+
+
+def test_noise_for_snr_refuses_an_unstable_plant():
+    plant = jet()
+    with pytest.raises(ParameterError, match='unstable'):
+        noise_for_snr(1.05 * np.eye(4), plant.B, plant.C, 30.0, 0.5)

@@ -72,16 +72,15 @@ from .estimator_status import EstimatorStatus
 from .self_tuning import SelfTuningController
 from .anfis import Anfis
 from .anfis_identifier import AnfisArmax
-from .plants import (
+from .state_space_plant import (
     PlantSwitch,
     StateSpacePlant,
-    armax_example,
-    jet,
-    make_plant,
-    robot_variant,
-    two_link_robot,
+    innovations_armax,
+    noise_for_snr,
     zero_order_hold,
 )
+from .plant_variants import robot_variant
+from .plants import armax_example, armax_plant, jet, make_plant, two_link_robot
 from .plant_files import load_plant_file, plant_from_config
 from .simulation import SimulationRecord, simulate, square_wave, summarize
 
@@ -170,7 +169,10 @@ __all__ = [
     'AnfisArmax',
     'PlantSwitch',
     'StateSpacePlant',
+    'innovations_armax',
+    'noise_for_snr',
     'armax_example',
+    'armax_plant',
     'jet',
     'load_plant_file',
     'make_plant',

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel
 from .exceptions import ParameterError
-from .plants import StateSpacePlant, _innovations_model, _noise_for_snr, zero_order_hold
+from .state_space_plant import StateSpacePlant, innovations_armax, noise_for_snr, zero_order_hold
 from .validation import as_real_array
 
 __all__ = ['ARM', 'arm_dynamics', 'linearize_arm', 'compare_with_example3', 'TwoLinkArm',
@@ -157,7 +157,7 @@ class TwoLinkArm(StateSpacePlant):
         self.params = params
         _, _, A_d, B_d = linearize_arm(params)
         C = np.hstack([OUTPUT, np.zeros((2, 2))])
-        G, H = _noise_for_snr(A_d, B_d, C, snr_db, process_fraction)
+        G, H = noise_for_snr(A_d, B_d, C, snr_db, process_fraction)
         self._torque_noise = G[:, :2]  # G = [sigma_w B_d, 0]
         super().__init__(A_d, B_d, C, G, H, dt=params.sample_time, seed=seed,
                          name='two_link_arm', input_names=['tau1', 'tau2'],
@@ -238,4 +238,4 @@ def two_link_arm(seed: int = 0, snr_db: float = 30.0, schedule: Sequence = ()) -
 
 def linear_model(plant: TwoLinkArm) -> ArmaxModel:
     """The innovations ARMAX of the arm's linearisation (the 'linear part')."""
-    return _innovations_model(plant.A, plant.B, plant.C, *plant.noise_covariances, plant.dt)
+    return innovations_armax(plant.A, plant.B, plant.C, *plant.noise_covariances, plant.dt)

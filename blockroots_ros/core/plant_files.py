@@ -1,7 +1,7 @@
 """Plants given as files: state-space or ARMAX, with a schedule of switches, validated.
 
 :func:`load_plant_file` reads the YAML and :func:`plant_from_config` checks it and
-builds a :class:`~blockroots_ros.core.plants.StateSpacePlant`; a malformed entry is
+builds a :class:`~blockroots_ros.core.state_space_plant.StateSpacePlant`; a malformed entry is
 refused with its key and the problem named. A continuous-time plant is sampled by
 zero-order hold, its schedule's matrices with it; an ARMAX plant's schedule switches
 its coefficients.
@@ -15,13 +15,14 @@ from numpy.typing import NDArray
 
 from .armax import ArmaxModel, check_model_dimensions
 from .exceptions import NotRealError, ParameterError, ShapeError
-from .plants import (_SWITCH_KEYS, PlantSwitch, StateSpacePlant, _armax_plant,
-                     _checked_switch_step, _noise_for_snr, _parse_switch, zero_order_hold)
+from .plant_variants import SWITCH_KEYS, checked_switch_step, schedule_switch
+from .plants import armax_plant
+from .state_space_plant import PlantSwitch, StateSpacePlant, noise_for_snr, zero_order_hold
 from .validation import as_real_array, as_square_matrix
 
 __all__ = ['plant_from_config', 'load_plant_file']
 
-_ARMAX_SWITCH_KEYS = _SWITCH_KEYS | {'D'}
+_ARMAX_SWITCH_KEYS = SWITCH_KEYS | {'D'}
 
 
 def _check_minimum_phase(model: ArmaxModel, where: str) -> None:
@@ -122,8 +123,8 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
             if 'snr_db' in config and float(config['snr_db']) != snr:
                 warnings.warn(f"{where}: the noise is sized for snr_db {snr:g} as asked, not "
                               f"the file's {float(config['snr_db']):g}", stacklevel=2)
-            G, H = _noise_for_snr(A, B, C, snr, float(config.get('process_fraction', 0.5)))
-            switches = [_parse_switch(item, A, B, C) for item in schedule]
+            G, H = noise_for_snr(A, B, C, snr, float(config.get('process_fraction', 0.5)))
+            switches = [schedule_switch(item, A, B, C) for item in schedule]
             return StateSpacePlant(A, B, C, G, H, dt=dt, seed=seed, schedule=switches,
                                    name=name)
         if kind == 'armax':
@@ -134,7 +135,7 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
                 raise ParameterError(f'{where}: noise_cov must be a positive definite '
                                      f'{model.outputs}x{model.outputs} matrix')
             _check_minimum_phase(model, where)
-            return _armax_plant(model, covariance, seed, name,
+            return armax_plant(model, covariance, seed, name,
                                 _armax_schedule(schedule, model, covariance))
     except (ShapeError, NotRealError, np.linalg.LinAlgError) as error:
         raise ParameterError(f'{where}: {error}') from error
@@ -190,7 +191,7 @@ def _sampled_schedule(schedule: Sequence[Any], A: NDArray, B: NDArray, dt: float
     sampled = [item for item in schedule if not isinstance(item, Mapping)]
     entries = [item for item in schedule if isinstance(item, Mapping)]
     continuous_A, continuous_B = A, B
-    for item in sorted(entries, key=_checked_switch_step):
+    for item in sorted(entries, key=checked_switch_step):
         if 'variant' in item or ('A' not in item and 'B' not in item):
             sampled.append(item)
             continue
@@ -218,7 +219,7 @@ def _armax_schedule(schedule: Sequence[Any], model: ArmaxModel,
     switches = [item for item in schedule if not isinstance(item, Mapping)]
     coefficients = {'A': model.A, 'B': model.B, 'D': model.D}
     for item in sorted((entry for entry in schedule if isinstance(entry, Mapping)),
-                       key=lambda entry: _checked_switch_step(entry, _ARMAX_SWITCH_KEYS)):
+                       key=lambda entry: checked_switch_step(entry, _ARMAX_SWITCH_KEYS)):
         if 'C' in item:
             raise ParameterError(f'schedule entry at step {item["step"]}: an ARMAX plant switches '
                                  'its A, B and D coefficients; its C is fixed')
