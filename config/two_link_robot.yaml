@@ -42,11 +42,17 @@
     # root this many standard deviations outside the unit circle (an unstable plant).
     unstable_evidence: 4.0
     dither: 0.1                   # closed-loop PRBS amplitude, N m
-    excitation: 1.0               # open-loop start-up PRBS amplitude, N m
+    # Open-loop start-up PRBS amplitude per joint, N m (one number: the same on both).
+    # The arm's DC gain has singular values 1.07 and 0.13 rad/N m, the weaker along
+    # (-0.31, 0.95), mostly joint 2's torque: 2.5 N m there and 0.5 N m on joint 1 put
+    # more of the PRBS into the direction the arm passes least, with the joints swinging
+    # about as far (1.36 rad at most over seeds 0-39 against 1.23 with 1 N m on both).
+    # xi(1000) < 1 % on 37 of 40 seeds against 33 with 1.0 (benchmarks/robot_seeds.py;
+    # docs/known_limits.md, *Excitation per joint*).
+    excitation: [0.5, 2.5]
     # Samples each level of that PRBS is held (its clock period): the same amplitude and
-    # variance, with the power moved to the low frequencies the arm passes. With 6 and
-    # close_loop_xi 0.005, xi(1000) < 1 % on 33 of 40 seeds, against 28 with a white PRBS
-    # and 0.01 (benchmarks/robot_seeds.py); the joints swing to 1.2 rad instead of 0.95.
+    # variance, with the power moved to the low frequencies the arm passes (with 1 N m on
+    # both joints: 33 of 40 seeds against 28 with a white PRBS and close_loop_xi 0.01).
     excitation_hold: 6
     u_min: [-20.0, -20.0]
     u_max: [20.0, 20.0]

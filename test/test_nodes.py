@@ -190,14 +190,19 @@ def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
     loop would stay open (and the run part from the offline engine's) while the arm swings
     out. Once closed, the config's ``protect_unstable`` rule takes its protecting input on
     some saturated steps; that input predicts with the observer's innovation, which the
-    controller node gets from the ``innovation`` topic, so the match covers that path too."""
+    controller node gets from the ``innovation`` topic, so the match covers that path too.
+    (With 1 N m of start-up PRBS on both joints, the config before 2026-12-20: with the
+    config's per joint the loop has closed on that seed before the jump.)"""
     steps = 1600
     text = pathlib.Path(config_path('two_link_robot')).read_text()
+    assert '    excitation: [0.5, 2.5]\n' in text
     params_file = tmp_path / 'robot.yaml'
     params_file.write_text(text.replace('    seed: 0\n', "    seed: 122\n"
-                                        "    schedule: ['unstable_real@1500']\n", 1))
+                                        "    schedule: ['unstable_real@1500']\n", 1).replace(
+        '    excitation: [0.5, 2.5]\n', '    excitation: 1.0\n'))
     parameters, _, record = nodes_against_engine(tmp_path, params_file, steps)
     assert parameters['seed'] == 122 and parameters['schedule'] == ['unstable_real@1500']
+    assert parameters['excitation'] == 1.0
     assert 1500 < record.closed_at < steps
     assert parameters['saturation'] == 'protect_unstable'
     assert record.final['protected_steps'] > 0  # 8 of 34 saturated steps here
@@ -273,6 +278,10 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
     hold = call(ros_node, client.describe_parameters(['excitation_hold'])).descriptors[0]
     assert not hold.read_only and hold.integer_range[0].from_value == 1
 
+    def double(name, number):
+        return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                         double_value=number))
+
     def integer(name, number):
         return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_INTEGER,
                                                          integer_value=number))
@@ -283,6 +292,21 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
         0].successful
     values = call(ros_node, client.get_parameters(['desired_poles_real'])).values
     assert list(values[0].double_array_value) == [0.85, 0.8, 0.75, 0.7]
+    # the PRBS amplitudes take one number for every input or one per input, nothing else
+    excitation = call(ros_node, client.describe_parameters(['excitation'])).descriptors[0]
+    assert excitation.dynamic_typing and 'one per input' in excitation.description
+    assert call(ros_node, client.set_parameters([double_array('excitation', [0.5, 2.5])])
+                ).results[0].successful
+    values = call(ros_node, client.get_parameters(['excitation'])).values
+    assert list(values[0].double_array_value) == [0.5, 2.5]
+    assert call(ros_node, client.set_parameters([double('dither', 0.2)])).results[0].successful
+    for wrong in (double_array('excitation', [0.5, 2.5, 1.0]), double('dither', -0.1),
+                  Parameter(name='excitation', value=ParameterValue(
+                      type=ParameterType.PARAMETER_STRING, string_value='large'))):
+        refused = call(ros_node, client.set_parameters([wrong])).results[0]
+        assert not refused.successful and 'one or 2 non-negative numbers' in refused.reason
+    values = call(ros_node, client.get_parameters(['excitation'])).values
+    assert list(values[0].double_array_value) == [0.5, 2.5]
 
     identifier = AsyncParameterClient(ros_node, f'{namespace}/ml_identifier')
     assert identifier.wait_for_services(10.0)
@@ -290,10 +314,6 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
         name='anfis', value=ParameterValue(type=ParameterType.PARAMETER_BOOL,
                                            bool_value=True))])).results[0]
     assert switched.successful  # ANFIS is a runtime parameter
-
-    def double(name, number):
-        return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                         double_value=number))
 
     level, evidence = call(ros_node, identifier.describe_parameters(
         ['batch_check_level', 'unstable_evidence'])).descriptors

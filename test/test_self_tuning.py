@@ -180,12 +180,14 @@ def test_a_batch_check_takes_the_robot_out_of_a_wrong_basin(seed, batch_checks):
     loop never closes. A batch check (at 480 samples on seed 15, at 960 on seed 19,
     statistic 287) rejects the estimate and its fit closes the loop. (The robot config
     holds the PRBS 6 samples, and then no seed of 0-39 is in a wrong basin at sample
-    1000; these runs use the white PRBS and 1 % start-up rule it had before 2026-12-15.)
+    1000; these runs use the white PRBS of 1 N m on both joints and the 1 % start-up rule
+    it had before 2026-12-15.)
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate
     parameters = load_parameters(ROBOT, {'seed': seed, 'batch_checks': batch_checks,
-                                         'excitation_hold': 1, 'close_loop_xi': 0.01})
+                                         'excitation_hold': 1, 'close_loop_xi': 0.01,
+                                         'excitation': 1.0})
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     record = simulate(plant, controller, build_reference(parameters, 1000, 2))
@@ -525,10 +527,13 @@ def test_an_unstable_jump_before_the_loop_closed_is_caught():
     loop has not closed, and waiting for the restarted estimator's ``xi_hat`` on a plant
     that diverges open loop lost it (22 rad by step 1695, then diverged). The re-fits after
     the restart are unstable, and the loop closes once one is so beyond its error bars.
+    (With 1 N m of start-up PRBS on both joints, the config before 2026-12-20: with the
+    config's per joint the loop closes on that seed at step 767, before the jump.)
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate, step_metrics
-    parameters = load_parameters(ROBOT, {'seed': 122, 'schedule': ['unstable_real@1500']})
+    parameters = load_parameters(ROBOT, {'seed': 122, 'schedule': ['unstable_real@1500'],
+                                         'excitation': 1.0})
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)
     record = simulate(plant, controller, build_reference(parameters, 3000, 2))

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from blockroots_ros.core import NonFiniteError, NotRealError, ParameterError, ShapeError
-from blockroots_ros.core.validation import as_real_array, check_choice, check_integer, check_number
+from blockroots_ros.core.validation import (as_real_array, check_amplitudes, check_choice,
+                                            check_integer, check_number)
 
 
 @pytest.mark.parametrize('choices, listed', [
@@ -67,3 +68,24 @@ def test_check_integer_names_the_setting_and_what_it_must_be(value):
     with pytest.raises(ParameterError, match=f'hold must be an integer of at least 1, got '
                                              f'{re.escape(repr(value))}'):
         check_integer('hold', value, 'an integer of at least 1', 1)
+
+
+@pytest.mark.parametrize('value, expected', [
+    (1.0, [1.0, 1.0]),
+    (2, [2.0, 2.0]),
+    ([0.5, 2.5], [0.5, 2.5]),
+    (np.array([0.0, 3.0]), [0.0, 3.0]),
+    ((np.float32(0.25),), [0.25, 0.25]),
+])
+def test_check_amplitudes_takes_one_number_or_one_per_input(value, expected):
+    amplitude = check_amplitudes('excitation', value, 2)
+    assert amplitude.dtype == np.float64
+    np.testing.assert_array_equal(amplitude, expected)
+
+
+@pytest.mark.parametrize('value', [True, 'large', None, [1.0, 2.0, 3.0], [], [-0.1, 1.0],
+                                   [np.nan, 1.0], [np.inf], [[1.0], [2.0, 3.0]], [True, 1.0]])
+def test_check_amplitudes_refuses_anything_else(value):
+    with pytest.raises(ParameterError,
+                       match=r'^excitation must be one or 2 non-negative numbers, got '):
+        check_amplitudes('excitation', value, 2)

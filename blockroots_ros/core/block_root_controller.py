@@ -70,7 +70,8 @@ from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes
                          scale_into_limits)
 from .signals import prbs
 from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents
-from .validation import as_real_array, check_choice, check_integer, check_number
+from .validation import (as_real_array, check_amplitudes, check_choice, check_integer,
+                         check_number)
 
 __all__ = ['BlockRootController', 'Design', 'REJECTION_REASONS', 'DESIGN_METHODS',
            'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY', 'check_max_gain_norm']
@@ -214,13 +215,7 @@ class BlockRootController:
         return limits
 
     def _amplitude(self, name, value) -> NDArray:
-        amplitude = np.asarray(value, dtype=float).reshape(-1)
-        if amplitude.size == 1:
-            amplitude = np.full(self.m, amplitude[0])
-        if amplitude.shape != (self.m,) or np.any(~np.isfinite(amplitude)) or np.any(
-                amplitude < 0):
-            raise ParameterError(f'{name} must be {self.m} non-negative numbers, got {value!r}')
-        return amplitude
+        return check_amplitudes(name, value, self.m)
 
     @property
     def close_loop_xi(self) -> float:

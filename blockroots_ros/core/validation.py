@@ -12,8 +12,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
-__all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_choice',
-           'check_number', 'check_integer', 'shape_text']
+__all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
+           'check_choice', 'check_number', 'check_integer', 'shape_text']
 
 Dimension = Optional[int]
 
@@ -216,6 +216,39 @@ def check_integer(name: str, value: object, expected: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise ParameterError(f'{name} must be {expected}, got {value!r}')
     return int(value)
+
+
+def check_amplitudes(name: str, value: object, size: int) -> NDArray[np.float64]:
+    """Return ``value`` as ``size`` non-negative amplitudes, one per input.
+
+    Parameters
+    ----------
+    name : str
+        The setting's name, for the message.
+    value : float or (size,) array_like
+        One number for every input, or one number per input. Bools and strings
+        are refused.
+    size : int
+        The number of inputs ``m``.
+
+    Returns
+    -------
+    (size,) ndarray
+
+    Raises
+    ------
+    ParameterError
+        ``"<name> must be one or <size> non-negative numbers, got <value>"``.
+    """
+    items = np.ravel(np.asarray(value, dtype=object))
+    numeric = all(isinstance(item, (int, float, np.integer, np.floating))
+                  and not isinstance(item, (bool, np.bool_)) for item in items)
+    amplitude = np.array(items, dtype=float) if numeric else np.empty(0)
+    if amplitude.size == 1:
+        amplitude = np.full(size, amplitude[0])
+    if amplitude.shape != (size,) or not np.all(np.isfinite(amplitude)) or np.any(amplitude < 0):
+        raise ParameterError(f'{name} must be one or {size} non-negative numbers, got {value!r}')
+    return amplitude
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> str:

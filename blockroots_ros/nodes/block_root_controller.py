@@ -25,7 +25,7 @@ from ..core.block_root_controller import check_max_gain_norm
 from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import (DESIGN_METHODS, REJECTION_REASONS, SATURATION_MODES,
                                  SOLVENT_OBJECTIVES, BlockRootController, EstimatorStatus)
-from ..core.validation import check_choice
+from ..core.validation import check_amplitudes, check_choice
 from .block_observer import declare_estimate_delay, take_parameters
 from .common import (
     DaemonExecutor,
@@ -64,10 +64,12 @@ class BlockRootControllerNode(Node):
                 'l m m numbers (row-major solvents) instead of poles; [0.0] for none')
         declare(self, 'solvent_choice', DEFAULTS['solvent_choice'],
                 "latent vectors for given poles: 'robust', 'gain', 'balanced' or 'unit'")
-        declare(self, 'dither', DEFAULTS['dither'], 'closed-loop PRBS amplitude', False, 0.0,
-                1e6)
-        declare(self, 'excitation', DEFAULTS['excitation'], 'open-loop PRBS amplitude', False,
-                0.0, 1e6)
+        # one amplitude for every input, or a list of one per input (a double or a double array)
+        declare(self, 'dither', DEFAULTS['dither'], 'closed-loop PRBS amplitude, >= 0: one '
+                'number for every input or one per input', dynamic_typing=True)
+        declare(self, 'excitation', DEFAULTS['excitation'], 'open-loop start-up PRBS '
+                'amplitude, >= 0: one number for every input or one per input',
+                dynamic_typing=True)
         declare(self, 'excitation_hold', DEFAULTS['excitation_hold'],
                 'samples each open-loop PRBS level is held (clock period; 1 is white)', False,
                 1, 10 ** 6)
@@ -141,8 +143,10 @@ class BlockRootControllerNode(Node):
 
         checks = {name: check_design for name in DESIGN_PARAMETERS}
         checks.update(design_method=check_method, saturation=check_saturation,
-                      dither=lambda v: None,
-                      excitation=lambda v: None, excitation_hold=lambda v: None,
+                      dither=lambda values: check_amplitudes('dither', values['dither'], self.m),
+                      excitation=lambda values: check_amplitudes('excitation',
+                                                                 values['excitation'], self.m),
+                      excitation_hold=lambda v: None,
                       close_loop_xi=lambda v: None,
                       max_gain_norm=lambda values: check_max_gain_norm(values['max_gain_norm']))
         ParameterGuard(self, checks, self._apply)

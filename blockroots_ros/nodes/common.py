@@ -110,9 +110,15 @@ def theta_names(outputs: int, inputs: int, order: int) -> List[str]:
 
 
 def declare(node: Node, name: str, default, description: str, read_only: bool = False,
-            low: Optional[float] = None, high: Optional[float] = None, step: float = 0.0):
-    """Declare a parameter with a descriptor (description, range, read-only)."""
-    descriptor = ParameterDescriptor(description=description, read_only=read_only)
+            low: Optional[float] = None, high: Optional[float] = None, step: float = 0.0,
+            dynamic_typing: bool = False):
+    """Declare a parameter with a descriptor (description, range, read-only).
+
+    ``dynamic_typing`` lets the parameter take another type than its default's (one
+    number or a list of numbers, say); its node must then check the value itself.
+    """
+    descriptor = ParameterDescriptor(description=description, read_only=read_only,
+                                     dynamic_typing=dynamic_typing)
     if low is not None and high is not None:
         if isinstance(default, bool):
             pass
