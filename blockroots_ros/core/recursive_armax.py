@@ -43,7 +43,7 @@ from .plant_change import ChangeDetector, check_change_threshold, refit_after_ch
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array, check_choice, check_integer
 
-__all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax', 'check_change_threshold']
+__all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax']
 
 _MINIMUM_PHASE_RADIUS = 0.995
 #: A warm-start fit is retried with more data while its D has a root beyond this radius

@@ -169,6 +169,12 @@ def as_square_matrix(name: str, value: ArrayLike, size: Dimension = None) -> NDA
     return matrix
 
 
+def _is_real_number(value: object) -> bool:
+    """Whether ``value`` is a Python or NumPy int or float, not a bool (NaN included)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_))
+
+
 def check_number(name: str, value: object, expected: str,
                  valid: Callable[[float], bool]) -> float:
     """Return ``value`` as a float if it is a real number that ``valid`` accepts.
@@ -189,8 +195,7 @@ def check_number(name: str, value: object, expected: str,
     ParameterError
         ``"<name> must be <expected>, got <value>"``.
     """
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or np.isnan(value) or not valid(float(value)):
+    if not _is_real_number(value) or np.isnan(value) or not valid(float(value)):
         raise ParameterError(f'{name} must be {expected}, got {value!r}')
     return float(value)
 
@@ -241,8 +246,7 @@ def check_amplitudes(name: str, value: object, size: int) -> NDArray[np.float64]
         ``"<name> must be one or <size> non-negative numbers, got <value>"``.
     """
     items = np.ravel(np.asarray(value, dtype=object))
-    numeric = all(isinstance(item, (int, float, np.integer, np.floating))
-                  and not isinstance(item, (bool, np.bool_)) for item in items)
+    numeric = all(_is_real_number(item) for item in items)
     amplitude = np.array(items, dtype=float) if numeric else np.empty(0)
     if amplitude.size == 1:
         amplitude = np.full(size, amplitude[0])
