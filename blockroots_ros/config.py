@@ -20,6 +20,7 @@ from .core.state_space_plant import StateSpacePlant
 from .core.recursive_armax import BATCH_CHECK_LEVEL
 from .core.self_tuning import UNSTABLE_EVIDENCE, DesiredRoots, SelfTuningController
 from .core.simulation import square_wave
+from .core.validation import is_real_number
 
 __all__ = ['DEFAULTS', 'NODE_PARAMETERS', 'NODE_NAMES', 'unknown_parameters',
            'load_parameters', 'config_path', 'shipped_file', 'plant_file_path',
@@ -166,6 +167,46 @@ def plant_file_path(name: str) -> str:
     return shipped if os.path.isfile(shipped) else name
 
 
+#: Parameters that take one number or one per input (``dynamic_typing`` on the node).
+_AMPLITUDES = frozenset({'dither', 'excitation'})
+
+
+def _type_error(key: str, value: Any) -> Optional[str]:
+    """What ``value`` must be to stand for the parameter ``key``, or None if it may.
+
+    The kind is that of the :data:`DEFAULTS` value, as the nodes declare it: a bool
+    needs a bool, an integer an integer, a number a number (an integer is taken), a
+    string a string, a list of strings strings. A list of numbers is checked by
+    :func:`finite_numbers` where it is read, and an amplitude by the controller.
+    """
+    default = DEFAULTS[key]
+    if key in _AMPLITUDES:
+        return None
+    if isinstance(default, bool):
+        return None if isinstance(value, (bool, np.bool_)) else 'true or false'
+    if isinstance(default, int):
+        integer = isinstance(value, (int, np.integer)) and not isinstance(value, (bool,
+                                                                                   np.bool_))
+        return None if integer else 'an integer'
+    if isinstance(default, float):
+        return None if is_real_number(value) else 'a number'
+    if isinstance(default, str):
+        return None if isinstance(value, str) else 'a string'
+    if all(isinstance(item, str) for item in default):
+        strings = isinstance(value, (list, tuple)) and all(isinstance(item, str)
+                                                           for item in value)
+        return None if strings else 'a list of strings'
+    return None
+
+
+def _check_types(parameters: Mapping[str, Any], where: str) -> None:
+    for key, value in parameters.items():
+        if key in DEFAULTS:
+            expected = _type_error(key, value)
+            if expected is not None:
+                raise ConfigError(f'{where}{key} must be {expected}, got {value!r}')
+
+
 def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = None
                     ) -> Dict[str, Any]:
     """Merge :data:`DEFAULTS`, the sections of ``path`` for this package, then ``overrides``.
@@ -192,7 +233,8 @@ def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = N
         If the file cannot be read or parsed, is not a mapping of node names to
         parameters, or it or ``overrides`` sets a parameter that nothing reads
         (:func:`unknown_parameters`; a misspelt name would leave the real one at its
-        default).
+        default), or sets one to a value of the wrong kind: ``anfis: 'false'`` or
+        ``seed: 1.7`` are refused, not read as true and 1.
     """
     import yaml
 
@@ -221,6 +263,7 @@ def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = N
             if unknown:
                 raise ConfigError(f'parameter file {path}, section {section_name!r}: no node '
                                   f'of blockroots_ros reads {_describe_unknown(unknown)}')
+            _check_types(values, f'parameter file {path}, section {section_name!r}: ')
             parameters.update(values)
         if skipped:
             warnings.warn(f'parameter file {path}: sections {", ".join(skipped)} are for '
@@ -231,16 +274,24 @@ def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = N
         unknown = unknown_parameters(values)
         if unknown:
             raise ConfigError(f'no node of blockroots_ros reads {_describe_unknown(unknown)}')
+        _check_types(values, '')
         parameters.update(values)
     return parameters
 
 
 def finite_numbers(name: str, value, count: Optional[int] = None) -> np.ndarray:
-    """``value`` as a finite float vector (of ``count`` entries), else :class:`ConfigError`."""
+    """``value`` as a finite float vector (of ``count`` entries), else :class:`ConfigError`.
+
+    Nested lists are flattened. A bool or a string is refused, not converted: YAML
+    reads ``yes`` as true and ``'1.5'`` as a string, and neither is a number here.
+    """
     try:
-        values = np.array(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as error:
-        raise ConfigError(f'{name} must be a list of numbers: {error}') from error
+        items = np.ravel(np.asarray(value, dtype=object))
+    except ValueError as error:  # ragged nesting
+        raise ConfigError(f'{name} must be a list of numbers, got {value!r}') from error
+    if not all(is_real_number(item) for item in items):
+        raise ConfigError(f'{name} must be a list of numbers, got {value!r}')
+    values = np.array(items, dtype=float)
     if count is not None and values.size != count:
         raise ConfigError(f'{name} must hold {count} numbers, got {values.size}')
     if not np.all(np.isfinite(values)):

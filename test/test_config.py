@@ -2,14 +2,17 @@
 
 import ast
 import pathlib
+import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import yaml
 
-from blockroots_ros.config import (DEFAULTS, NODE_PARAMETERS, ConfigError, build_plant,
-                                   check_loop_parameters, config_path, load_parameters,
+from blockroots_ros.config import (DEFAULTS, NODE_PARAMETERS, ConfigError, build_controller,
+                                   build_plant, build_reference, check_loop_parameters,
+                                   config_path, finite_numbers, load_parameters,
                                    plant_file_path, shipped_file, unknown_parameters)
 
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config'
@@ -46,6 +49,61 @@ def test_message_sizes_other_than_the_plants_are_refused(key, value, message):
     parameters = load_parameters(config_path('two_link_robot'), {key: value})
     with pytest.raises(ConfigError, match=message):
         check_loop_parameters(parameters, build_plant(parameters))
+
+
+@pytest.mark.parametrize('text, key', [
+    ('u_min: [yes, -20.0]', 'u_min'),
+    ("u_max: ['20', 20.0]", 'u_max'),
+    ("desired_poles_real: [0.85, 0.8, 0.75, '0.7']", 'desired_poles_real'),
+    ('reference_amplitude: [0.5, null]', 'reference_amplitude'),
+])
+def test_a_bool_or_a_string_among_numbers_is_refused_not_converted(tmp_path, text, key):
+    """YAML reads ``yes`` as true: it must not become a limit of 1 N m."""
+    path = tmp_path / 'bad.yaml'
+    path.write_text(f'/**:\n  ros__parameters:\n    plant: two_link_robot\n    {text}\n')
+    parameters = load_parameters(path)
+    with pytest.raises(ConfigError, match=f'^{key} must be a list of numbers, got '):
+        build_controller(parameters, build_plant(parameters))
+        build_reference(parameters, 10, 2)
+
+
+@pytest.mark.parametrize('key, value, expected', [
+    ('anfis', 'false', 'true or false'),
+    ('anfis', 0, 'true or false'),
+    ('seed', 1.7, 'an integer'),
+    ('seed', True, 'an integer'),
+    ('reference_period', '600', 'an integer'),
+    ('snr_db', True, 'a number'),
+    ('forgetting', '0.99', 'a number'),
+    ('identifier_method', 1, 'a string'),
+    ('schedule', 'unstable_real@800', 'a list of strings'),
+    ('schedule', ['unstable_real@800', 5], 'a list of strings'),
+])
+def test_a_value_of_the_wrong_kind_is_refused_not_converted(tmp_path, key, value, expected):
+    """``bool('false')`` is true and ``int(1.7)`` is 1: the file is refused instead."""
+    message = f'{key} must be {expected}, got {re.escape(repr(value))}$'
+    with pytest.raises(ConfigError, match=f'^{message}'):
+        load_parameters(config_path('two_link_robot'), {key: value})
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': {key: value}}}))
+    with pytest.raises(ConfigError, match=f"^parameter file .*bad.yaml, section '/..': "
+                                          f'{message}'):
+        load_parameters(str(path))
+
+
+@pytest.mark.parametrize('key, value', [
+    ('snr_db', 20), ('seed', np.int64(3)), ('forgetting', np.float64(0.99)), ('anfis', True),
+    ('schedule', []), ('schedule', ('unstable_real@800',)), ('dither', [0.1, 0.5]),
+])
+def test_values_of_the_right_kind_are_taken_as_given(key, value):
+    assert load_parameters(config_path('two_link_robot'), {key: value})[key] is value
+
+
+@pytest.mark.parametrize('value, expected', [
+    (1.5, [1.5]), ([1, 2], [1.0, 2.0]), ([[0.5, 0.0], [0.0, 0.5]], [0.5, 0.0, 0.0, 0.5]),
+])
+def test_finite_numbers_flattens_numbers(value, expected):
+    assert finite_numbers('x', value).tolist() == expected
 
 
 def test_a_parameter_file_names_a_shipped_plant_file_from_any_folder(tmp_path, monkeypatch):

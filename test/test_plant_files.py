@@ -33,6 +33,14 @@ def test_user_plant_from_yaml(tmp_path):
     ({'type': 'armax', 'A': [[[0.5]]], 'B': [[[1.0]]], 'D': [[[1.5]]], 'noise_cov': [[1.0]]},
      'minimum phase'),
     ({'type': 'state_space', 'A': [['a']], 'B': [[1.0]], 'C': [[1.0]]}, 'numeric'),
+    ({'type': 'state_space', 'A': [[0.5]], 'B': [[True]], 'C': [[1.0]]},
+     r'plant: B must be a numeric matrix, got \[\[True\]\]'),
+    ({'type': 'state_space', 'A': [['0.5']], 'B': [[1.0]], 'C': [[1.0]]},
+     r"plant: A must be a numeric matrix, got \[\['0.5'\]\]"),
+    ({'type': 'state_space', 'A': [[0.5, 0.1], [0.2]], 'B': [[1.0], [0.0]],
+      'C': [[1.0, 0.0]]}, 'plant: A must be a numeric matrix'),
+    ({'type': 'armax', 'A': [[[-0.5]]], 'B': [[[1.0]]], 'D': [[[None]]], 'noise_cov': [[1.0]]},
+     'plant: D must be a numeric matrix'),
 ])
 def test_malformed_plants_are_refused(config, message):
     with pytest.raises(ValueError, match=message):

@@ -8,7 +8,7 @@ import pytest
 from blockroots_ros.config import ConfigError, build_controller, build_plant, config_path
 from blockroots_ros.config import DEFAULTS, load_parameters
 from blockroots_ros.core import ArmaxModel, NotBlockControllableError, ShapeError
-from blockroots_ros.core import UnstableRootsError
+from blockroots_ros.core import ParameterError, UnstableRootsError
 from blockroots_ros.core.self_tuning import DesiredRoots, SelfTuningController
 from blockroots_ros.core.solvent_design import minimum_gain_solvents, robust_solvents
 from blockroots_ros.core.plants import two_link_robot
@@ -440,6 +440,23 @@ def test_saturation_clips_each_input_or_scales_the_whole_vector(saturation):
         controller.saturation = 'wrap'
 
 
+@pytest.mark.parametrize('limits, message', [
+    ({'u_min': True}, r'u_min must be one or 2 numbers \(inf for no limit\), got True'),
+    ({'u_max': '20'}, r"u_max must be one or 2 numbers \(inf for no limit\), got '20'"),
+    ({'u_max': [1.0, 2.0, 3.0]}, r'u_max must be one or 2 numbers'),
+    ({'u_min': [np.nan, -1.0]}, r'u_min must be one or 2 numbers'),
+    ({'u_min': [-1.0, 2.0], 'u_max': [1.0, 2.0]}, 'every u_min must be below its u_max'),
+])
+def test_the_controller_refuses_bad_input_limits(limits, message):
+    from blockroots_ros.core.self_tuning import BlockRootController
+    desired = DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2)
+    with pytest.raises(ParameterError, match=message):
+        BlockRootController(2, 2, 2, desired, **limits)
+    unlimited = BlockRootController(2, 2, 2, desired, u_max=[np.inf, 5])
+    np.testing.assert_array_equal(unlimited.u_min, [-np.inf, -np.inf])
+    np.testing.assert_array_equal(unlimited.u_max, [np.inf, 5.0])
+
+
 def test_protect_unstable_predicts_with_the_innovation(rng):
     """``output(x, r, e)`` hands ``L_o e`` of the step's model to the rule (eq. 40)."""
     from blockroots_ros.core.saturation import protect_unstable_modes
@@ -698,21 +715,23 @@ def test_paper_method_runs_and_is_reported():
     ({'refit_samples': 5}, 'refit_samples must be 0 .off. or an integer above'),
     ({'refit_samples': 2.5}, 'refit_samples must be an integer'),
     ({'batch_checks': -1}, 'batch_checks must be a non-negative integer'),
-    ({'batch_checks': 1.5}, 'batch_checks must be a non-negative integer'),
+    ({'batch_checks': 1.5}, 'batch_checks must be an integer, got 1.5'),
     ({'batch_check_level': 1.0}, r'batch_check_level must be a number in \[0, 1\)'),
     ({'batch_check_level': -0.5}, r'batch_check_level must be a number in \[0, 1\)'),
     ({'unstable_evidence': 0.0}, 'unstable_evidence must be a positive number'),
     ({'unstable_evidence': float('inf')}, 'unstable_evidence must be a positive number'),
     ({'saturation': 'wrap'}, "saturation must be 'clip', 'scale' or 'protect_unstable'"),
     ({'excitation_hold': 0}, 'excitation_hold must be an integer of at least 1'),
-    ({'excitation_hold': 2.5}, 'excitation_hold must be an integer of at least 1'),
+    ({'excitation_hold': 2.5}, 'excitation_hold must be an integer, got 2.5'),
     ({'max_gain_norm': 0.0}, 'max_gain_norm must be a positive number'),
-    ({'max_gain_norm': 'large'}, 'max_gain_norm must be a positive number'),
+    ({'max_gain_norm': 'large'}, "max_gain_norm must be a number, got 'large'"),
     ({'close_loop_xi': -0.01}, 'close_loop_xi must be a non-negative number'),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):
-    parameters = load_parameters(ROBOT, overrides)
+    """A value of the wrong kind fails in ``load_parameters``, a wrong value of the right
+    kind in ``build_plant`` or ``build_controller``; either is before the first step."""
     with pytest.raises(ConfigError, match=message):
+        parameters = load_parameters(ROBOT, overrides)
         build_controller(parameters, build_plant(parameters))
 
 
@@ -886,7 +905,6 @@ def test_the_engine_runs_a_single_input_single_output_plant(poles):
 
 
 def test_simulate_refuses_a_reference_or_lengths_that_do_not_fit():
-    from blockroots_ros.core import ParameterError
     from blockroots_ros.core.simulation import simulate
 
     parameters = load_parameters(ROBOT, {'seed': 0})

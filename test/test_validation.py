@@ -5,7 +5,7 @@ import pytest
 
 from blockroots_ros.core import NonFiniteError, NotRealError, ParameterError, ShapeError
 from blockroots_ros.core.validation import (as_real_array, check_amplitudes, check_choice,
-                                            check_integer, check_number)
+                                            check_integer, check_limits, check_number)
 
 
 @pytest.mark.parametrize('choices, listed', [
@@ -89,3 +89,25 @@ def test_check_amplitudes_refuses_anything_else(value):
     with pytest.raises(ParameterError,
                        match=r'^excitation must be one or 2 non-negative numbers, got '):
         check_amplitudes('excitation', value, 2)
+
+
+@pytest.mark.parametrize('value, default, expected', [
+    (None, -np.inf, [-np.inf, -np.inf]),
+    (None, np.inf, [np.inf, np.inf]),
+    (-20, -np.inf, [-20.0, -20.0]),
+    ([-1.0, -2.5], -np.inf, [-1.0, -2.5]),
+    (np.array([np.inf, 5.0]), np.inf, [np.inf, 5.0]),
+    (np.float32(3.0), np.inf, [3.0, 3.0]),
+])
+def test_check_limits_takes_none_one_number_or_one_per_input(value, default, expected):
+    limits = check_limits('u_max', value, 2, default)
+    assert limits.dtype == np.float64
+    np.testing.assert_array_equal(limits, expected)
+
+
+@pytest.mark.parametrize('value', [True, '5', [1.0, '2'], [True, 1.0], [1.0, 2.0, 3.0], [],
+                                   [np.nan, 1.0], [[1.0], [2.0, 3.0]]])
+def test_check_limits_refuses_bools_strings_nan_and_the_wrong_count(value):
+    with pytest.raises(ParameterError,
+                       match=r'^u_min must be one or 2 numbers \(inf for no limit\), got '):
+        check_limits('u_min', value, 2, -np.inf)

@@ -71,7 +71,7 @@ from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes
 from .signals import prbs
 from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents
 from .validation import (as_real_array, check_amplitudes, check_choice, check_integer,
-                         check_number)
+                         check_limits, check_number)
 
 __all__ = ['BlockRootController', 'Design', 'REJECTION_REASONS', 'DESIGN_METHODS',
            'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY', 'check_max_gain_norm']
@@ -181,8 +181,8 @@ class BlockRootController:
         self._pending_choice: Optional[concurrent.futures.Future] = None
         self._generation = 0  # counts changes of the desired roots
         self.desired = desired
-        self.u_min = self._limits('u_min', u_min, -np.inf)
-        self.u_max = self._limits('u_max', u_max, np.inf)
+        self.u_min = check_limits('u_min', u_min, self.m, -np.inf)
+        self.u_max = check_limits('u_max', u_max, self.m, np.inf)
         if np.any(self.u_min >= self.u_max):
             raise ParameterError('every u_min must be below its u_max')
         self.dither = dither
@@ -204,19 +204,6 @@ class BlockRootController:
         self.reset()
 
     # ---------------------------------------------------------------- settings
-    def _limits(self, name, value, default) -> NDArray:
-        if value is None:
-            return np.full(self.m, default)
-        limits = np.asarray(value, dtype=float).reshape(-1)
-        if limits.size == 1:
-            limits = np.full(self.m, limits[0])
-        if limits.shape != (self.m,) or np.any(np.isnan(limits)):
-            raise ShapeError(f'{name} must hold {self.m} numbers, got {value!r}')
-        return limits
-
-    def _amplitude(self, name, value) -> NDArray:
-        return check_amplitudes(name, value, self.m)
-
     @property
     def close_loop_xi(self) -> float:
         """The start-up rule's level for the estimator's ``xi_hat``; may change at run time."""
@@ -293,7 +280,7 @@ class BlockRootController:
 
     @dither.setter
     def dither(self, value: ArrayLike) -> None:
-        self._dither = self._amplitude('dither', value)
+        self._dither = check_amplitudes('dither', value, self.m)
 
     @property
     def excitation(self) -> NDArray:
@@ -302,7 +289,7 @@ class BlockRootController:
 
     @excitation.setter
     def excitation(self, value: ArrayLike) -> None:
-        self._excitation = self._amplitude('excitation', value)
+        self._excitation = check_amplitudes('excitation', value, self.m)
 
     @property
     def excitation_hold(self) -> int:

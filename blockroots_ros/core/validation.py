@@ -13,7 +13,8 @@ from numpy.typing import ArrayLike, NDArray
 from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
-           'check_choice', 'check_number', 'check_integer', 'shape_text']
+           'check_choice', 'check_limits', 'check_number', 'check_integer', 'is_real_number',
+           'shape_text']
 
 Dimension = Optional[int]
 
@@ -169,8 +170,19 @@ def as_square_matrix(name: str, value: ArrayLike, size: Dimension = None) -> NDA
     return matrix
 
 
-def _is_real_number(value: object) -> bool:
-    """Whether ``value`` is a Python or NumPy int or float, not a bool (NaN included)."""
+def is_real_number(value: object) -> bool:
+    """Whether ``value`` is a Python or NumPy int or float, not a bool (NaN included).
+
+    Parameters
+    ----------
+    value : object
+        Anything; a bool, a string or an array is not a real number here, so that
+        YAML's ``yes`` or ``'1.5'`` is refused rather than converted.
+
+    Returns
+    -------
+    bool
+    """
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
         value, (bool, np.bool_))
 
@@ -195,7 +207,7 @@ def check_number(name: str, value: object, expected: str,
     ParameterError
         ``"<name> must be <expected>, got <value>"``.
     """
-    if not _is_real_number(value) or np.isnan(value) or not valid(float(value)):
+    if not is_real_number(value) or np.isnan(value) or not valid(float(value)):
         raise ParameterError(f'{name} must be {expected}, got {value!r}')
     return float(value)
 
@@ -223,6 +235,17 @@ def check_integer(name: str, value: object, expected: str, minimum: int) -> int:
     return int(value)
 
 
+def _per_input(value: object, size: int) -> Optional[NDArray[np.float64]]:
+    """``value`` as ``size`` floats (one number is repeated), or None if it is not that."""
+    items = np.ravel(np.asarray(value, dtype=object))
+    if not all(is_real_number(item) for item in items):
+        return None
+    numbers = np.array(items, dtype=float)
+    if numbers.size == 1:
+        numbers = np.full(size, numbers[0])
+    return numbers if numbers.shape == (size,) else None
+
+
 def check_amplitudes(name: str, value: object, size: int) -> NDArray[np.float64]:
     """Return ``value`` as ``size`` non-negative amplitudes, one per input.
 
@@ -245,14 +268,43 @@ def check_amplitudes(name: str, value: object, size: int) -> NDArray[np.float64]
     ParameterError
         ``"<name> must be one or <size> non-negative numbers, got <value>"``.
     """
-    items = np.ravel(np.asarray(value, dtype=object))
-    numeric = all(_is_real_number(item) for item in items)
-    amplitude = np.array(items, dtype=float) if numeric else np.empty(0)
-    if amplitude.size == 1:
-        amplitude = np.full(size, amplitude[0])
-    if amplitude.shape != (size,) or not np.all(np.isfinite(amplitude)) or np.any(amplitude < 0):
+    amplitude = _per_input(value, size)
+    if amplitude is None or not np.all(np.isfinite(amplitude)) or np.any(amplitude < 0):
         raise ParameterError(f'{name} must be one or {size} non-negative numbers, got {value!r}')
     return amplitude
+
+
+def check_limits(name: str, value: object, size: int, default: float) -> NDArray[np.float64]:
+    """Return input limits ``value`` as ``size`` numbers, one per input.
+
+    Parameters
+    ----------
+    name : str
+        The setting's name, for the message (``'u_min'``).
+    value : None, float or (size,) array_like
+        ``None`` for no limit, one number for every input, or one per input.
+        An infinite limit is no limit; NaN, bools and strings are refused.
+    size : int
+        The number of inputs ``m``.
+    default : float
+        The limit that ``None`` stands for (``-inf`` or ``inf``).
+
+    Returns
+    -------
+    (size,) ndarray
+
+    Raises
+    ------
+    ParameterError
+        ``"<name> must be one or <size> numbers (inf for no limit), got <value>"``.
+    """
+    if value is None:
+        return np.full(size, float(default))
+    limits = _per_input(value, size)
+    if limits is None or np.any(np.isnan(limits)):
+        raise ParameterError(f'{name} must be one or {size} numbers (inf for no limit), '
+                             f'got {value!r}')
+    return limits
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
