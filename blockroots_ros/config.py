@@ -20,7 +20,7 @@ from .core.state_space_plant import StateSpacePlant
 from .core.recursive_armax import BATCH_CHECK_LEVEL
 from .core.self_tuning import UNSTABLE_EVIDENCE, DesiredRoots, SelfTuningController
 from .core.simulation import square_wave
-from .core.validation import is_real_number
+from .core.validation import is_integer, is_real_number
 
 __all__ = ['DEFAULTS', 'NODE_PARAMETERS', 'NODE_NAMES', 'unknown_parameters',
            'load_parameters', 'config_path', 'shipped_file', 'plant_file_path',
@@ -185,9 +185,7 @@ def _type_error(key: str, value: Any) -> Optional[str]:
     if isinstance(default, bool):
         return None if isinstance(value, (bool, np.bool_)) else 'true or false'
     if isinstance(default, int):
-        integer = isinstance(value, (int, np.integer)) and not isinstance(value, (bool,
-                                                                                   np.bool_))
-        return None if integer else 'an integer'
+        return None if is_integer(value) else 'an integer'
     if isinstance(default, float):
         return None if is_real_number(value) else 'a number'
     if isinstance(default, str):

@@ -104,7 +104,7 @@ def test_the_package_raises_only_its_own_error_types():
 def test_a_setting_out_of_range_is_a_parameter_error():
     from blockroots_ros.core import ParameterError, RecursiveArmax, whiteness_test
 
-    with pytest.raises(ParameterError, match=r'forgetting must lie in \[0.5, 1\], got 2'):
+    with pytest.raises(ParameterError, match=r'forgetting must be a number in \[0.5, 1\], got 2'):
         RecursiveArmax(2, 2, order=2, forgetting=2)
     with pytest.raises(ParameterError, match='lags must be a positive integer, got 0'):
         whiteness_test([[0.0]] * 50, lags=0)

@@ -176,3 +176,33 @@ def test_noise_for_snr_refuses_an_unstable_plant():
     plant = jet()
     with pytest.raises(ParameterError, match='unstable'):
         noise_for_snr(1.05 * np.eye(4), plant.B, plant.C, 30.0, 0.5)
+
+
+@pytest.mark.parametrize('make, keyword, value, message', [
+    (two_link_robot, 'seed', None, r'seed must be a non-negative integer \(every plant is '
+                                   r'seeded\), got None'),
+    (two_link_robot, 'seed', 2.5, 'seed must be a non-negative integer'),
+    (jet, 'seed', True, 'seed must be a non-negative integer'),
+    (armax_example, 'seed', -1, 'seed must be a non-negative integer'),
+    (two_link_robot, 'snr_db', '30', "snr_db must be a finite number of dB, got '30'"),
+    (jet, 'snr_db', float('inf'), 'snr_db must be a finite number of dB, got inf'),
+    (armax_example, 'snr_db', True, 'snr_db must be a finite number of dB, got True'),
+    (two_link_robot, 'uncertainty', '0.04', r'uncertainty must be a number in \[0, 0.5\)'),
+    (two_link_robot, 'uncertainty', 0.5, r'uncertainty must be a number in \[0, 0.5\), got 0.5'),
+    (jet, 'dt', '0.05', "dt must be a positive number of seconds, got '0.05'"),
+    (jet, 'dt', 0.0, 'dt must be a positive number of seconds, got 0.0'),
+    (jet, 'process_fraction', 1.5, r'process_fraction must be a number in \[0, 1\], got 1.5'),
+])
+def test_a_plant_refuses_settings_of_the_wrong_kind_or_range(make, keyword, value, message):
+    with pytest.raises(ParameterError, match=f'^{message}'):
+        make(**{keyword: value})
+
+
+def test_a_plant_reset_keeps_its_seed_or_takes_a_valid_new_one():
+    plant = two_link_robot(seed=np.int64(3))
+    assert plant.seed == 3 and type(plant.seed) is int
+    plant.reset()
+    assert plant.seed == 3
+    with pytest.raises(ParameterError, match=r'seed must be a non-negative integer .*, got 1.5'):
+        plant.reset(1.5)
+    assert plant.seed == 3

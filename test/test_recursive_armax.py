@@ -6,6 +6,7 @@ import scipy.stats
 
 from blockroots_ros.core import (
     ArmaxModel,
+    ParameterError,
     ShapeError,
     RecursiveArmax,
     check_change_threshold,
@@ -349,7 +350,7 @@ def test_reset_and_method_switch(rng):
 def test_bad_arguments():
     with pytest.raises(ValueError, match="method must be 'rml' or 'rels'"):
         RecursiveArmax(2, 2, 2, method='rls')
-    with pytest.raises(ValueError, match='forgetting must lie in'):
+    with pytest.raises(ValueError, match=r'forgetting must be a number in \[0.5, 1\]'):
         RecursiveArmax(2, 2, 2, forgetting=1.5)
     with pytest.raises(ValueError, match='p must be a positive integer'):
         RecursiveArmax(0, 2, 2)
@@ -366,6 +367,41 @@ def test_bad_arguments():
         RecursiveArmax(2, 2, 2, change_window=0)
     with pytest.raises(ValueError, match='restart_covariance must be positive'):
         RecursiveArmax(2, 2, 2, restart_covariance=0.0)
+
+
+@pytest.mark.parametrize('keyword, value, message', [
+    ('p', True, 'p must be a positive integer, got True'),
+    ('order', 2.0, 'order must be a positive integer, got 2.0'),
+    ('forgetting', True, r'forgetting must be a number in \[0.5, 1\], got True'),
+    ('forgetting', '0.99', r"forgetting must be a number in \[0.5, 1\], got '0.99'"),
+    ('forgetting', None, r'forgetting must be a number in \[0.5, 1\], got None'),
+    ('forgetting_rate', '0.9', r'forgetting_rate must be None or a number in \[0, 1\)'),
+    ('initial_covariance', True, 'initial_covariance must be positive, got True'),
+    ('initial_covariance', None, 'initial_covariance must be positive, got None'),
+    ('warmup', True, 'warmup must be a non-negative integer, got True'),
+    ('warmup', 240.5, 'warmup must be a non-negative integer, got 240.5'),
+    ('dt', '0.05', "dt must be a positive number, got '0.05'"),
+    ('dt', float('nan'), 'dt must be a positive number, got nan'),
+    ('restart_covariance', '1', "restart_covariance must be positive, got '1'"),
+    ('refit_samples', True, 'refit_samples must be 0 .off. or an integer above'),
+    ('batch_checks', 2.0, 'batch_checks must be a non-negative integer, got 2.0'),
+    ('batch_check_level', True, r'batch_check_level must be a number in \[0, 1\), got True'),
+])
+def test_a_setting_of_the_wrong_kind_is_refused_not_converted(keyword, value, message):
+    """``True`` is not a forgetting factor of 1, nor ``2.0`` an order of 2."""
+    arguments = {'p': 2, 'm': 2, 'order': 2, keyword: value}
+    with pytest.raises(ParameterError, match=f'^{message}'):
+        RecursiveArmax(**arguments)
+
+
+@pytest.mark.parametrize('name, value', [('forgetting', True), ('forgetting', '1'),
+                                         ('forgetting_rate', True), ('batch_check_level', '0')])
+def test_a_run_time_setting_of_the_wrong_kind_leaves_the_setting(name, value):
+    estimator = RecursiveArmax(2, 2, 2, forgetting=0.99, forgetting_rate=0.5)
+    before = getattr(estimator, name)
+    with pytest.raises(ParameterError, match=f'^{name} must be '):
+        setattr(estimator, name, value)
+    assert getattr(estimator, name) == before
 
 
 class HeldExecutor(concurrent.futures.Executor):

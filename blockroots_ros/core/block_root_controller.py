@@ -175,7 +175,9 @@ class BlockRootController:
         if outputs != inputs:
             raise ShapeError(f'the feedforward gain (eq. 48) needs as many outputs as inputs; '
                              f'got p = {outputs}, m = {inputs}')
-        self.p, self.m, self.order = int(outputs), int(inputs), int(order)
+        self.p, self.m, self.order = (
+            check_integer(name, value, 'a positive integer', 1)
+            for name, value in (('outputs', outputs), ('inputs', inputs), ('order', order)))
         self.n = self.order * self.p
         self.solvent_executor = solvent_executor
         self._pending_choice: Optional[concurrent.futures.Future] = None
@@ -189,17 +191,19 @@ class BlockRootController:
         self.excitation = excitation
         self.excitation_hold = excitation_hold
         self.design_method = design_method
-        if design_interval < 1:
-            raise ParameterError(f'design_interval must be at least 1, got {design_interval}')
-        self.design_interval = int(design_interval)
+        self.design_interval = check_integer('design_interval', design_interval,
+                                             'an integer of at least 1', 1)
         self.close_loop_xi = close_loop_xi
-        self.min_open_loop_steps = int(min_open_loop_steps)
+        self.min_open_loop_steps = check_integer('min_open_loop_steps', min_open_loop_steps,
+                                                 'a non-negative integer', 0)
         self.max_gain_norm = max_gain_norm
-        self.seed = int(seed)
+        self.seed = check_integer('seed', seed, 'a non-negative integer', 0)
         self.solvent_objective = check_choice('solvent_objective', solvent_objective,
                                               SOLVENT_OBJECTIVES)
-        self.rechoose_change = float(rechoose_change)
-        self.rechoose_interval = int(rechoose_interval)
+        self.rechoose_change = check_number('rechoose_change', rechoose_change,
+                                            'a non-negative number', lambda number: number >= 0)
+        self.rechoose_interval = check_integer('rechoose_interval', rechoose_interval,
+                                               'an integer of at least 1', 1)
         self.saturation = saturation
         self.reset()
 

@@ -33,7 +33,9 @@ from .exceptions import ParameterError
 from .paper_examples import example1_jet, example2_armax, example3_robot
 from .plant_variants import schedule_switch
 from .realization import frequency_response, hinf_norm, ho_kalman, markov_parameters
-from .state_space_plant import StateSpacePlant, noise_for_snr, zero_order_hold
+from .state_space_plant import (StateSpacePlant, check_seed, check_snr, noise_for_snr,
+                                zero_order_hold)
+from .validation import check_number
 
 __all__ = [
     'PLANT_NAMES',
@@ -119,11 +121,11 @@ def two_link_robot(seed: int = 0, snr_db: float = 30.0, uncertainty: float = 0.0
         Switches; the strings ``'unstable@K'`` and ``'nonminimum_phase@K'``
         switch to :func:`robot_variant` at step ``K``.
     """
-    if not 0.0 <= uncertainty < 0.5:
-        raise ParameterError(f'uncertainty must lie in [0, 0.5), got {uncertainty!r}')
+    uncertainty = check_number('uncertainty', uncertainty, 'a number in [0, 0.5)',
+                               lambda number: 0.0 <= number < 0.5)
     nominal = _robot_nominal()
     A, B, C = nominal.A, nominal.B, nominal.C
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed(seed))
     direction = (rng.uniform(-1, 1, size=(2, 2, 2)), rng.uniform(-1, 1, size=(2, 2, 2)))
     if uncertainty > 0:
         A, B, C = _scaled_perturbation(A, B, C, direction, uncertainty)
@@ -219,6 +221,7 @@ def armax_example(seed: int = 0, snr_db: float = 20.0,
     from .armax_data import simulate_armax_snr
     from .signals import prbs
 
+    snr_db = check_snr(snr_db)
     example = example2_armax()
     model = ArmaxModel(example.A, example.B, example.D)
     sizing = simulate_armax_snr(model, prbs(4000, 2, np.random.default_rng(0)), snr_db,

@@ -41,7 +41,7 @@ from .armax_fit import fit_armax
 from .exceptions import InsufficientDataError, ParameterError
 from .plant_change import ChangeDetector, check_change_threshold, refit_after_change
 from .polynomial_filter import spectral_radius
-from .validation import as_real_array, check_choice, check_integer
+from .validation import as_real_array, check_choice, check_integer, check_number, is_integer
 
 __all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax']
 
@@ -61,6 +61,10 @@ _WARMUP_RESTARTS = 8
 #: A batch check replaces the estimate when the likelihood-ratio statistic is beyond this
 #: quantile of chi^2 with d degrees of freedom (the default of batch_check_level).
 BATCH_CHECK_LEVEL = 0.999
+
+
+def _positive_finite(number: float) -> bool:
+    return 0.0 < number < np.inf
 
 
 class RecursiveArmax:
@@ -231,37 +235,29 @@ class RecursiveArmax:
                  batch_checks: int = 3, batch_check_level: float = BATCH_CHECK_LEVEL):
         self.fit_executor = fit_executor
         self._pending: Optional[_PendingFit] = None
-        for name, value in (('p', p), ('m', m), ('order', order)):
-            if not isinstance(value, (int, np.integer)) or value < 1:
-                raise ParameterError(f'{name} must be a positive integer, got {value!r}')
-        self.p, self.m, self.order = int(p), int(m), int(order)
+        self.p, self.m, self.order = (check_integer(name, value, 'a positive integer', 1)
+                                      for name, value in (('p', p), ('m', m), ('order', order)))
         self.dimension = theta_size(self.p, self.m, self.order)
         self.method = method
         self.forgetting = forgetting
         self.forgetting_rate = forgetting_rate
-        if not (initial_covariance > 0 and np.isfinite(initial_covariance)):
-            raise ParameterError(f'initial_covariance must be positive, '
-                                 f'got {initial_covariance!r}')
-        self.initial_covariance = float(initial_covariance)
+        self.initial_covariance = check_number('initial_covariance', initial_covariance,
+                                               'positive', _positive_finite)
         if initial is not None:
             check_model_dimensions('initial', initial, self.p, self.m, self.order)
         self._initial_theta = np.zeros(self.dimension) if initial is None else initial.theta
         if warmup is None:
             minimum = 10 * self.order * (2 * self.p + self.m) + self.order
             warmup = max(minimum, -(-20 * self.dimension // self.p))
-        if not isinstance(warmup, (int, np.integer)) or warmup < 0:
-            raise ParameterError(f'warmup must be a non-negative integer, got {warmup!r}')
-        self.warmup = int(warmup)
-        self.dt = float(dt)
+        self.warmup = check_integer('warmup', warmup, 'a non-negative integer', 0)
+        self.dt = check_number('dt', dt, 'a positive number', _positive_finite)
         self.change_threshold = change_threshold
         self._change_detector = ChangeDetector(change_window)  # validates the window
-        if not (restart_covariance > 0 and np.isfinite(restart_covariance)):
-            raise ParameterError(f'restart_covariance must be positive, '
-                                 f'got {restart_covariance!r}')
-        self.restart_covariance = float(restart_covariance)
+        self.restart_covariance = check_number('restart_covariance', restart_covariance,
+                                               'positive', _positive_finite)
         if refit_samples is None:
             refit_samples = -(-5 * self.order * (self.p + self.m) // 2)
-        if not isinstance(refit_samples, (int, np.integer)) or refit_samples < 0 or (
+        if not is_integer(refit_samples) or refit_samples < 0 or (
                 0 < refit_samples <= self.order * (self.p + self.m) + self.order):
             raise ParameterError(f'refit_samples must be 0 (off) or an integer above l (p + m) + l'
                                  f' = {self.order * (self.p + self.m) + self.order}, got '
@@ -290,9 +286,8 @@ class RecursiveArmax:
 
     @forgetting.setter
     def forgetting(self, value: float) -> None:
-        if not (0.5 <= value <= 1.0):
-            raise ParameterError(f'forgetting must lie in [0.5, 1], got {value!r}')
-        self._set('_forgetting', float(value))
+        self._set('_forgetting', check_number('forgetting', value, 'a number in [0.5, 1]',
+                                              lambda number: 0.5 <= number <= 1.0))
 
     @property
     def batch_check_level(self) -> float:
@@ -301,11 +296,10 @@ class RecursiveArmax:
 
     @batch_check_level.setter
     def batch_check_level(self, value: float) -> None:
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
-                or not 0.0 <= value < 1.0:
-            raise ParameterError(f'batch_check_level must be a number in [0, 1), got {value!r}')
-        self._set('_batch_check_level', float(value))
-        self._set('_check_threshold', float(scipy.stats.chi2.ppf(value, self.dimension)))
+        level = check_number('batch_check_level', value, 'a number in [0, 1)',
+                             lambda number: 0.0 <= number < 1.0)
+        self._set('_batch_check_level', level)
+        self._set('_check_threshold', float(scipy.stats.chi2.ppf(level, self.dimension)))
 
     @property
     def check_threshold(self) -> float:
@@ -328,9 +322,10 @@ class RecursiveArmax:
 
     @forgetting_rate.setter
     def forgetting_rate(self, value: Optional[float]) -> None:
-        if value is not None and not (0.0 <= value < 1.0):
-            raise ParameterError(f'forgetting_rate must lie in [0, 1), got {value!r}')
-        self._set('_forgetting_rate', None if value is None else float(value))
+        rate = None if value is None else check_number(
+            'forgetting_rate', value, 'None or a number in [0, 1)',
+            lambda number: 0.0 <= number < 1.0)
+        self._set('_forgetting_rate', rate)
 
     def _set(self, name: str, value: Any) -> None:
         """Set a setting now and, while a fit is pending, from the fit's sample on."""

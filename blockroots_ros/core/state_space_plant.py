@@ -21,10 +21,10 @@ from .armax import ArmaxModel
 from .canonical_forms import block_observable_form, observable_form_coefficients
 from .exceptions import ParameterError, ShapeError
 from .kalman import kalman_gain
-from .validation import as_real_array, as_square_matrix
+from .validation import as_real_array, as_square_matrix, check_integer, check_number
 
-__all__ = ['PlantSwitch', 'StateSpacePlant', 'innovations_armax', 'noise_for_snr',
-           'zero_order_hold']
+__all__ = ['PlantSwitch', 'StateSpacePlant', 'check_sample_time', 'check_seed', 'check_snr',
+           'innovations_armax', 'noise_for_snr', 'zero_order_hold']
 
 
 @dataclass
@@ -90,9 +90,7 @@ class StateSpacePlant:
         if np.linalg.eigvalsh(self.H @ self.H.T).min() <= 0:
             raise ParameterError('the measurement noise covariance H H^T must be positive '
                                  'definite')
-        if not (np.isfinite(dt) and dt > 0):
-            raise ParameterError(f'dt must be a positive number of seconds, got {dt!r}')
-        self.dt = float(dt)
+        self.dt = check_sample_time(dt)
         self.name = name
         self.n, self.m, self.p = size, inputs.shape[1], outputs.shape[0]
         if size % self.p:
@@ -105,8 +103,8 @@ class StateSpacePlant:
         self._switch_steps: List[int] = []
         for switch in sorted(schedule, key=lambda item: item.step):
             self._add_switch(switch)
-        self.seed = seed
-        self.reset(seed)
+        self.seed = check_seed(seed)
+        self.reset()
 
     def _add_switch(self, switch: PlantSwitch) -> None:
         if switch.step < 1 or (self._switch_steps and switch.step <= self._switch_steps[-1]):
@@ -133,7 +131,7 @@ class StateSpacePlant:
             A new seed; the plant's own by default.
         """
         if seed is not None:
-            self.seed = seed
+            self.seed = check_seed(seed)
         self._rng = np.random.default_rng(self.seed)
         self.k = 0
         self.x = np.zeros(self.n)
@@ -346,6 +344,9 @@ def noise_for_snr(A: NDArray, B: NDArray, C: NDArray, snr_db: float, process_fra
     ParameterError
         For an unstable ``A`` (its output variance is not finite).
     """
+    snr_db = check_snr(snr_db)
+    process_fraction = check_number('process_fraction', process_fraction,
+                                    'a number in [0, 1]', lambda number: 0.0 <= number <= 1.0)
     if np.abs(np.linalg.eigvals(A)).max() >= 1.0:
         raise ParameterError('noise is sized on a stable nominal plant; A is unstable')
     # the signal (unit white inputs) and the process noise both enter through B
@@ -381,9 +382,73 @@ def zero_order_hold(A: ArrayLike, B: ArrayLike, dt: float
     """
     state = as_square_matrix('A', A)
     inputs = as_real_array('B', B, (state.shape[0], None))
+    dt = check_sample_time(dt)
     size, width = inputs.shape
     augmented = np.zeros((size + width, size + width))
     augmented[:size, :size] = state * dt
     augmented[:size, size:] = inputs * dt
     exponential = scipy.linalg.expm(augmented)
     return exponential[:size, :size], exponential[:size, size:]
+
+
+def check_sample_time(dt: object) -> float:
+    """Return ``dt`` as a float if it is a positive, finite number of seconds.
+
+    Parameters
+    ----------
+    dt : object
+        The sample time; a bool or a string is refused.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        ``"dt must be a positive number of seconds, got <dt>"``.
+    """
+    return check_number('dt', dt, 'a positive number of seconds',
+                        lambda number: 0.0 < number < np.inf)
+
+
+def check_snr(snr_db: object) -> float:
+    """Return ``snr_db`` as a float if it is a finite number of decibels.
+
+    Parameters
+    ----------
+    snr_db : object
+        A signal-to-noise ratio in dB; a bool, a string, NaN or inf is refused.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        ``"snr_db must be a finite number of dB, got <snr_db>"``.
+    """
+    return check_number('snr_db', snr_db, 'a finite number of dB', np.isfinite)
+
+
+def check_seed(seed: object) -> int:
+    """Return ``seed`` as an int if it is a non-negative integer.
+
+    Every plant is seeded: ``None`` would draw fresh entropy, and a run could not
+    be repeated.
+
+    Parameters
+    ----------
+    seed : object
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ParameterError
+        ``"seed must be a non-negative integer (every plant is seeded), got <seed>"``.
+    """
+    return check_integer('seed', seed, 'a non-negative integer (every plant is seeded)', 0)

@@ -13,7 +13,8 @@ from numpy.typing import ArrayLike, NDArray
 from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
-           'check_choice', 'check_limits', 'check_number', 'check_integer', 'is_real_number',
+           'check_choice', 'check_limits', 'check_number', 'check_integer', 'is_integer',
+           'is_real_number',
            'shape_text']
 
 Dimension = Optional[int]
@@ -212,6 +213,21 @@ def check_number(name: str, value: object, expected: str,
     return float(value)
 
 
+def is_integer(value: object) -> bool:
+    """Whether ``value`` is a Python or NumPy int, not a bool.
+
+    Parameters
+    ----------
+    value : object
+        Anything; a float such as ``2.0`` or ``2.5`` is not an integer here.
+
+    Returns
+    -------
+    bool
+    """
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
 def check_integer(name: str, value: object, expected: str, minimum: int) -> int:
     """Return ``value`` as an int if it is an integer of at least ``minimum``.
 
@@ -230,7 +246,7 @@ def check_integer(name: str, value: object, expected: str, minimum: int) -> int:
     ParameterError
         ``"<name> must be <expected>, got <value>"``.
     """
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+    if not is_integer(value) or value < minimum:
         raise ParameterError(f'{name} must be {expected}, got {value!r}')
     return int(value)
 
