@@ -457,6 +457,28 @@ def test_the_controller_refuses_bad_input_limits(limits, message):
     np.testing.assert_array_equal(unlimited.u_max, [np.inf, 5.0])
 
 
+@pytest.mark.parametrize('keyword, value, message', [
+    ('order', 2.0, 'order must be a positive integer, got 2.0'),
+    ('design_interval', True, 'design_interval must be an integer of at least 1, got True'),
+    ('design_interval', 2.5, 'design_interval must be an integer of at least 1, got 2.5'),
+    ('min_open_loop_steps', '240', 'min_open_loop_steps must be a non-negative integer, got'),
+    ('seed', None, 'seed must be a non-negative integer, got None'),
+    ('rechoose_change', '0.1', "rechoose_change must be a non-negative number, got '0.1'"),
+    ('rechoose_change', float('nan'), 'rechoose_change must be a non-negative number, got nan'),
+    ('rechoose_interval', 50.0, 'rechoose_interval must be an integer of at least 1, got 50.0'),
+    ('estimate_delay', True, 'estimate_delay must be 0 or 1, got True'),
+    ('anfis', 'no', "anfis must be True or False, got 'no'"),
+    ('dt', '0.05', "dt must be a positive number, got '0.05'"),
+    ('forgetting', True, r'forgetting must be a number in \[0.5, 1\], got True'),
+])
+def test_the_engine_refuses_settings_of_the_wrong_kind(keyword, value, message):
+    """``True`` is not 1 and ``2.5`` is not 2 here: the engine refuses them."""
+    desired = DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2)
+    arguments = {'outputs': 2, 'inputs': 2, 'order': 2, 'desired': desired, keyword: value}
+    with pytest.raises(ParameterError, match=f'^{message}'):
+        SelfTuningController(**arguments)
+
+
 def test_protect_unstable_predicts_with_the_innovation(rng):
     """``output(x, r, e)`` hands ``L_o e`` of the step's model to the rule (eq. 40)."""
     from blockroots_ros.core.saturation import protect_unstable_modes
