@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from blockroots_ros.core import ShapeError, StepOrderError
+from blockroots_ros.core import ParameterError, ShapeError, StepOrderError
 from blockroots_ros.core.anfis import Anfis, mackey_glass_dataset, ndei
 
 
@@ -95,3 +95,15 @@ def test_bad_input():
         model.predict(np.zeros((1, 3)))
     with pytest.raises(StepOrderError, match=r'call initialise\(X\) .* first'):
         model.partial_fit(np.zeros(3), 0.0)
+
+
+@pytest.mark.parametrize('arguments, message', [
+    ({'n_inputs': True}, 'n_inputs must be a positive integer, got True'),
+    ({'n_inputs': 2.0}, 'n_inputs must be a positive integer, got 2.0'),
+    ({'n_inputs': 2, 'n_mfs': 0}, 'n_mfs must be a positive integer, got 0'),
+    ({'n_inputs': 2, 'forgetting': 0.0}, r'forgetting must be a number in \(0, 1\], got 0.0'),
+    ({'n_inputs': 2, 'forgetting': '1'}, r"forgetting must be a number in \(0, 1\], got '1'"),
+])
+def test_anfis_refuses_settings_of_the_wrong_kind(arguments, message):
+    with pytest.raises(ParameterError, match=f'^{message}$'):
+        Anfis(**arguments)

@@ -8,6 +8,7 @@ from blockroots_ros.core import (
     ConvergenceWarning,
     InsufficientDataError,
     NonFiniteError,
+    ParameterError,
     ShapeError,
     armax_loss,
     example2_data,
@@ -155,6 +156,34 @@ def test_bad_input_shapes(data):
         fit_armax(data.y, data.u, 0)
     with pytest.raises(ValueError, match="method must be 'gauss-newton'"):
         fit_armax(data.y, data.u, 2, method='newton')
+
+
+@pytest.mark.parametrize('keyword, value, message', [
+    ('order', True, 'order must be a positive integer, got True'),
+    ('order', 2.0, 'order must be a positive integer, got 2.0'),
+    ('max_iterations', 0, 'max_iterations must be None or a positive integer, got 0'),
+    ('max_iterations', 50.0, 'max_iterations must be None or a positive integer, got 50.0'),
+    ('tolerance', -1.0, 'tolerance must be a positive number, got -1.0'),
+    ('tolerance', float('nan'), 'tolerance must be a positive number, got nan'),
+    ('dt', True, 'dt must be a positive number of seconds, got True'),
+    ('restarts', 2.5, 'restarts must be a non-negative integer, got 2.5'),
+    ('seed', None, 'seed must be a non-negative integer, got None'),
+])
+def test_fit_armax_refuses_settings_of_the_wrong_kind(data, keyword, value, message):
+    arguments = {'order': 2, keyword: value}
+    with pytest.raises(ParameterError, match=f'^{message}$'):
+        fit_armax(data.y, data.u, **arguments)
+
+
+@pytest.mark.parametrize('keyword, value, message', [
+    ('order', True, 'order must be a positive integer, got True'),
+    ('arx_order', 1, 'arx_order must be None or an integer of at least order, got 1'),
+    ('dt', '1', "dt must be a positive number of seconds, got '1'"),
+])
+def test_hannan_rissanen_refuses_settings_of_the_wrong_kind(data, keyword, value, message):
+    arguments = {'order': 2, keyword: value}
+    with pytest.raises(ParameterError, match=f'^{message}$'):
+        hannan_rissanen(data.y, data.u, **arguments)
 
 
 def test_too_few_samples(data):

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from blockroots_ros.core import (AdaptiveBlockObserver, ArmaxModel, NonFiniteError, ShapeError,
-                                 StepOrderError, example2_model, kalman_gain, spectral_radius)
+from blockroots_ros.core import (AdaptiveBlockObserver, ArmaxModel, NonFiniteError,
+                                 ParameterError, ShapeError, StepOrderError, example2_model,
+                                 kalman_gain, spectral_radius)
 
 SIZES = [(1, 1, 1), (2, 2, 2), (3, 2, 2), (2, 3, 3)]  # (p, m, l)
 
@@ -128,3 +129,14 @@ def test_bad_input_and_calls_out_of_order():
     observer.predict([0.0, 0.0])
     with pytest.raises(StepOrderError, match=r'predict\(\) needs a correct\(\)'):
         observer.predict([0.0, 0.0])  # one predict per correct
+
+
+@pytest.mark.parametrize('outputs, order, message', [
+    (True, 2, 'outputs must be a positive integer, got True'),
+    ('2', 2, "outputs must be a positive integer, got '2'"),
+    (2, 2.5, 'order must be a positive integer, got 2.5'),
+    (2, 0, 'order must be a positive integer, got 0'),
+])
+def test_the_observer_refuses_sizes_of_the_wrong_kind(outputs, order, message):
+    with pytest.raises(ParameterError, match=f'^{message}$'):
+        AdaptiveBlockObserver(outputs, order)

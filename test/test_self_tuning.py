@@ -926,6 +926,30 @@ def test_the_engine_runs_a_single_input_single_output_plant(poles):
     np.testing.assert_allclose(np.sort_complex(achieved), np.sort_complex(poles), atol=0.02)
 
 
+@pytest.mark.parametrize('arguments, message', [
+    ((10.0, [1.0], [10]), 'steps must be a non-negative integer, got 10.0'),
+    ((10, [1.0], [10.5]), r'periods must be integers of at least 2 samples, got \[10.5\]'),
+    ((10, [1.0], [1]), r'periods must be integers of at least 2 samples, got \[1\]'),
+    ((10, [1.0, 0.5], [10]), 'amplitudes and periods must have the same length, got 2 and 1'),
+    ((10, [True], [10]), 'amplitudes must be a real numeric array'),
+])
+def test_square_wave_refuses_what_it_would_have_truncated(arguments, message):
+    from blockroots_ros.core import square_wave
+    with pytest.raises((ValueError, TypeError), match=f'^{message}'):  # NotRealError: TypeError
+        square_wave(*arguments)
+
+
+@pytest.mark.parametrize('arguments, message', [
+    ((10.0, 2), 'samples must be a positive integer, got 10.0'),
+    ((10, True), 'channels must be a positive integer, got True'),
+    ((0, 2), 'samples must be a positive integer, got 0'),
+])
+def test_prbs_refuses_sizes_of_the_wrong_kind(arguments, message):
+    from blockroots_ros.core import prbs
+    with pytest.raises(ParameterError, match=f'^{message}$'):
+        prbs(*arguments)
+
+
 def test_simulate_refuses_a_reference_or_lengths_that_do_not_fit():
     from blockroots_ros.core.simulation import simulate
 

@@ -51,6 +51,9 @@ def test_as_real_array_returns_a_plain_float_copy_whatever_it_is_given(value):
     (np.array([1.0, 2.0, 3.0]), ShapeError, r'x must have shape \(2,\), got \(3,\)'),
     (np.array([1.0, 1j]), NotRealError, 'x must be real'),
     (np.array(['a', 'b']), NotRealError, 'x must be a real numeric array'),
+    (np.array([True, False]), NotRealError, 'x must be a real numeric array, got dtype bool'),
+    ([True, 1.0], NotRealError, r'x must be a real numeric array, got a bool in \[True, 1.0\]'),
+    (((1.0,), (np.True_,)), NotRealError, 'x must be a real numeric array, got a bool in'),
 ])
 def test_as_real_array_refuses_with_the_name(value, error, message):
     with pytest.raises(error, match=message):

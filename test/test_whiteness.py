@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from blockroots_ros.core import InsufficientDataError, example2_data, fit_armax, whiteness_test
+from blockroots_ros.core import (InsufficientDataError, ParameterError, example2_data, fit_armax,
+                                 whiteness_test)
 
 
 def test_bound_is_matlab_resid_99_percent(rng):
@@ -47,3 +48,15 @@ def test_errors(rng):
         whiteness_test(np.ones((100, 1)), lags=5)
     with pytest.raises(ValueError, match='lags must be a positive integer'):
         whiteness_test(rng.normal(size=(100, 1)), lags=0)
+
+
+@pytest.mark.parametrize('keyword, value, message', [
+    ('lags', True, 'lags must be a positive integer, got True'),
+    ('lags', 10.0, 'lags must be a positive integer, got 10.0'),
+    ('confidence', '0.99', r"confidence must be a number in \(0.5, 1\), got '0.99'"),
+    ('confidence', 1.0, r'confidence must be a number in \(0.5, 1\), got 1.0'),
+])
+def test_whiteness_test_refuses_settings_of_the_wrong_kind(keyword, value, message):
+    residuals = np.random.default_rng(0).standard_normal((200, 2))
+    with pytest.raises(ParameterError, match=f'^{message}$'):
+        whiteness_test(residuals, **{keyword: value})

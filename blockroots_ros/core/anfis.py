@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ParameterError, ShapeError, StepOrderError
-from .validation import as_real_array, check_choice, shape_text
+from .validation import as_real_array, check_choice, check_integer, check_number, shape_text
 
 __all__ = ['Anfis', 'FitHistory', 'mackey_glass', 'mackey_glass_dataset', 'ndei']
 
@@ -68,17 +68,17 @@ class Anfis:
 
     def __init__(self, n_inputs: int, n_mfs: int = 2, mf: str = 'gbell',
                  rules: Optional[Sequence[Sequence[int]]] = None, forgetting: float = 1.0):
-        if n_inputs < 1 or n_mfs < 1:
-            raise ParameterError(f'n_inputs and n_mfs must be positive, got {n_inputs}, {n_mfs}')
-        check_choice('mf', mf, ('gbell', 'gauss'))
-        self.n_inputs, self.n_mfs, self.mf = int(n_inputs), int(n_mfs), mf
+        self.n_inputs = check_integer('n_inputs', n_inputs, 'a positive integer', 1)
+        self.n_mfs = check_integer('n_mfs', n_mfs, 'a positive integer', 1)
+        self.mf = check_choice('mf', mf, ('gbell', 'gauss'))
         grid = list(itertools.product(range(self.n_mfs), repeat=self.n_inputs))
         self.rules = np.array(grid if rules is None else rules, dtype=int)
         if self.rules.ndim != 2 or self.rules.shape[1] != self.n_inputs or np.any(
                 self.rules < 0) or np.any(self.rules >= self.n_mfs):
             raise ParameterError(f'rules must be a list of {self.n_inputs} membership indices '
                                  f'in 0..{self.n_mfs - 1}')
-        self.forgetting = float(forgetting)
+        self.forgetting = check_number('forgetting', forgetting, 'a number in (0, 1]',
+                                       lambda number: 0.0 < number <= 1.0)
         self.premise: Optional[NDArray] = None
         self.consequents: Optional[NDArray] = None
         self._rls: Optional[NDArray] = None

@@ -15,9 +15,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, _residuals, check_model_dimensions
-from .exceptions import ConvergenceWarning, InsufficientDataError, ParameterError, ShapeError
+from .exceptions import ConvergenceWarning, InsufficientDataError, ShapeError
 from .polynomial_filter import inverse_polynomial_filter, spectral_radius
-from .validation import as_real_array, check_choice, shape_text
+from .validation import (as_real_array, check_choice, check_integer, check_number,
+                         check_sample_time, shape_text)
 
 __all__ = ['ArmaxFitResult', 'fit_armax', 'hannan_rissanen', 'armax_loss', 'check_fit_data']
 
@@ -78,8 +79,7 @@ def check_fit_data(y: ArrayLike, u: ArrayLike, order: int
         If there are too few samples for ``order`` or ``u`` is not
         persistently exciting of order ``order`` (e.g. constant).
     """
-    if not isinstance(order, (int, np.integer)) or order < 1:
-        raise ParameterError(f'order must be a positive integer, got {order!r}')
+    order = check_integer('order', order, 'a positive integer', 1)
     outputs = as_real_array('y', y)
     inputs = as_real_array('u', u)
     if outputs.ndim == 1:
@@ -250,7 +250,10 @@ def hannan_rissanen(y: ArrayLike, u: ArrayLike, order: int,
         With ``D`` scaled to be minimum phase if the estimate is not.
     """
     outputs, inputs = check_fit_data(y, u, order)
-    return _hannan_rissanen(outputs, inputs, order, arx_order, dt)
+    if arx_order is not None:
+        arx_order = check_integer('arx_order', arx_order, 'None or an integer of at least order',
+                                  order)
+    return _hannan_rissanen(outputs, inputs, order, arx_order, check_sample_time(dt))
 
 
 def _hannan_rissanen(y, u, order, arx_order, dt):
@@ -338,6 +341,14 @@ def fit_armax(
     """
     check_choice('method', method, ('gauss-newton', 'steepest-descent'))
     outputs, inputs = check_fit_data(y, u, order)
+    if max_iterations is not None:
+        max_iterations = check_integer('max_iterations', max_iterations,
+                                       'None or a positive integer', 1)
+    tolerance = check_number('tolerance', tolerance, 'a positive number',
+                             lambda number: 0.0 < number < np.inf)
+    dt = check_sample_time(dt)
+    restarts = check_integer('restarts', restarts, 'a non-negative integer', 0)
+    seed = check_integer('seed', seed, 'a non-negative integer', 0)
     p, m = outputs.shape[1], inputs.shape[1]
     if initial is None:
         start_model = _hannan_rissanen(outputs, inputs, order, None, dt)

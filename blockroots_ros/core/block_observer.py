@@ -7,7 +7,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, InnovationsForm
 from .exceptions import ShapeError, StepOrderError
-from .validation import as_real_array
+from .validation import as_real_array, check_integer
 
 __all__ = ['AdaptiveBlockObserver']
 
@@ -43,7 +43,8 @@ class AdaptiveBlockObserver:
     """
 
     def __init__(self, outputs: int, order: int):
-        self.p, self.order = int(outputs), int(order)
+        self.p = check_integer('outputs', outputs, 'a positive integer', 1)
+        self.order = check_integer('order', order, 'a positive integer', 1)
         self.n = self.p * self.order
         self.reset()
 

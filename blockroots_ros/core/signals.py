@@ -5,7 +5,7 @@ from typing import Callable, Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from .exceptions import ShapeError
+from .validation import check_integer, check_number
 
 __all__ = ['prbs', 'impulse_response_energy', 'noise_scale_for_snr']
 
@@ -37,8 +37,9 @@ def prbs(samples: int, channels: int = 1, rng: Optional[np.random.Generator] = N
     -------
     u : (samples, channels) ndarray
     """
-    if samples < 1 or channels < 1:
-        raise ShapeError(f'prbs needs samples >= 1 and channels >= 1, got {samples}, {channels}')
+    samples = check_integer('samples', samples, 'a positive integer', 1)
+    channels = check_integer('channels', channels, 'a positive integer', 1)
+    amplitude = check_number('amplitude', amplitude, 'a finite number', np.isfinite)
     generator = np.random.default_rng() if rng is None else rng
     register_order = next(order for order in sorted(_LFSR_TAPS)
                           if 2 ** order - 1 >= samples * channels or order == 20)

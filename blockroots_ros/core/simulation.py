@@ -11,7 +11,7 @@ from .placement import pole_distance
 from .exceptions import DesignError, ParameterError, ShapeError
 from .plants import StateSpacePlant
 from .self_tuning import SelfTuningController
-from .validation import as_real_array, check_integer
+from .validation import as_real_array, check_integer, is_integer
 
 __all__ = ['square_wave', 'SimulationRecord', 'simulate', 'summarize', 'closed_loop_matrix',
            'loop_matrix', 'reference_dc_gain', 'state_feedback_poles', 'static_error',
@@ -35,10 +35,16 @@ def square_wave(steps: int, amplitudes: ArrayLike, periods: ArrayLike,
     -------
     r : (steps, p) ndarray
     """
-    amplitude = np.asarray(amplitudes, dtype=float).reshape(-1)
-    period = np.asarray(periods, dtype=int).reshape(-1)
-    if amplitude.shape != period.shape or np.any(period < 2):
-        raise ParameterError('amplitudes and periods must have the same length, periods >= 2')
+    steps = check_integer('steps', steps, 'a non-negative integer', 0)
+    start = check_integer('start', start, 'an integer', -np.inf)
+    amplitude = as_real_array('amplitudes', amplitudes).reshape(-1)
+    period_items = np.ravel(np.asarray(periods, dtype=object))
+    if not all(is_integer(item) and item >= 2 for item in period_items):
+        raise ParameterError(f'periods must be integers of at least 2 samples, got {periods!r}')
+    period = np.array(period_items, dtype=int)
+    if amplitude.shape != period.shape:
+        raise ParameterError(f'amplitudes and periods must have the same length, got '
+                             f'{amplitude.size} and {period.size}')
     k = np.arange(steps)[:, None] - start
     phase = (k % period) < period // 2
     r = np.where(phase, amplitude, -amplitude)

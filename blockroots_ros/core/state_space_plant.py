@@ -21,9 +21,10 @@ from .armax import ArmaxModel
 from .canonical_forms import block_observable_form, observable_form_coefficients
 from .exceptions import ParameterError, ShapeError
 from .kalman import kalman_gain
-from .validation import as_real_array, as_square_matrix, check_integer, check_number
+from .validation import (as_real_array, as_square_matrix, check_integer, check_number,
+                         check_sample_time)
 
-__all__ = ['PlantSwitch', 'StateSpacePlant', 'check_sample_time', 'check_seed', 'check_snr',
+__all__ = ['PlantSwitch', 'StateSpacePlant', 'check_seed', 'check_snr',
            'innovations_armax', 'noise_for_snr', 'zero_order_hold']
 
 
@@ -389,27 +390,6 @@ def zero_order_hold(A: ArrayLike, B: ArrayLike, dt: float
     augmented[:size, size:] = inputs * dt
     exponential = scipy.linalg.expm(augmented)
     return exponential[:size, :size], exponential[:size, size:]
-
-
-def check_sample_time(dt: object) -> float:
-    """Return ``dt`` as a float if it is a positive, finite number of seconds.
-
-    Parameters
-    ----------
-    dt : object
-        The sample time; a bool or a string is refused.
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ParameterError
-        ``"dt must be a positive number of seconds, got <dt>"``.
-    """
-    return check_number('dt', dt, 'a positive number of seconds',
-                        lambda number: 0.0 < number < np.inf)
 
 
 def check_snr(snr_db: object) -> float:

@@ -13,7 +13,8 @@ from numpy.typing import ArrayLike, NDArray
 from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
-           'check_choice', 'check_limits', 'check_number', 'check_integer', 'is_integer',
+           'check_choice', 'check_limits', 'check_number', 'check_integer', 'check_sample_time',
+           'is_integer',
            'is_real_number',
            'shape_text']
 
@@ -83,7 +84,8 @@ def as_real_array(
     Raises
     ------
     NotRealError
-        If the value is complex with a non-zero imaginary part, or not numeric.
+        If the value is complex with a non-zero imaginary part, or not numeric (a bool
+        is not a number here, alone or in a list).
     ShapeError
         If the shape does not match.
     NonFiniteError
@@ -97,9 +99,12 @@ def as_real_array(
         except (TypeError, ValueError) as error:
             raise NotRealError(f'{name} must be a real numeric array: {error}') from error
         if array.dtype == object or not np.issubdtype(array.dtype, np.number):
-            if array.dtype != bool:
-                raise NotRealError(f'{name} must be a real numeric array, got dtype '
-                                   f'{array.dtype}')
+            raise NotRealError(f'{name} must be a real numeric array, got dtype {array.dtype}')
+        if isinstance(value, (list, tuple)) and any(
+                isinstance(item, (bool, np.bool_)) for item in np.ravel(
+                    np.asarray(value, dtype=object))):
+            # [True, 1.0] converts to [1.0, 1.0] without a word: refuse it as bool arrays are
+            raise NotRealError(f'{name} must be a real numeric array, got a bool in {value!r}')
         if np.iscomplexobj(array):
             if np.any(array.imag != 0):
                 raise NotRealError(f'{name} must be real, got complex values')
@@ -321,6 +326,27 @@ def check_limits(name: str, value: object, size: int, default: float) -> NDArray
         raise ParameterError(f'{name} must be one or {size} numbers (inf for no limit), '
                              f'got {value!r}')
     return limits
+
+
+def check_sample_time(dt: object) -> float:
+    """Return ``dt`` as a float if it is a positive, finite number of seconds.
+
+    Parameters
+    ----------
+    dt : object
+        The sample time; a bool or a string is refused.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        ``"dt must be a positive number of seconds, got <dt>"``.
+    """
+    return check_number('dt', dt, 'a positive number of seconds',
+                        lambda number: 0.0 < number < np.inf)
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> str:

@@ -13,8 +13,8 @@ import numpy as np
 import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import InsufficientDataError, ParameterError, ShapeError
-from .validation import as_real_array, shape_text
+from .exceptions import InsufficientDataError, ShapeError
+from .validation import as_real_array, check_integer, check_number, shape_text
 
 __all__ = ['WhitenessResult', 'whiteness_test']
 
@@ -93,12 +93,11 @@ def whiteness_test(residuals: ArrayLike, lags: int = 25, u: Optional[ArrayLike] 
     if e.ndim != 2:
         raise ShapeError(f'residuals must have shape (N, p), got {shape_text(e.shape)}')
     samples = e.shape[0]
-    if not isinstance(lags, (int, np.integer)) or lags < 1:
-        raise ParameterError(f'lags must be a positive integer, got {lags!r}')
+    lags = check_integer('lags', lags, 'a positive integer', 1)
     if samples < 2 * lags + 2:
         raise InsufficientDataError(f'{samples} samples are too few for {lags} lags')
-    if not 0.5 < confidence < 1.0:
-        raise ParameterError(f'confidence must lie in (0.5, 1), got {confidence!r}')
+    confidence = check_number('confidence', confidence, 'a number in (0.5, 1)',
+                              lambda number: 0.5 < number < 1.0)
     if np.any(e.std(axis=0) == 0):
         raise InsufficientDataError('a residual channel is constant; its correlation is undefined')
     z = float(scipy.stats.norm.ppf(0.5 + confidence / 2.0))
