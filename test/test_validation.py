@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from blockroots_ros.core import NonFiniteError, NotRealError, ParameterError, ShapeError
-from blockroots_ros.core.validation import (as_real_array, check_amplitudes, check_choice,
+from blockroots_ros.core.validation import (as_complex_array, as_real_array, check_amplitudes,
+                                            check_choice,
                                             check_integer, check_limits, check_number)
 
 
@@ -58,6 +59,29 @@ def test_as_real_array_returns_a_plain_float_copy_whatever_it_is_given(value):
 def test_as_real_array_refuses_with_the_name(value, error, message):
     with pytest.raises(error, match=message):
         as_real_array('x', value, (2,))
+
+
+@pytest.mark.parametrize('value, expected', [
+    ([0.5, 1j], [0.5, 1j]),
+    (np.array([1, 2]), [1.0, 2.0]),
+    ((0.5 - 0.25j, 2.0), [0.5 - 0.25j, 2.0]),
+])
+def test_as_complex_array_returns_a_complex_copy(value, expected):
+    array = as_complex_array('poles', value, (2,))
+    assert array.dtype == np.complex128
+    np.testing.assert_array_equal(array, expected)
+
+
+@pytest.mark.parametrize('value, error, message', [
+    (['0.5', 0.4], NotRealError, 'poles must be a numeric array, got dtype <U'),
+    ([True, 0.4], NotRealError, r'poles must be a numeric array, got a bool in \[True, 0.4\]'),
+    (np.array([True, False]), NotRealError, 'poles must be a numeric array, got dtype bool'),
+    ([0.5, np.nan], NonFiniteError, 'poles holds 1 NaN or Inf'),
+    ([0.5, 0.4, 0.3], ShapeError, r'poles must have shape \(2,\), got \(3,\)'),
+])
+def test_as_complex_array_refuses_strings_bools_and_nan(value, error, message):
+    with pytest.raises(error, match=f'^{message}'):
+        as_complex_array('poles', value, (2,))
 
 
 @pytest.mark.parametrize('value', [1, 7, np.int64(3)])

@@ -57,6 +57,25 @@ def _check_finite(name: str, array: np.ndarray) -> None:
         raise NonFiniteError(f'{name} holds {count} NaN or Inf value(s)')
 
 
+def _numeric_array(name: str, value: ArrayLike, expected: str) -> np.ndarray:
+    """``value`` as a new array of numbers (int, float or complex), else NotRealError.
+
+    A string is not converted ('0.5' would become 0.5), nor a bool (True would
+    become 1), alone, as an array or in a list ([True, 1.0] would become [1.0, 1.0]).
+    """
+    try:
+        array = np.array(value, copy=True)
+    except (TypeError, ValueError) as error:
+        raise NotRealError(f'{name} must be {expected}: {error}') from error
+    if array.dtype == object or not np.issubdtype(array.dtype, np.number):
+        raise NotRealError(f'{name} must be {expected}, got dtype {array.dtype}')
+    if isinstance(value, (list, tuple)) and any(
+            isinstance(item, (bool, np.bool_)) for item in np.ravel(
+                np.asarray(value, dtype=object))):
+        raise NotRealError(f'{name} must be {expected}, got a bool in {value!r}')
+    return array
+
+
 def as_real_array(
     name: str,
     value: ArrayLike,
@@ -94,17 +113,7 @@ def as_real_array(
     if type(value) is np.ndarray and value.dtype == np.float64:  # not a subclass (matrix)
         array = value.copy()  # the common case, checked per sample in the loop: keep it quick
     else:
-        try:
-            array = np.array(value, copy=True)
-        except (TypeError, ValueError) as error:
-            raise NotRealError(f'{name} must be a real numeric array: {error}') from error
-        if array.dtype == object or not np.issubdtype(array.dtype, np.number):
-            raise NotRealError(f'{name} must be a real numeric array, got dtype {array.dtype}')
-        if isinstance(value, (list, tuple)) and any(
-                isinstance(item, (bool, np.bool_)) for item in np.ravel(
-                    np.asarray(value, dtype=object))):
-            # [True, 1.0] converts to [1.0, 1.0] without a word: refuse it as bool arrays are
-            raise NotRealError(f'{name} must be a real numeric array, got a bool in {value!r}')
+        array = _numeric_array(name, value, 'a real numeric array')
         if np.iscomplexobj(array):
             if np.any(array.imag != 0):
                 raise NotRealError(f'{name} must be real, got complex values')
@@ -136,10 +145,7 @@ def as_complex_array(
     ndarray of complex128
         A copy.
     """
-    try:
-        array = np.array(value, dtype=np.complex128, copy=True)
-    except (TypeError, ValueError) as error:
-        raise NotRealError(f'{name} must be a numeric array: {error}') from error
+    array = _numeric_array(name, value, 'a numeric array').astype(np.complex128)
     _check_shape(name, array, shape)
     _check_finite(name, array)
     return array
