@@ -172,12 +172,12 @@ class BlockRootController:
                  rechoose_interval: int = 50,
                  solvent_executor: Optional[concurrent.futures.Executor] = None,
                  saturation: Literal['clip', 'scale'] = 'clip'):
-        if outputs != inputs:
-            raise ShapeError(f'the feedforward gain (eq. 48) needs as many outputs as inputs; '
-                             f'got p = {outputs}, m = {inputs}')
         self.p, self.m, self.order = (
             check_integer(name, value, 'a positive integer', 1)
             for name, value in (('outputs', outputs), ('inputs', inputs), ('order', order)))
+        if self.p != self.m:
+            raise ShapeError(f'the feedforward gain (eq. 48) needs as many outputs as inputs; '
+                             f'got p = {self.p}, m = {self.m}')
         self.n = self.order * self.p
         self.solvent_executor = solvent_executor
         self._pending_choice: Optional[concurrent.futures.Future] = None

@@ -36,7 +36,8 @@ def square_wave(steps: int, amplitudes: ArrayLike, periods: ArrayLike,
     r : (steps, p) ndarray
     """
     steps = check_integer('steps', steps, 'a non-negative integer', 0)
-    start = check_integer('start', start, 'an integer', -np.inf)
+    if not is_integer(start):
+        raise ParameterError(f'start must be an integer, got {start!r}')
     amplitude = as_real_array('amplitudes', amplitudes).reshape(-1)
     period_items = np.ravel(np.asarray(periods, dtype=object))
     if not all(is_integer(item) and item >= 2 for item in period_items):

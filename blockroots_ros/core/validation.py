@@ -14,9 +14,7 @@ from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
            'check_choice', 'check_limits', 'check_number', 'check_integer', 'check_sample_time',
-           'is_integer',
-           'is_real_number',
-           'shape_text']
+           'is_integer', 'is_real_number', 'shape_text']
 
 Dimension = Optional[int]
 
