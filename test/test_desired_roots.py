@@ -74,3 +74,18 @@ def test_an_unknown_latent_choice_is_refused():
 def test_bad_solvents_are_refused_by_name(solvents, error, message):
     with pytest.raises(error, match=message):
         DesiredRoots.from_solvents(solvents)
+
+
+@pytest.mark.parametrize('order, message', [
+    (True, 'order must be a positive integer .the solvent size m., got True'),
+    (2.0, 'order must be a positive integer .the solvent size m., got 2.0'),
+    (0, 'order must be a positive integer .the solvent size m., got 0'),
+    (-1, 'order must be a positive integer .the solvent size m., got -1'),
+])
+def test_a_solvent_size_of_the_wrong_kind_is_refused(order, message):
+    """``True`` would have been solvents of size 1, and -1 gone through the modulo test."""
+    from blockroots_ros.core import group_eigenvalues, solvents_from_eigenvalues
+    poles = [0.9, 0.8, 0.7, 0.6]
+    for build in (DesiredRoots.from_eigenvalues, solvents_from_eigenvalues, group_eigenvalues):
+        with pytest.raises(ParameterError, match=f'^{message}$'):
+            build(poles, order)

@@ -129,3 +129,18 @@ def test_an_unknown_objective_is_refused_with_the_three_choices():
     with pytest.raises(ParameterError, match="objective must be 'robust', 'gain' or "
                                              "'balanced', got 'smallest'"):
         choose_solvents(plant.A, plant.B, [0.95, 0.9, 0.86, 0.82], objective='smallest')
+
+
+@pytest.mark.parametrize('keyword, value, message', [
+    ('starts', 2.5, 'starts must be a non-negative integer, got 2.5'),
+    ('seed', None, 'seed must be a non-negative integer, got None'),
+    ('seed', True, 'seed must be a non-negative integer, got True'),
+    ('max_groupings', 0, 'max_groupings must be a positive integer, got 0'),
+])
+def test_the_search_refuses_settings_of_the_wrong_kind(keyword, value, message):
+    model = jet(snr_db=80.0).innovations_model().innovations_form()
+    with pytest.raises(ParameterError, match=f'^{message}$'):
+        minimum_gain_solvents(model.A_o, model.B_o, JET_POLES, **{keyword: value})
+    if keyword == 'seed':  # the robust choice takes no seed, but it is checked all the same
+        with pytest.raises(ParameterError, match=f'^{message}$'):
+            choose_solvents(model.A_o, model.B_o, JET_POLES, seed=value)

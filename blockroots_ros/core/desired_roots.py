@@ -14,7 +14,7 @@ from .exceptions import NonFiniteError, ShapeError
 from .matrix_polynomial import monic_coefficients
 from .solvents import check_conjugate_closed, check_stable, group_eigenvalues
 from .solvents import solvent_eigenvalues, solvents_from_eigenvalues
-from .validation import check_choice
+from .validation import check_choice, check_integer
 
 __all__ = ['DesiredRoots']
 
@@ -79,6 +79,7 @@ class DesiredRoots:
         """
         values = check_conjugate_closed('desired poles', eigenvalues)
         check_stable('desired poles', values)
+        order = check_integer('order', order, 'a positive integer (the solvent size m)', 1)
         if values.size % order:
             raise ShapeError(f'{values.size} desired poles cannot form solvents of size {order}')
         if vectors is None and groups is None and latent == 'minimum_gain':

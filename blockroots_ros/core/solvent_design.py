@@ -23,7 +23,7 @@ from .exceptions import ConjugatePairError, DesignError, ShapeError
 from .matrix_polynomial import VANDERMONDE_CONDITION_LIMIT, _vandermonde
 from .solvents import _PAIR_TOLERANCE, check_conjugate_closed, group_eigenvalues
 from .solvents import solvents_from_eigenvalues
-from .validation import as_real_array, as_square_matrix, check_choice
+from .validation import as_real_array, as_square_matrix, check_choice, check_integer
 
 __all__ = ['SEARCH_STARTS', 'SolventChoice', 'minimum_gain_solvents', 'robust_solvents',
            'choose_solvents']
@@ -307,6 +307,9 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
     order = inputs.shape[1]
     evaluator = _GainEvaluator(state, inputs)
     check_choice('objective', objective, ('balanced', 'gain'))
+    starts = check_integer('starts', starts, 'a non-negative integer', 0)
+    seed = check_integer('seed', seed, 'a non-negative integer', 0)
+    max_groupings = check_integer('max_groupings', max_groupings, 'a positive integer', 1)
     if order == 1:
         return _scalar_solvents(evaluator, values)
     rng = np.random.default_rng(seed)
@@ -473,6 +476,7 @@ def choose_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
         As :func:`robust_solvents` and :func:`minimum_gain_solvents`.
     """
     check_choice('objective', objective, ('robust', 'gain', 'balanced'))
+    seed = check_integer('seed', seed, 'a non-negative integer', 0)
     if objective == 'robust':
         return robust_solvents(A, B, eigenvalues)
     return minimum_gain_solvents(A, B, eigenvalues, seed=seed, objective=objective,

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ConjugatePairError, ShapeError, SingularVandermondeError
 from .exceptions import UnstableRootsError
-from .validation import as_complex_array, shape_text
+from .validation import as_complex_array, check_integer, shape_text
 
 __all__ = [
     'solvent',
@@ -171,7 +171,8 @@ def group_eigenvalues(eigenvalues: ArrayLike, order: int) -> List[NDArray[np.com
         real; give the solvents explicitly then.
     """
     values = check_conjugate_closed('eigenvalues', eigenvalues)
-    if order < 1 or values.size % order:
+    order = check_integer('order', order, 'a positive integer (the solvent size m)', 1)
+    if values.size % order:
         raise ShapeError(
             f'the number of desired roots ({values.size}) must be a multiple of m = {order}'
         )
@@ -260,6 +261,7 @@ def solvents_from_eigenvalues(
         solvents in conjugate pairs.
     """
     values = check_conjugate_closed('eigenvalues', eigenvalues)
+    order = check_integer('order', order, 'a positive integer (the solvent size m)', 1)
     if groups is None:
         grouped = group_eigenvalues(values, order)
     else:
