@@ -90,6 +90,10 @@ def test_relative_parameter_error():
      'is -1'),
     ({'noise_cov': [[1.0, 0.0], [0.0, -1e-9]]}, ValueError, 'smallest eigenvalue is -1e-09'),
     ({'dt': 0.0}, ValueError, 'dt must be a positive'),
+    ({'dt': True}, ValueError, 'dt must be a positive number of seconds, got True'),
+    ({'dt': '0.05'}, ValueError, "dt must be a positive number of seconds, got '0.05'"),
+    ({'D': [[[True, 0.0], [0.0, 0.0]], [[0.0, 0.0], [0.0, 0.0]]]}, TypeError,
+     'D must be a real numeric array, got a bool'),
 ])
 def test_bad_models(kwargs, error, message):
     arguments = {'A': np.zeros((2, 2, 2)), 'B': np.zeros((2, 2, 2)), 'D': np.zeros((2, 2, 2))}

@@ -198,6 +198,13 @@ def test_a_plant_refuses_settings_of_the_wrong_kind_or_range(make, keyword, valu
         make(**{keyword: value})
 
 
+@pytest.mark.parametrize('snr_db', [True, '20', float('nan'), None])
+def test_example2_data_refuses_an_snr_that_is_not_a_number_of_db(snr_db):
+    from blockroots_ros.core import example2_data
+    with pytest.raises(ParameterError, match='^snr_db must be a finite number of dB, got '):
+        example2_data(np.random.default_rng(0), snr_db=snr_db)
+
+
 def test_a_plant_reset_keeps_its_seed_or_takes_a_valid_new_one():
     plant = two_link_robot(seed=np.int64(3))
     assert plant.seed == 3 and type(plant.seed) is int

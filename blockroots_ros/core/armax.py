@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ParameterError, ShapeError
 from .polynomial_filter import inverse_polynomial_filter, polynomial_filter, spectral_radius
-from .validation import as_real_array, shape_text
+from .validation import as_real_array, check_sample_time, shape_text
 
 __all__ = ['ArmaxModel', 'InnovationsForm', 'check_model_dimensions',
            'relative_parameter_error', 'theta_size']
@@ -131,9 +131,7 @@ class ArmaxModel:
             if eigenvalues.min() < -_PSD_TOLERANCE * max(np.abs(eigenvalues).max(), 1e-300):
                 raise ParameterError(f'noise_cov must be symmetric positive semi-definite; its '
                                      f'smallest eigenvalue is {eigenvalues.min():.3g}')
-        if not (np.isfinite(dt) and dt > 0):
-            raise ParameterError(f'dt must be a positive number of seconds, got {dt!r}')
-        self._set(a_stack, b_stack, d_stack, covariance, float(dt))
+        self._set(a_stack, b_stack, d_stack, covariance, check_sample_time(dt))
 
     def _set(self, A, B, D, noise_cov, dt):
         self.A, self.B, self.D = A, B, D

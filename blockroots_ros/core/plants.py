@@ -33,9 +33,8 @@ from .exceptions import ParameterError
 from .paper_examples import example1_jet, example2_armax, example3_robot
 from .plant_variants import schedule_switch
 from .realization import frequency_response, hinf_norm, ho_kalman, markov_parameters
-from .state_space_plant import (StateSpacePlant, check_seed, check_snr, noise_for_snr,
-                                zero_order_hold)
-from .validation import check_number
+from .state_space_plant import StateSpacePlant, check_seed, noise_for_snr, zero_order_hold
+from .validation import check_number, check_snr
 
 __all__ = [
     'PLANT_NAMES',

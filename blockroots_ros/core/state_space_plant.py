@@ -22,9 +22,9 @@ from .canonical_forms import block_observable_form, observable_form_coefficients
 from .exceptions import ParameterError, ShapeError
 from .kalman import kalman_gain
 from .validation import (as_real_array, as_square_matrix, check_integer, check_number,
-                         check_sample_time)
+                         check_sample_time, check_snr)
 
-__all__ = ['PlantSwitch', 'StateSpacePlant', 'check_seed', 'check_snr',
+__all__ = ['PlantSwitch', 'StateSpacePlant', 'check_seed',
            'innovations_armax', 'noise_for_snr', 'zero_order_hold']
 
 
@@ -390,26 +390,6 @@ def zero_order_hold(A: ArrayLike, B: ArrayLike, dt: float
     augmented[:size, size:] = inputs * dt
     exponential = scipy.linalg.expm(augmented)
     return exponential[:size, :size], exponential[:size, size:]
-
-
-def check_snr(snr_db: object) -> float:
-    """Return ``snr_db`` as a float if it is a finite number of decibels.
-
-    Parameters
-    ----------
-    snr_db : object
-        A signal-to-noise ratio in dB; a bool, a string, NaN or inf is refused.
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ParameterError
-        ``"snr_db must be a finite number of dB, got <snr_db>"``.
-    """
-    return check_number('snr_db', snr_db, 'a finite number of dB', np.isfinite)
 
 
 def check_seed(seed: object) -> int:

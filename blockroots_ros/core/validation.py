@@ -14,7 +14,7 @@ from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
            'check_choice', 'check_limits', 'check_number', 'check_integer', 'check_sample_time',
-           'is_integer', 'is_real_number', 'shape_text']
+           'check_snr', 'is_integer', 'is_real_number', 'shape_text']
 
 Dimension = Optional[int]
 
@@ -351,6 +351,26 @@ def check_sample_time(dt: object) -> float:
     """
     return check_number('dt', dt, 'a positive number of seconds',
                         lambda number: 0.0 < number < np.inf)
+
+
+def check_snr(snr_db: object) -> float:
+    """Return ``snr_db`` as a float if it is a finite number of decibels.
+
+    Parameters
+    ----------
+    snr_db : object
+        A signal-to-noise ratio in dB; a bool, a string, NaN or inf is refused.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        ``"snr_db must be a finite number of dB, got <snr_db>"``.
+    """
+    return check_number('snr_db', snr_db, 'a finite number of dB', np.isfinite)
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
