@@ -20,7 +20,7 @@ from .core.state_space_plant import StateSpacePlant
 from .core.recursive_armax import BATCH_CHECK_LEVEL
 from .core.self_tuning import UNSTABLE_EVIDENCE, DesiredRoots, SelfTuningController
 from .core.simulation import square_wave
-from .core.validation import is_integer, is_real_number
+from .core.validation import is_integer, is_real_number, real_numbers
 
 __all__ = ['DEFAULTS', 'NODE_PARAMETERS', 'NODE_NAMES', 'unknown_parameters',
            'load_parameters', 'config_path', 'shipped_file', 'plant_file_path',
@@ -283,13 +283,10 @@ def finite_numbers(name: str, value, count: Optional[int] = None) -> np.ndarray:
     Nested lists are flattened. A bool or a string is refused, not converted: YAML
     reads ``yes`` as true and ``'1.5'`` as a string, and neither is a number here.
     """
-    try:
-        items = np.ravel(np.asarray(value, dtype=object))
-    except ValueError as error:  # ragged nesting
-        raise ConfigError(f'{name} must be a list of numbers, got {value!r}') from error
-    if not all(is_real_number(item) for item in items):
+    values = real_numbers(value)
+    if values is None:
         raise ConfigError(f'{name} must be a list of numbers, got {value!r}')
-    values = np.array(items, dtype=float)
+    values = values.ravel()
     if count is not None and values.size != count:
         raise ConfigError(f'{name} must hold {count} numbers, got {values.size}')
     if not np.all(np.isfinite(values)):

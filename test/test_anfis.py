@@ -107,3 +107,18 @@ def test_bad_input():
 def test_anfis_refuses_settings_of_the_wrong_kind(arguments, message):
     with pytest.raises(ParameterError, match=f'^{message}$'):
         Anfis(**arguments)
+
+
+@pytest.mark.parametrize('arguments, message', [
+    ({'enabled': 'no'}, "enabled must be True or False, got 'no'"),
+    ({'n_mfs': 2.5}, 'n_mfs must be a positive integer, got 2.5'),
+    ({'step_size': 0.0}, 'step_size must be a positive number, got 0.0'),
+])
+def test_the_anfis_identifier_refuses_settings_of_the_wrong_kind(arguments, message):
+    from blockroots_ros.core import AnfisArmax, RecursiveArmax
+    with pytest.raises(ParameterError, match=f'^{message}$'):
+        AnfisArmax(RecursiveArmax(2, 2, 2), **arguments)
+    identifier = AnfisArmax(RecursiveArmax(2, 2, 2), enabled=True)
+    with pytest.raises(ParameterError, match='^enabled must be True or False, got 1$'):
+        identifier.enabled = 1
+    assert identifier.enabled is True

@@ -468,7 +468,7 @@ def test_the_controller_refuses_bad_input_limits(limits, message):
     ('rechoose_interval', 50.0, 'rechoose_interval must be an integer of at least 1, got 50.0'),
     ('estimate_delay', True, 'estimate_delay must be 0 or 1, got True'),
     ('anfis', 'no', "anfis must be True or False, got 'no'"),
-    ('dt', '0.05', "dt must be a positive number, got '0.05'"),
+    ('dt', '0.05', "dt must be a positive number of seconds, got '0.05'"),
     ('forgetting', True, r'forgetting must be a number in \[0.5, 1\], got True'),
 ])
 def test_the_engine_refuses_settings_of_the_wrong_kind(keyword, value, message):

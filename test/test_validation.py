@@ -5,8 +5,8 @@ import pytest
 
 from blockroots_ros.core import NonFiniteError, NotRealError, ParameterError, ShapeError
 from blockroots_ros.core.validation import (as_complex_array, as_real_array, check_amplitudes,
-                                            check_choice,
-                                            check_integer, check_limits, check_number)
+                                            check_choice, check_integer, check_limits,
+                                            check_number, is_positive_finite, real_numbers)
 
 
 @pytest.mark.parametrize('choices, listed', [
@@ -138,3 +138,26 @@ def test_check_limits_refuses_bools_strings_nan_and_the_wrong_count(value):
     with pytest.raises(ParameterError,
                        match=r'^u_min must be one or 2 numbers \(inf for no limit\), got '):
         check_limits('u_min', value, 2, -np.inf)
+
+
+@pytest.mark.parametrize('value, expected', [
+    (1.5, np.array(1.5)), ([1, 2.5], np.array([1.0, 2.5])),
+    ([[0.5, 0.0], [0.0, np.float32(0.5)]], np.array([[0.5, 0.0], [0.0, 0.5]])),
+])
+def test_real_numbers_keeps_the_shape(value, expected):
+    numbers = real_numbers(value)
+    assert numbers.dtype == np.float64 and numbers.shape == expected.shape
+    np.testing.assert_array_equal(numbers, expected)
+
+
+@pytest.mark.parametrize('value', [True, '1.5', None, [1.0, 'yes'], [1.0, np.True_],
+                                   [[1.0], [2.0, 3.0]]])
+def test_real_numbers_is_none_for_anything_but_real_numbers(value):
+    assert real_numbers(value) is None
+
+
+@pytest.mark.parametrize('number, expected', [(1e-300, True), (3.0, True), (0.0, False),
+                                              (-1.0, False), (np.inf, False),
+                                              (np.nan, False)])
+def test_is_positive_finite(number, expected):
+    assert is_positive_finite(number) is expected

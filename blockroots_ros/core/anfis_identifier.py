@@ -18,7 +18,8 @@ from numpy.typing import ArrayLike, NDArray
 from .anfis import Anfis
 from .armax import ArmaxModel
 from .recursive_armax import RecursiveArmax
-from .validation import as_real_array
+from .exceptions import ParameterError
+from .validation import as_real_array, check_integer, check_number, is_positive_finite
 
 __all__ = ['AnfisArmax']
 
@@ -40,10 +41,22 @@ class AnfisArmax:
     def __init__(self, estimator: RecursiveArmax, enabled: bool = False, n_mfs: int = 2,
                  step_size: float = 1e-3):
         self.estimator = estimator
-        self.n_mfs = int(n_mfs)
-        self.step_size = float(step_size)
-        self.enabled = bool(enabled)
+        self.n_mfs = check_integer('n_mfs', n_mfs, 'a positive integer', 1)
+        self.step_size = check_number('step_size', step_size, 'a positive number',
+                                      is_positive_finite)
+        self.enabled = enabled
         self.reset()
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the ANFIS correction is used and trained; may change at run time."""
+        return self._enabled
+
+    @enabled.setter
+    def enabled(self, value: bool) -> None:
+        if not isinstance(value, (bool, np.bool_)):
+            raise ParameterError(f'enabled must be True or False, got {value!r}')
+        self._enabled = bool(value)
 
     def reset(self) -> None:
         """Forget the ANFIS models and the history (the estimator is reset separately)."""

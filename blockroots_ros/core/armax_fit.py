@@ -18,7 +18,7 @@ from .armax import ArmaxModel, _residuals, check_model_dimensions
 from .exceptions import ConvergenceWarning, InsufficientDataError, ShapeError
 from .polynomial_filter import inverse_polynomial_filter, spectral_radius
 from .validation import (as_real_array, check_choice, check_integer, check_number,
-                         check_sample_time, shape_text)
+                         check_sample_time, is_positive_finite, shape_text)
 
 __all__ = ['ArmaxFitResult', 'fit_armax', 'hannan_rissanen', 'armax_loss', 'check_fit_data']
 
@@ -344,8 +344,7 @@ def fit_armax(
     if max_iterations is not None:
         max_iterations = check_integer('max_iterations', max_iterations,
                                        'None or a positive integer', 1)
-    tolerance = check_number('tolerance', tolerance, 'a positive number',
-                             lambda number: 0.0 < number < np.inf)
+    tolerance = check_number('tolerance', tolerance, 'a positive number', is_positive_finite)
     dt = check_sample_time(dt)
     restarts = check_integer('restarts', restarts, 'a non-negative integer', 0)
     seed = check_integer('seed', seed, 'a non-negative integer', 0)

@@ -7,7 +7,7 @@ import numpy as np
 from .identifiability import instability_evidence
 from .polynomial_filter import spectral_radius
 from .recursive_armax import RecursiveArmax
-from .validation import check_number
+from .validation import check_number, is_positive_finite
 
 __all__ = ['EstimatorStatus', 'UNSTABLE_EVIDENCE', 'check_unstable_evidence']
 
@@ -36,7 +36,7 @@ def check_unstable_evidence(value: float) -> float:
         For zero, a negative or non-finite number, or a value that is not a number.
     """
     return check_number('unstable_evidence', value, 'a positive number of standard deviations',
-                        lambda number: np.isfinite(number) and number > 0)
+                        is_positive_finite)
 
 
 @dataclass(frozen=True)

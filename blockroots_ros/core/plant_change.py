@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from .armax_fit import _lags
 from .exceptions import ParameterError
 from .polynomial_filter import spectral_radius
-from .validation import check_integer, check_number
+from .validation import check_integer, check_number, is_positive_finite
 
 __all__ = ['ChangeDetector', 'check_change_threshold', 'ChangeRefit', 'refit_after_change']
 
@@ -46,8 +46,7 @@ def check_change_threshold(value: Optional[float], outputs: int) -> Optional[flo
     """
     if value is None:
         return None
-    value = check_number('change_threshold', value, 'positive (or None)',
-                         lambda number: np.isfinite(number) and number > 0)
+    value = check_number('change_threshold', value, 'positive (or None)', is_positive_finite)
     if value <= outputs:
         raise ParameterError(f'change_threshold {value:g} must exceed the number of outputs '
                              f"p = {outputs}: the mean of e' Lambda^-1 e is p while the model "

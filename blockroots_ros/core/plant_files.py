@@ -18,7 +18,7 @@ from .exceptions import NotRealError, ParameterError, ShapeError
 from .plant_variants import SWITCH_KEYS, checked_switch_step, schedule_switch
 from .plants import armax_plant
 from .state_space_plant import PlantSwitch, StateSpacePlant, noise_for_snr, zero_order_hold
-from .validation import as_real_array, as_square_matrix, is_real_number
+from .validation import as_real_array, as_square_matrix, real_numbers
 
 __all__ = ['plant_from_config', 'load_plant_file']
 
@@ -35,13 +35,10 @@ def _check_minimum_phase(model: ArmaxModel, where: str) -> None:
 def _matrix(config: Mapping, key: str, where: str) -> NDArray:
     if key not in config:
         raise ParameterError(f'{where}: missing {key!r}')
-    try:
-        items = np.asarray(config[key], dtype=object)
-    except ValueError as error:  # ragged rows
-        raise ParameterError(f'{where}: {key} must be a numeric matrix: {error}') from error
-    if not all(is_real_number(item) for item in items.flat):  # not YAML's yes or '1.5'
+    matrix = real_numbers(config[key])  # not YAML's yes or '1.5', nor ragged rows
+    if matrix is None:
         raise ParameterError(f'{where}: {key} must be a numeric matrix, got {config[key]!r}')
-    return np.array(items, dtype=float)
+    return matrix
 
 
 def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = None,

@@ -41,7 +41,8 @@ from .armax_fit import fit_armax
 from .exceptions import InsufficientDataError, ParameterError
 from .plant_change import ChangeDetector, check_change_threshold, refit_after_change
 from .polynomial_filter import spectral_radius
-from .validation import as_real_array, check_choice, check_integer, check_number, is_integer
+from .validation import (as_real_array, check_choice, check_integer, check_number,
+                         check_sample_time, is_integer, is_positive_finite)
 
 __all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax']
 
@@ -61,10 +62,6 @@ _WARMUP_RESTARTS = 8
 #: A batch check replaces the estimate when the likelihood-ratio statistic is beyond this
 #: quantile of chi^2 with d degrees of freedom (the default of batch_check_level).
 BATCH_CHECK_LEVEL = 0.999
-
-
-def _positive_finite(number: float) -> bool:
-    return 0.0 < number < np.inf
 
 
 class RecursiveArmax:
@@ -242,7 +239,7 @@ class RecursiveArmax:
         self.forgetting = forgetting
         self.forgetting_rate = forgetting_rate
         self.initial_covariance = check_number('initial_covariance', initial_covariance,
-                                               'positive', _positive_finite)
+                                               'positive', is_positive_finite)
         if initial is not None:
             check_model_dimensions('initial', initial, self.p, self.m, self.order)
         self._initial_theta = np.zeros(self.dimension) if initial is None else initial.theta
@@ -250,11 +247,11 @@ class RecursiveArmax:
             minimum = 10 * self.order * (2 * self.p + self.m) + self.order
             warmup = max(minimum, -(-20 * self.dimension // self.p))
         self.warmup = check_integer('warmup', warmup, 'a non-negative integer', 0)
-        self.dt = check_number('dt', dt, 'a positive number', _positive_finite)
+        self.dt = check_sample_time(dt)
         self.change_threshold = change_threshold
         self._change_detector = ChangeDetector(change_window)  # validates the window
         self.restart_covariance = check_number('restart_covariance', restart_covariance,
-                                               'positive', _positive_finite)
+                                               'positive', is_positive_finite)
         if refit_samples is None:
             refit_samples = -(-5 * self.order * (self.p + self.m) // 2)
         if not is_integer(refit_samples) or refit_samples < 0 or (

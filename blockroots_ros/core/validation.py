@@ -14,7 +14,8 @@ from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
            'check_choice', 'check_limits', 'check_number', 'check_integer', 'check_sample_time',
-           'check_snr', 'is_integer', 'is_real_number', 'shape_text']
+           'check_snr', 'is_integer', 'is_positive_finite', 'is_real_number', 'real_numbers',
+           'shape_text']
 
 Dimension = Optional[int]
 
@@ -197,6 +198,44 @@ def is_real_number(value: object) -> bool:
         value, (bool, np.bool_))
 
 
+def is_positive_finite(number: float) -> bool:
+    """Whether ``number`` is above zero and finite: the ``valid`` test of many settings.
+
+    Parameters
+    ----------
+    number : float
+
+    Returns
+    -------
+    bool
+    """
+    return 0.0 < number < np.inf
+
+
+def real_numbers(value: object) -> Optional[NDArray[np.float64]]:
+    """``value`` as a float array of its own shape if every entry is a real number, else None.
+
+    A real number is what :func:`is_real_number` says: a bool or a string (YAML's
+    ``yes``, ``'1.5'``), ``None`` or a ragged nesting makes the answer None.
+
+    Parameters
+    ----------
+    value : object
+        A number, or a nesting of lists, tuples or arrays of them.
+
+    Returns
+    -------
+    ndarray or None
+    """
+    try:
+        items = np.asarray(value, dtype=object)
+    except ValueError:  # nesting too ragged even for an object array
+        return None
+    if not all(is_real_number(item) for item in items.flat):
+        return None
+    return np.array(items, dtype=float)
+
+
 def check_number(name: str, value: object, expected: str,
                  valid: Callable[[float], bool]) -> float:
     """Return ``value`` as a float if it is a real number that ``valid`` accepts.
@@ -262,10 +301,10 @@ def check_integer(name: str, value: object, expected: str, minimum: int) -> int:
 
 def _per_input(value: object, size: int) -> Optional[NDArray[np.float64]]:
     """``value`` as ``size`` floats (one number is repeated), or None if it is not that."""
-    items = np.ravel(np.asarray(value, dtype=object))
-    if not all(is_real_number(item) for item in items):
+    numbers = real_numbers(value)
+    if numbers is None:
         return None
-    numbers = np.array(items, dtype=float)
+    numbers = numbers.ravel()
     if numbers.size == 1:
         numbers = np.full(size, numbers[0])
     return numbers if numbers.shape == (size,) else None
@@ -349,8 +388,7 @@ def check_sample_time(dt: object) -> float:
     ParameterError
         ``"dt must be a positive number of seconds, got <dt>"``.
     """
-    return check_number('dt', dt, 'a positive number of seconds',
-                        lambda number: 0.0 < number < np.inf)
+    return check_number('dt', dt, 'a positive number of seconds', is_positive_finite)
 
 
 def check_snr(snr_db: object) -> float:
