@@ -28,6 +28,10 @@ export AMENT_PREFIX_PATH := $(INSTALL):$(abspath $(VENV))
 export PYTHONPATH := $(INSTALL)/lib/python3.11/site-packages
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 export MPLBACKEND := Agg
+# One OpenBLAS thread: the matrices here are small (a batch fit's Jacobian is about
+# 1000 x 24), so BLAS threads only compete with the executor's and the --jobs processes'
+# for the cores, and the last bits of a run would depend on how many the machine has.
+export OPENBLAS_NUM_THREADS ?= 1
 
 .PHONY: all venv build test lint demo bench clean
 

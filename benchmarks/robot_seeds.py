@@ -40,6 +40,8 @@ error and overshoot, the runs with their poles within 1e-3 and the median pole e
 import argparse
 import concurrent.futures
 import functools
+import os
+import sys
 import warnings
 from typing import Optional
 
@@ -172,6 +174,10 @@ def seed_rows(function, seeds, jobs: int):
     if jobs <= 1:
         yield from map(function, seeds)
         return
+    if 'OPENBLAS_NUM_THREADS' not in os.environ:
+        print(f'note: OPENBLAS_NUM_THREADS is not set, so each of the {jobs} processes runs '
+              "OpenBLAS's own threads and they compete for the cores (three times slower "
+              'on the jet here); `make` exports OPENBLAS_NUM_THREADS=1', file=sys.stderr)
     with concurrent.futures.ProcessPoolExecutor(max_workers=jobs) as pool:
         yield from pool.map(function, seeds)
 

@@ -1,4 +1,7 @@
-"""Keep ROS 2 discovery on this machine unless the user has chosen otherwise."""
+"""Environment defaults for the ROS 2 processes the package starts.
+
+Local discovery and one BLAS thread; whatever the user has set is kept.
+"""
 
 import os
 import random
@@ -12,7 +15,13 @@ def ensure_local_ros_env() -> None:
     ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a random ``ROS_DOMAIN_ID`` (10-99)
     and the shipped Fast DDS profile. Variables already set are kept, so
     multi-machine setups can override them.
+
+    It also defaults ``OPENBLAS_NUM_THREADS`` to 1 for the processes started
+    after the call (this one's numpy has read it already, if loaded): the
+    nodes' matrices are small, and BLAS threads would only compete with the
+    executors' for the cores (see the README's *Two commands*).
     """
+    os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(10, 99)))
     profile = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),

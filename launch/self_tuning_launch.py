@@ -5,14 +5,17 @@
 Arguments: ``plant`` (picks ``config/<plant>.yaml``), ``params_file`` (overrides
 it), ``namespace``, ``steps`` (0 runs forever) and ``mode`` (lockstep or
 realtime). In lockstep the plant publishes /clock and the other nodes use it.
+The nodes run with one OpenBLAS thread unless ``OPENBLAS_NUM_THREADS`` is set: their
+matrices are small, and BLAS threads would only compete with the executors' for the
+cores.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.substitutions import LaunchConfiguration
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import Node
 
 
@@ -52,5 +55,7 @@ def generate_launch_description():
                               description='samples to run; 0 runs forever'),
         DeclareLaunchArgument('mode', default_value='lockstep',
                               description='lockstep (simulated time) or realtime'),
+        SetEnvironmentVariable('OPENBLAS_NUM_THREADS',
+                               EnvironmentVariable('OPENBLAS_NUM_THREADS', default_value='1')),
         OpaqueFunction(function=_nodes),
     ])

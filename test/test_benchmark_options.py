@@ -86,6 +86,17 @@ def test_seeds_run_in_processes_come_back_in_seed_order(jobs):
     assert list(robot_seeds.seed_rows(abs, [-3, 1, -2, 5], jobs)) == [3, 1, 2, 5]
 
 
+@pytest.mark.parametrize('threads, noted', [(None, True), ('1', False), ('2', False)])
+def test_processes_without_a_blas_thread_count_get_a_note(monkeypatch, capsys, threads,
+                                                          noted):
+    if threads is None:
+        monkeypatch.delenv('OPENBLAS_NUM_THREADS', raising=False)
+    else:
+        monkeypatch.setenv('OPENBLAS_NUM_THREADS', threads)
+    assert list(robot_seeds.seed_rows(abs, [-1, 2], 2)) == [1, 2]
+    assert ('OPENBLAS_NUM_THREADS is not set' in capsys.readouterr().err) == noted
+
+
 def test_the_fit_of_a_runs_own_samples_is_reported_beside_the_run(capsys):
     """Seed 15 drifts to xi 0.8 % by sample 1000; the best fit of its own samples to 0.2 %."""
     robot_seeds.main(['--seeds', '1', '--first', '15', '--own-data-fit'])

@@ -68,6 +68,7 @@ def test_launch_file_is_installed_and_parses():
     text = path.read_text()
     for name in EXECUTABLES[:4]:
         assert f"executable='{name}'" in text
+    assert "SetEnvironmentVariable('OPENBLAS_NUM_THREADS'" in text  # README, Two commands
     for plant in ('two_link_robot', 'jet', 'armax_example', 'two_link_arm', 'quadruple_tank'):
         assert (path.parent.parent / 'config' / f'{plant}.yaml').is_file()
 
