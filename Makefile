@@ -57,7 +57,7 @@ lint: $(STAMP)
 
 # pytest exits 5 when it collects nothing; that is a failure here, never a pass.
 test: build
-	@echo "ROS_DOMAIN_ID=$$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$$ROS_AUTOMATIC_DISCOVERY_RANGE"
+	@echo "ROS_DOMAIN_ID=$$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$$ROS_AUTOMATIC_DISCOVERY_RANGE OPENBLAS_NUM_THREADS=$$OPENBLAS_NUM_THREADS"
 	@$(VENV_PY) -m pytest test -p no:cacheprovider $(PYTEST_ARGS); status=$$?; \
 	if [ $$status -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$status
