@@ -442,7 +442,7 @@ def build_reference(parameters: Mapping, steps: int, outputs: int) -> np.ndarray
 def _refit_samples(parameters: Mapping[str, Any]) -> Optional[int]:
     """``refit_samples`` of the identifier: ``None`` (automatic) for a negative value."""
     value = _setting(parameters, 'refit_samples')
-    if isinstance(value, bool) or not isinstance(value, int):
+    if not is_integer(value):
         raise ConfigError(f'refit_samples must be an integer (-1 automatic, 0 off), got '
                           f'{value!r}')
     return None if value < 0 else value

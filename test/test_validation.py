@@ -5,7 +5,7 @@ import pytest
 
 from blockroots_ros.core import NonFiniteError, NotRealError, ParameterError, ShapeError
 from blockroots_ros.core.validation import (as_complex_array, as_real_array, check_amplitudes,
-                                            check_choice, check_integer, check_limits,
+                                            check_bool, check_choice, check_integer, check_limits,
                                             check_number, is_positive_finite, real_numbers)
 
 
@@ -59,6 +59,19 @@ def test_as_real_array_returns_a_plain_float_copy_whatever_it_is_given(value):
 def test_as_real_array_refuses_with_the_name(value, error, message):
     with pytest.raises(error, match=message):
         as_real_array('x', value, (2,))
+
+
+@pytest.mark.parametrize('value', [True, False, np.bool_(True)])
+def test_check_bool_returns_a_python_bool(value):
+    result = check_bool('anfis', value)
+    assert result == bool(value) and type(result) is bool
+
+
+@pytest.mark.parametrize('value', [0, 1, 'false', 'true', None, 1.0])
+def test_check_bool_refuses_what_is_not_a_bool(value):
+    with pytest.raises(ParameterError, match=f'anfis must be True or False, got '
+                                             f'{re.escape(repr(value))}'):
+        check_bool('anfis', value)
 
 
 @pytest.mark.parametrize('value, expected', [

@@ -18,8 +18,8 @@ from numpy.typing import ArrayLike, NDArray
 from .anfis import Anfis
 from .armax import ArmaxModel
 from .recursive_armax import RecursiveArmax
-from .exceptions import ParameterError
-from .validation import as_real_array, check_integer, check_number, is_positive_finite
+from .validation import (as_real_array, check_bool, check_integer, check_number,
+                         is_positive_finite)
 
 __all__ = ['AnfisArmax']
 
@@ -54,9 +54,7 @@ class AnfisArmax:
 
     @enabled.setter
     def enabled(self, value: bool) -> None:
-        if not isinstance(value, (bool, np.bool_)):
-            raise ParameterError(f'enabled must be True or False, got {value!r}')
-        self._enabled = bool(value)
+        self._enabled = check_bool('enabled', value)
 
     def reset(self) -> None:
         """Forget the ANFIS models and the history (the estimator is reset separately)."""

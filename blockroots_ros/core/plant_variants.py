@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from .exceptions import ParameterError
 from .state_space_plant import PlantSwitch
+from .validation import is_integer
 
 __all__ = ['SWITCH_KEYS', 'checked_switch_step', 'robot_variant', 'schedule_switch']
 
@@ -154,7 +155,7 @@ def checked_switch_step(item: Mapping, keys: frozenset = SWITCH_KEYS) -> int:
                              f'{", ".join(sorted(map(str, unknown)))}; an entry takes '
                              f'{", ".join(sorted(keys))}')
     step = item.get('step')
-    if isinstance(step, bool) or not isinstance(step, (int, np.integer)):
+    if not is_integer(step):
         raise ParameterError(f'schedule entry {dict(item)!r}: step must be an integer sample '
                              f'index, got {step!r}')
     return int(step)

@@ -37,7 +37,7 @@ from .estimator_status import UNSTABLE_EVIDENCE, EstimatorStatus, check_unstable
 from .exceptions import ParameterError
 from .recursive_armax import BATCH_CHECK_LEVEL, RecursiveArmax
 from .saturation import SATURATION_MODES
-from .validation import as_real_array, check_choice, is_integer
+from .validation import as_real_array, check_bool, check_choice, is_integer
 
 __all__ = ['DesiredRoots', 'Design', 'EstimatorStatus', 'AdaptiveBlockObserver',
            'BlockRootController', 'SelfTuningController', 'REJECTION_REASONS',
@@ -173,8 +173,7 @@ class SelfTuningController:
                  saturation: Literal['clip', 'scale'] = 'clip', excitation_hold: int = 1):
         if not is_integer(estimate_delay) or estimate_delay not in (0, 1):
             raise ParameterError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
-        if not isinstance(anfis, (bool, np.bool_)):
-            raise ParameterError(f'anfis must be True or False, got {anfis!r}')
+        anfis = check_bool('anfis', anfis)
         if estimate_delay and anfis:
             raise ParameterError('estimate_delay 1 needs anfis off: the ANFIS correction of '
                                  'y(k) comes with the update on y(k)')

@@ -13,9 +13,9 @@ from numpy.typing import ArrayLike, NDArray
 from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
-           'check_choice', 'check_limits', 'check_number', 'check_integer', 'check_sample_time',
-           'check_snr', 'is_integer', 'is_positive_finite', 'is_real_number', 'real_numbers',
-           'shape_text']
+           'check_bool', 'check_choice', 'check_limits', 'check_number', 'check_integer',
+           'check_sample_time', 'check_snr', 'is_integer', 'is_positive_finite',
+           'is_real_number', 'real_numbers', 'shape_text']
 
 Dimension = Optional[int]
 
@@ -297,6 +297,30 @@ def check_integer(name: str, value: object, expected: str, minimum: int) -> int:
     if not is_integer(value) or value < minimum:
         raise ParameterError(f'{name} must be {expected}, got {value!r}')
     return int(value)
+
+
+def check_bool(name: str, value: object) -> bool:
+    """Return ``value`` as a bool if it is a Python or NumPy bool.
+
+    Parameters
+    ----------
+    name : str
+        The setting's name, for the message.
+    value : object
+        Anything; ``0``, ``1`` or the string ``'false'`` is not a bool here.
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    ParameterError
+        ``"<name> must be True or False, got <value>"``.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f'{name} must be True or False, got {value!r}')
+    return bool(value)
 
 
 def _per_input(value: object, size: int) -> Optional[NDArray[np.float64]]:
