@@ -70,6 +70,7 @@ from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes
                          scale_into_limits)
 from .signals import prbs
 from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents
+from .solvents import solvent_eigenvalues
 from .validation import (as_real_array, check_amplitudes, check_choice, check_integer,
                          check_limits, check_number)
 
@@ -248,7 +249,12 @@ class BlockRootController:
 
     @property
     def desired(self) -> DesiredRoots:
-        """The desired block roots; setting them re-designs at the next step."""
+        """The desired block roots; setting them re-designs at the next step.
+
+        Given only eigenvalues, the solvents are chosen again (see the module notes).
+        With a ``solvent_executor`` a closed loop keeps the solvents in use, and
+        re-designs on them, until that choice is in.
+        """
         return self._desired
 
     @desired.setter
@@ -257,8 +263,12 @@ class BlockRootController:
             raise ShapeError(f'desired roots must be {self.n} poles in solvents of size {self.m}'
                              f', got {value.eigenvalues.size} in size {value.order}')
         self._desired = value
-        self._set_solvents(value.solvents if value.solvents is not None
-                           else value.unit_solvents())
+        if value.solvents is not None:
+            self._set_solvents(value.solvents)
+        elif not (getattr(self, 'closed_loop', False) and self.solvent_executor is not None):
+            self._set_solvents(value.unit_solvents())
+        # else a closed loop keeps the solvents in use until the choice for the new roots
+        # is in from solvent_executor: the unit-vector ones can need far more gain
         self._chosen_norm = np.inf
         self._chosen_at = -10 ** 9
         self._chosen_theta = np.zeros(0)
@@ -270,6 +280,7 @@ class BlockRootController:
 
     def _set_solvents(self, solvents: NDArray) -> None:
         self._solvents = solvents
+        self._solvent_eigenvalues = solvent_eigenvalues(solvents)  # what a design places
         self._desired_coefficients: Optional[NDArray] = None  # computed at the next design
 
     @property
@@ -482,7 +493,7 @@ class BlockRootController:
                                 f'max_gain_norm = {self.max_gain_norm:.3g}')
         placed = np.linalg.eigvals(form.A_o - form.B_o @ K)
         if self._design_method == 'controllable':
-            error = pole_distance(placed, self._desired.eigenvalues)
+            error = pole_distance(placed, self._solvent_eigenvalues)
             if error > 1e-6:
                 return self._reject('design_failed', f'placed poles miss the desired ones by '
                                     f'{error:.3g}')
@@ -523,6 +534,8 @@ class BlockRootController:
         """
         if self._needs_choice and self.k - self._chosen_at >= self.rechoose_interval:
             self._choose_and_redesign(model, form, xi_estimate)
+        if self._pending_choice is not None:
+            return  # the choice runs on solvent_executor: close on its solvents once it is in
         # gains designed on a recent estimate only: the last good ones may date from a
         # model long since refuted
         if self.design is not None and self.k - self.design.step < self.design_interval:

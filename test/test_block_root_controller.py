@@ -1,0 +1,164 @@
+"""The block-root controller's own rules: rejected designs, and choices off the control path.
+
+The closed loops with a plant are in ``test_self_tuning.py``; these drive
+:class:`BlockRootController` with a fixed model, one step at a time.
+"""
+
+import concurrent.futures
+
+import numpy as np
+import pytest
+
+from blockroots_ros.core import ArmaxModel, DesiredRoots
+from blockroots_ros.core.block_root_controller import BlockRootController
+from blockroots_ros.core.estimator_status import EstimatorStatus
+from blockroots_ros.core.exceptions import DesignError
+from blockroots_ros.core.plants import two_link_robot
+from blockroots_ros.core.solvent_design import SolventChoice
+
+POLES = [0.85, 0.8, 0.75, 0.7]
+READY = EstimatorStatus(True, 1e-4)
+
+
+@pytest.fixture(scope='module')
+def robot_model():
+    return two_link_robot().innovations_model()
+
+
+class ManualExecutor(concurrent.futures.Executor):
+    """Runs what is submitted only when told to, so a test decides when a choice is in."""
+
+    def __init__(self):
+        self.waiting = []
+
+    def submit(self, function, *args, **kwargs):
+        future = concurrent.futures.Future()
+        self.waiting.append((future, function, args, kwargs))
+        return future
+
+    def finish(self):
+        for future, function, args, kwargs in self.waiting:
+            future.set_result(function(*args, **kwargs))
+        self.waiting.clear()
+
+
+def _step(controller, model, steps=1):
+    return [controller.control(np.zeros(4), model, np.zeros(2), READY) for _ in range(steps)]
+
+
+@pytest.mark.parametrize('objective', ['robust', 'gain'])
+def test_the_loop_stays_open_until_a_choice_on_the_executor_is_in(robot_model, objective):
+    """The unit-vector solvents' design passes every check on the robot (|K_FB| 1281
+    against 154 for the robust ones), yet the loop must not close on it while the
+    choice runs: it keeps its start-up excitation until the chosen solvents are in."""
+    desired = DesiredRoots.from_eigenvalues(POLES, 2)
+    in_line = BlockRootController(2, 2, 2, desired, solvent_objective=objective, seed=3)
+    _step(in_line, robot_model)
+    assert in_line.closed_at == 0 and in_line.counters.solvent_choices == 1
+    executor = ManualExecutor()
+    background = BlockRootController(2, 2, 2, desired, solvent_objective=objective, seed=3,
+                                     solvent_executor=executor)
+    open_loop = BlockRootController(2, 2, 2, desired, seed=3, close_loop_xi=0.0)
+    inputs = _step(background, robot_model, 5)
+    assert background.design is not None  # on the unit-vector solvents
+    assert not background.closed_loop and len(executor.waiting) == 1  # one choice, not five
+    np.testing.assert_array_equal(inputs, _step(open_loop, robot_model, 5))  # the excitation
+    executor.finish()
+    _step(background, robot_model)
+    assert background.closed_at == 5 and background.counters.solvent_choices == 1
+    np.testing.assert_allclose(background.solvents, in_line.solvents, rtol=1e-12)
+    np.testing.assert_allclose(background.design.K, in_line.design.K, rtol=1e-9)
+
+
+def test_a_model_without_dc_gain_fails_the_feedforward_and_keeps_the_last_gains(robot_model):
+    """``B(1) = 0``: ``C (I - A + B K)^-1 B`` is singular for every ``K`` (eq. 48)."""
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2))
+    good = controller.redesign(robot_model)
+    assert good is not None
+    B = robot_model.B.copy()
+    B[1] = -B[0]
+    no_dc_gain = ArmaxModel(robot_model.A, B, robot_model.D, robot_model.noise_cov)
+    assert controller.redesign(no_dc_gain) is None
+    assert controller.rejected_designs == {'not_block_controllable': 0, 'ill_conditioned': 0,
+                                           'design_failed': 1}
+    assert 'design_failed' in controller.counters.last_rejection
+    assert controller.design is good
+
+
+def _repeated_choice(A, B, eigenvalues, **keywords):
+    """A choice whose two solvents are the same: not a complete set."""
+    solvent = np.diag(np.real(eigenvalues[:2]))
+    return SolventChoice(np.array([solvent, solvent]), 1.0, [eigenvalues[:2]] * 2)
+
+
+def _failing_choice(A, B, eigenvalues, **keywords):
+    raise DesignError('no choice of latent vectors gave a valid design')
+
+
+def test_chosen_solvents_that_are_not_a_complete_set_count_as_ill_conditioned(robot_model,
+                                                                                monkeypatch):
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2))
+    good = controller.redesign(robot_model)
+    monkeypatch.setattr('blockroots_ros.core.block_root_controller.choose_solvents',
+                        _repeated_choice)
+    assert controller.choose_solvents(robot_model)
+    assert controller.redesign(robot_model) is None
+    assert controller.rejected_designs['ill_conditioned'] == 1
+    assert 'Vandermonde' in controller.counters.last_rejection
+    assert controller.design is good
+
+
+def test_a_failed_choice_is_counted_and_tried_again_after_rechoose_interval(robot_model,
+                                                                            monkeypatch):
+    """The loop then closes on the solvents it has (the unit-vector ones at start-up)."""
+    monkeypatch.setattr('blockroots_ros.core.block_root_controller.choose_solvents',
+                        _failing_choice)
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2),
+                                     rechoose_interval=10)
+    unit = controller.solvents.copy()
+    _step(controller, robot_model)
+    assert controller.closed_at == 0 and controller.counters.solvent_choices == 0
+    np.testing.assert_array_equal(controller.solvents, unit)
+    assert controller.rejected_designs['design_failed'] == 1
+    assert controller.counters.last_rejection == ('step 0: design_failed: choosing solvents: '
+                                                  'no choice of latent vectors gave a valid '
+                                                  'design')
+    _step(controller, robot_model, 9)
+    assert controller.rejected_designs['design_failed'] == 1  # not every step
+    monkeypatch.undo()
+    _step(controller, robot_model)  # step 10
+    assert controller.counters.solvent_choices == 1
+    assert not np.allclose(controller.solvents, unit)
+    placed = np.linalg.eigvals(robot_model.innovations_form().A_o
+                               - robot_model.innovations_form().B_o @ controller.design.K)
+    np.testing.assert_allclose(np.sort(placed.real), sorted(POLES), atol=1e-8)
+
+
+def test_a_closed_loop_keeps_its_solvents_until_the_choice_for_new_roots_is_in(robot_model):
+    """New desired eigenvalues in real time: until the worker's choice is in, the loop goes
+    on re-designing on the solvents it has, instead of the unit-vector ones of the new
+    roots (which need |K_FB| 1281 here against 154)."""
+    executor = ManualExecutor()
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2),
+                                     solvent_executor=executor)
+    _step(controller, robot_model)
+    executor.finish()
+    _step(controller, robot_model)
+    assert controller.closed_loop and controller.counters.solvent_choices == 1
+    in_use = controller.solvents.copy()
+    gain = controller.design.K.copy()
+    new_poles = [0.9, 0.85, 0.8, 0.6]
+    controller.desired = DesiredRoots.from_eigenvalues(new_poles, 2)
+    updates = controller.counters.gain_updates
+    _step(controller, robot_model, 3)
+    assert len(executor.waiting) == 1  # the choice for the new roots runs
+    np.testing.assert_array_equal(controller.solvents, in_use)
+    assert controller.counters.gain_updates == updates + 3  # re-designed on them
+    np.testing.assert_allclose(controller.design.K, gain, rtol=1e-12)
+    assert sum(controller.rejected_designs.values()) == 0
+    executor.finish()
+    _step(controller, robot_model)
+    assert controller.counters.solvent_choices == 2
+    form = robot_model.innovations_form()
+    placed = np.linalg.eigvals(form.A_o - form.B_o @ controller.design.K)
+    np.testing.assert_allclose(np.sort(placed.real), sorted(new_poles), atol=1e-8)
