@@ -398,15 +398,12 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
     method = str(parameters['identifier_method'])
     if method not in ('rml', 'rels'):
         raise ConfigError(f"identifier_method must be 'rml' or 'rels', got {method!r}")
-    forgetting = float(parameters['forgetting'])
-    if not 0.5 <= forgetting <= 1.0:
-        raise ConfigError(f'forgetting must lie in [0.5, 1], got {forgetting}')
     change_threshold = float(_setting(parameters, 'change_threshold'))
     if not (np.isfinite(change_threshold) and change_threshold >= 0):
         raise ConfigError(f'change_threshold must be 0 (off) or positive, got {change_threshold}')
     try:
         return SelfTuningController(
-            plant.p, plant.m, order, desired, method=method, forgetting=forgetting,
+            plant.p, plant.m, order, desired, method=method, forgetting=parameters['forgetting'],
             dither=parameters['dither'], excitation=parameters['excitation'],
             u_min=_numbers(parameters, 'u_min', plant.m),
             u_max=_numbers(parameters, 'u_max', plant.m),

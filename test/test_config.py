@@ -224,3 +224,26 @@ def test_the_known_parameters_are_those_the_nodes_declare():
     rclpy_own = {'use_sim_time', 'start_type_description_service'}
     assert declared - set(DEFAULTS) == NODE_PARAMETERS - rclpy_own
     assert unknown_parameters(declared | rclpy_own) == {}
+
+
+@pytest.mark.parametrize('content, message', [
+    (None, 'cannot read parameter file .*absent.yaml'),
+    ('/**: {ros__parameters: {order: 2}\n', 'parameter file .*bad.yaml is not valid YAML'),
+    ('- order: 2\n', 'parameter file .*bad.yaml must map node names to parameters'),
+])
+def test_a_parameter_file_that_cannot_be_read_or_parsed_is_named(tmp_path, content, message):
+    path = tmp_path / ('absent.yaml' if content is None else 'bad.yaml')
+    if content is not None:
+        path.write_text(content)
+    with pytest.raises(ConfigError, match=message):
+        load_parameters(str(path))
+
+
+@pytest.mark.parametrize('period', [1, 0, -600])
+def test_a_reference_period_below_two_steps_is_refused(period):
+    parameters = load_parameters(config_path('two_link_robot'), {'reference_period': period})
+    with pytest.raises(ConfigError, match=f'reference_period must be at least 2 steps, got '
+                                          f'{period}'):
+        build_reference(parameters, 100, 2)
+    reference = build_reference({**parameters, 'reference_period': 2}, 6, 2)
+    np.testing.assert_allclose(np.abs(reference[:, 0]), 0.5, atol=0)  # +-0.5 rad each step

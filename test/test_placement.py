@@ -239,6 +239,8 @@ def test_repeated_solvents(good):
         feedback_gain(A, B, [solvents[0], solvents[0]])
     with pytest.raises(SingularVandermondeError, match='repeat'):
         observer_gain(A, C, [solvents[0], solvents[0]])
+    with pytest.raises(SingularVandermondeError, match='left block Vandermonde .* repeat'):
+        feedback_gain(A, B, [solvents[0], solvents[0]], method='paper', C=C)
 
 
 def test_complex_roots_without_conjugate(good):

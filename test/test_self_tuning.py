@@ -8,7 +8,7 @@ import pytest
 from blockroots_ros.config import ConfigError, build_controller, build_plant, config_path
 from blockroots_ros.config import DEFAULTS, load_parameters
 from blockroots_ros.core import ArmaxModel, NotBlockControllableError, ShapeError
-from blockroots_ros.core import ParameterError, UnstableRootsError
+from blockroots_ros.core import ParameterError, UnstableRootsError, relative_parameter_error
 from blockroots_ros.core.self_tuning import DesiredRoots, SelfTuningController
 from blockroots_ros.core.solvent_design import minimum_gain_solvents, robust_solvents
 from blockroots_ros.core.plants import two_link_robot
@@ -748,6 +748,14 @@ def test_paper_method_runs_and_is_reported():
     ({'max_gain_norm': 0.0}, 'max_gain_norm must be a positive number'),
     ({'max_gain_norm': 'large'}, "max_gain_norm must be a number, got 'large'"),
     ({'close_loop_xi': -0.01}, 'close_loop_xi must be a non-negative number'),
+    ({'forgetting': 2.0}, r'forgetting must be a number in \[0.5, 1\], got 2.0'),
+    ({'desired_poles_imag': [0.1, -0.1]}, 'desired_poles_imag must hold 4 numbers like '
+                                          'desired_poles_real, got 2'),
+    ({'desired_solvents': [0.5, 0.0, 0.0, 0.4, 0.3, 0.0, 0.0, 1.1]}, 'desired roots: .*unit '
+                                                                     'circle'),
+    ({'desired_solvents': [0.5, 0.0, 0.0, 0.4] * 2}, 'desired roots: .*Vandermonde'),
+    ({'desired_solvents': [0.5, 0.0, 0.0, 0.4, 0.3, 0.0, 0.0, float('nan')]},
+     'desired_solvents holds NaN or Inf'),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):
     """A value of the wrong kind fails in ``load_parameters``, a wrong value of the right
@@ -755,6 +763,36 @@ def test_bad_configuration_fails_before_the_run(overrides, message):
     with pytest.raises(ConfigError, match=message):
         parameters = load_parameters(ROBOT, overrides)
         build_controller(parameters, build_plant(parameters))
+
+
+@pytest.mark.parametrize('overrides', [
+    {'desired_poles_real': [0.85, 0.85, 0.75, 0.75],
+     'desired_poles_imag': [0.1, -0.1, 0.15, -0.15]},
+    {'desired_solvents': [0.8, 0.1, 0.0, 0.7, 0.85, 0.0, 0.05, 0.75]},
+], ids=['complex poles', 'given solvents'])
+def test_the_robot_loop_places_complex_poles_and_given_solvents(overrides):
+    """The config's other two ways to give the roots, through a closed loop at 30 dB."""
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.placement import pole_distance
+    from blockroots_ros.core.simulation import state_feedback_poles
+    parameters = load_parameters(ROBOT, {'seed': 0, **overrides})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    desired = controller.desired.eigenvalues
+    given = overrides.get('desired_solvents')
+    if given is not None:
+        np.testing.assert_array_equal(controller.desired.solvents, np.reshape(given, (2, 2, 2)))
+        np.testing.assert_allclose(np.sort(desired.real), [0.7, 0.75, 0.8, 0.85], atol=1e-12)
+    for r in build_reference(parameters, 1200, 2):
+        plant.step(controller.step(plant.output(), r))
+    assert controller.closed_at is not None and controller.closed_at < 1000
+    design = controller.design
+    assert pole_distance(state_feedback_poles(design.model, design.K), desired) < 1e-6
+    if given is not None:  # used as given: never replaced by a choice
+        np.testing.assert_array_equal(controller.controller.solvents, np.reshape(given, (2, 2, 2)))
+    truth = plant.innovations_model()
+    assert np.abs(state_feedback_poles(truth, design.K)).max() < 1.0
+    assert relative_parameter_error(truth.theta, controller.model.theta) < 0.01
 
 
 def test_desired_roots_validation():

@@ -144,3 +144,42 @@ def test_the_search_refuses_settings_of_the_wrong_kind(keyword, value, message):
     if keyword == 'seed':  # the robust choice takes no seed, but it is checked all the same
         with pytest.raises(ParameterError, match=f'^{message}$'):
             choose_solvents(model.A_o, model.B_o, JET_POLES, seed=value)
+
+
+ROBOT_COMPLEX_POLES = {
+    'two pairs': [0.8 + 0.1j, 0.8 - 0.1j, 0.7 + 0.2j, 0.7 - 0.2j],
+    'a pair apart': [0.7, 0.8 - 0.1j, 0.6, 0.8 + 0.1j],  # its halves are not neighbours
+}
+
+
+@pytest.fixture(scope='module')
+def robot_form():
+    from blockroots_ros.core.plants import two_link_robot
+    return two_link_robot().innovations_model().innovations_form()
+
+
+@pytest.mark.parametrize('objective', ['robust', 'balanced', 'gain'])
+@pytest.mark.parametrize('name', sorted(ROBOT_COMPLEX_POLES))
+def test_complex_poles_are_placed_with_each_pair_inside_one_real_solvent(robot_form, objective,
+                                                                          name):
+    """m = 2: a real 2x2 solvent holds a conjugate pair whole, or two real poles."""
+    import scipy.signal
+    from blockroots_ros.core import solvents_from_eigenvalues
+    from blockroots_ros.core.placement import pole_distance
+    poles = ROBOT_COMPLEX_POLES[name]
+    A, B = robot_form.A_o, robot_form.B_o
+    choice = choose_solvents(A, B, poles, objective=objective)
+    assert choice.solvents.shape == (2, 2, 2) and choice.solvents.dtype == np.float64
+    for solvent in choice.solvents:
+        roots = np.linalg.eigvals(solvent)
+        np.testing.assert_allclose(np.sort_complex(roots), np.sort_complex(roots.conj()),
+                                   atol=1e-9)
+    K = feedback_gain(A, B, choice.solvents)
+    assert pole_distance(np.linalg.eigvals(A - B @ K), poles) < 1e-8
+    assert choice.gain_norm == pytest.approx(np.linalg.norm(K), rel=1e-9)
+    if objective == 'robust':  # the eigenvectors of robust placement, so its gain
+        robust = scipy.signal.place_poles(A, B, poles).gain_matrix
+        np.testing.assert_allclose(K, robust, rtol=1e-6, atol=1e-8)
+    else:  # the latent vectors' freedom: 12.9 to 31 here against 2584 and 2816 for unit ones
+        unit = _gain_norm(A, B, solvents_from_eigenvalues(poles, 2))
+        assert choice.gain_norm < 0.1 * unit

@@ -7,7 +7,7 @@ A monic lambda-matrix of degree ``l`` and order ``m`` is
 left solvent ``L`` satisfies ``sum_i L^(l-i) A_i = 0`` (eq. 4).
 """
 
-from typing import Literal
+from typing import Literal, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -124,6 +124,26 @@ def _vandermonde(stack: NDArray, side: str) -> NDArray:
     return _real_if_close(vandermonde)
 
 
+def _complete_set_vandermonde(stack: NDArray, side: str) -> Tuple[NDArray, float]:
+    """The block Vandermonde of a solvent stack and its condition number.
+
+    Raises
+    ------
+    SingularVandermondeError
+        If the condition number exceeds :data:`VANDERMONDE_CONDITION_LIMIT`: the
+        solvents are not a complete set.
+    """
+    vandermonde = _vandermonde(stack, side)
+    condition = float(np.linalg.cond(vandermonde))
+    if not np.isfinite(condition) or condition > VANDERMONDE_CONDITION_LIMIT:
+        raise SingularVandermondeError(
+            f'the {side} block Vandermonde matrix of the solvents is singular '
+            f'(condition number {condition:.3g}); the solvents repeat or share '
+            'eigenvalues and latent vectors, so they are not a complete set'
+        )
+    return vandermonde, condition
+
+
 def _real_if_close(array: NDArray, tolerance: float = 0.0) -> NDArray:
     if np.abs(array.imag).max(initial=0.0) <= tolerance:
         return np.ascontiguousarray(array.real)
@@ -158,14 +178,7 @@ def monic_coefficients(solvents: ArrayLike, side: Side = 'right') -> NDArray[np.
     _check_side(side)
     stack = as_solvent_stack('solvents', solvents)
     degree, order, _ = stack.shape
-    vandermonde = _vandermonde(stack, side)
-    condition = np.linalg.cond(vandermonde)
-    if not np.isfinite(condition) or condition > VANDERMONDE_CONDITION_LIMIT:
-        raise SingularVandermondeError(
-            f'the {side} block Vandermonde matrix of the solvents is singular '
-            f'(condition number {condition:.3g}); the solvents repeat or share '
-            'eigenvalues and latent vectors, so they are not a complete set'
-        )
+    vandermonde, condition = _complete_set_vandermonde(stack, side)
     top_powers = np.array([np.linalg.matrix_power(matrix, degree) for matrix in stack])
     try:
         if side == 'right':

@@ -16,8 +16,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .canonical_forms import _controllability_transform, _observability_transform
 from .canonical_forms import observable_form_coefficients
-from .exceptions import DesignError, IllConditionedWarning, ParameterError, ShapeError
-from .matrix_polynomial import Side, _vandermonde, as_solvent_stack, block_companion
+from .exceptions import (DesignError, IllConditionedWarning, ParameterError, ShapeError,
+                         SingularVandermondeError)
+from .matrix_polynomial import Side, _complete_set_vandermonde, as_solvent_stack, block_companion
 from .matrix_polynomial import monic_coefficients
 from .validation import as_complex_array, as_real_array, as_square_matrix, shape_text
 
@@ -249,13 +250,14 @@ def _paper_feedback_gain(
     observable_form_coefficients(state_matrix, inputs)  # checks the block structure, m = p
     degree = size // inputs
     stack = _solvent_stack_for('solvents', solvents, degree, inputs)
-    left_vandermonde = _vandermonde(stack, 'left')
+    left_vandermonde, _ = _complete_set_vandermonde(stack, 'left')
     top_powers = np.concatenate(
         [np.linalg.matrix_power(matrix, degree) for matrix in stack], axis=0)
     try:
         correction = np.linalg.solve(left_vandermonde, top_powers)
     except np.linalg.LinAlgError as error:
-        raise DesignError(f'eq. 45: the left block Vandermonde is singular: {error}') from error
+        raise SingularVandermondeError(f'eq. 45: the left block Vandermonde solve failed: '
+                                       f'{error}') from error
     # eq. 45: F_FB = BT{ A_o [0; ...; I] - V_L^-1 [S_1^l; ...; S_l^l] }
     column = state_matrix[:, -inputs:] - correction
     if np.abs(np.imag(column)).max() > 1e-8 * max(1.0, np.abs(column).max()):
