@@ -469,6 +469,26 @@ def test_plant_simulator_runs_the_nonlinear_arm(ros_node):
     assert 'two_link_arm' in output and list(received[0].name) == ['theta1', 'theta2']
 
 
+def test_the_plant_snr_changes_at_run_time_as_if_the_plant_were_made_with_it(ros_node):
+    """``ros2 param set .../plant_simulator snr_db 40`` scales the noise of the running plant
+    to that of the plant made at 40 dB (the core's ``set_noise_scale``)."""
+    from rclpy.parameter import Parameter
+
+    from blockroots_ros.core.plants import two_link_robot
+    from blockroots_ros.nodes.plant_simulator import PlantSimulatorNode
+    node = PlantSimulatorNode(namespace=unique_namespace(), parameter_overrides=[
+        Parameter('seed', value=3), Parameter('snr_db', value=30.0)])
+    try:
+        np.testing.assert_allclose(node.plant.H, two_link_robot(snr_db=30.0, seed=3).H,
+                                   rtol=1e-12, atol=0)
+        for snr_db in (40.0, 20.0):
+            assert node.set_parameters([Parameter('snr_db', value=snr_db)])[0].successful
+            np.testing.assert_allclose(node.plant.H, two_link_robot(snr_db=snr_db, seed=3).H,
+                                       rtol=1e-12, atol=0)
+    finally:
+        node.destroy_node()
+
+
 def test_identifier_refuses_a_change_threshold_at_or_below_p_at_start_up():
     """The detector's statistic averages p = 2 while the model fits: 2.0 would restart always."""
     from blockroots_ros.demo import executable

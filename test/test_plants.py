@@ -213,3 +213,42 @@ def test_a_plant_reset_keeps_its_seed_or_takes_a_valid_new_one():
     with pytest.raises(ParameterError, match=r'seed must be a non-negative integer .*, got 1.5'):
         plant.reset(1.5)
     assert plant.seed == 3
+
+
+def _two_link_arm(**options):
+    from blockroots_ros.core.arm import two_link_arm
+    return two_link_arm(**options)
+
+
+@pytest.mark.parametrize('make, options', [
+    (two_link_robot, {'schedule': ['unstable_real@20']}),
+    (jet, {}),
+    (armax_example, {}),
+    (_two_link_arm, {}),
+], ids=['two_link_robot', 'jet', 'armax_example', 'two_link_arm'])
+def test_scaling_the_noise_gives_the_plant_of_the_other_snr(make, options):
+    """``set_noise_scale`` is how the plant node changes ``snr_db`` at run time: 30 dB
+    scaled by ``10^(-10/20)`` is the plant made at 40 dB, in every regime."""
+    scaled = make(snr_db=30.0, seed=4, **options)
+    scaled.set_noise_scale(10.0 ** (-(40.0 - 30.0) / 20.0))
+    made = make(snr_db=40.0, seed=4, **options)
+    np.testing.assert_allclose(scaled.H, made.H, rtol=1e-12, atol=0)
+    for step in range(40):  # across the switch at step 20
+        if step in (0, 30):
+            ours, theirs = scaled.innovations_model(), made.innovations_model()
+            np.testing.assert_allclose(ours.theta, theirs.theta, rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(ours.noise_cov, theirs.noise_cov, rtol=0,
+                                       atol=1e-9 * np.abs(theirs.noise_cov).max())
+        u = np.full(scaled.m, 0.1)
+        scaled.step(u)
+        made.step(u)
+        np.testing.assert_allclose(scaled.output(), made.output(), rtol=1e-9, atol=1e-15)
+
+
+@pytest.mark.parametrize('factor', [0.0, -1.0, float('nan')])
+def test_a_noise_scale_that_is_not_positive_is_refused(factor):
+    plant = two_link_robot()
+    H = plant.H.copy()
+    with pytest.raises(ParameterError, match='factor must be positive'):
+        plant.set_noise_scale(factor)
+    np.testing.assert_array_equal(plant.H, H)
