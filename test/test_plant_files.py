@@ -22,6 +22,13 @@ def test_user_plant_from_yaml(tmp_path):
     assert load_plant_file(str(armax)).innovations_model().order == 1
 
 
+#: The smallest valid plant of each type, for the malformed variants below.
+SCALAR_PLANTS = {
+    'state_space': {'A': [[0.5]], 'B': [[1.0]], 'C': [[1.0]]},
+    'armax': {'A': [[[-0.5]]], 'B': [[[1.0]]], 'D': [[[0.3]]], 'noise_cov': [[0.01]]},
+}
+
+
 @pytest.mark.parametrize('config, message', [
     ({'type': 'state_space', 'A': [[0.5]], 'B': [[1.0]]}, "missing 'C'"),
     ({'type': 'state_space', 'A': [[0.5]], 'B': [[1.0]], 'C': [[1.0]], 'D': [[1.0]]},
@@ -41,10 +48,40 @@ def test_user_plant_from_yaml(tmp_path):
       'C': [[1.0, 0.0]]}, 'plant: A must be a numeric matrix'),
     ({'type': 'armax', 'A': [[[-0.5]]], 'B': [[[1.0]]], 'D': [[[None]]], 'noise_cov': [[1.0]]},
      'plant: D must be a numeric matrix'),
+    ({'type': 'armax', 'A': [[[-0.5]]], 'B': [[[1.0]]], 'D': [[[0.3]]], 'noise_cov': [[-0.01]]},
+     'plant: noise_cov must be a positive definite 1x1 matrix'),
+    ([[0.5]], 'plant: expected a mapping, got list'),
+    *(({'type': kind, **SCALAR_PLANTS[kind], **extra}, message) for kind in SCALAR_PLANTS
+      for extra, message in (
+          ({'dt': 'abc'}, "plant: dt must be a positive number of seconds, got 'abc'"),
+          ({'dt': True}, 'plant: dt must be a positive number of seconds, got True'),
+          ({'dt': 0}, 'plant: dt must be a positive number of seconds, got 0'),
+          ({'schedule': {'step': 3}}, 'plant: schedule must be a list of switches'),
+          ({'name': ['arm']}, r"plant: name must be a non-empty string, got \['arm'\]"))),
+    ({'type': 'state_space', **SCALAR_PLANTS['state_space'], 'snr_db': 'high'},
+     "plant: snr_db must be a finite number of dB, got 'high'"),
+    ({'type': 'state_space', **SCALAR_PLANTS['state_space'], 'snr_db': True},
+     'plant: snr_db must be a finite number of dB, got True'),
+    ({'type': 'state_space', **SCALAR_PLANTS['state_space'], 'process_fraction': 'half'},
+     r"plant: process_fraction must be a number in \[0, 1\], got 'half'"),
+    ({'type': 'state_space', **SCALAR_PLANTS['state_space'], 'continuous': 'yes'},
+     "plant: continuous must be True or False, got 'yes'"),
 ])
 def test_malformed_plants_are_refused(config, message):
     with pytest.raises(ValueError, match=message):
         plant_from_config(config)
+
+
+@pytest.mark.parametrize('kind', sorted(SCALAR_PLANTS))
+def test_the_smallest_plants_are_valid_with_any_settings_of_the_right_kind(kind):
+    """So each malformed variant above fails for the one entry it changes."""
+    plant = plant_from_config({'type': kind, **SCALAR_PLANTS[kind], 'dt': 0.5,
+                               'name': 'small', 'schedule': []})
+    assert (plant.dt, plant.name, plant.n) == (0.5, 'small', 1)
+    if kind == 'state_space':
+        plant = plant_from_config({'type': kind, **SCALAR_PLANTS[kind], 'snr_db': 20,
+                                   'process_fraction': 0.25, 'continuous': False})
+        assert plant.n == 1
 
 
 def test_malformed_yaml_file(tmp_path):

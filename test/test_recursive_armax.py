@@ -347,6 +347,23 @@ def test_reset_and_method_switch(rng):
     assert isinstance(model, ArmaxModel) and model.theta.shape == (24,)
 
 
+def test_reset_from_a_model_starts_there_and_later_resets_too(rng):
+    """``reset(initial)``, e.g. to go on from a model fitted elsewhere, replaces ``theta(0)``."""
+    data = example2_data(rng, samples=200)
+    truth = example2_model()
+    estimator = RecursiveArmax(2, 2, 2, warmup=0)
+    estimator.run(data.y, data.u)
+    estimator.reset(truth)
+    assert estimator.samples == 0 and estimator.restarts == 0
+    np.testing.assert_array_equal(estimator.theta, truth.theta)
+    np.testing.assert_array_equal(estimator.covariance, np.eye(24) * 100.0)
+    estimator.run(data.y[:50], data.u[:50])
+    estimator.reset()
+    np.testing.assert_array_equal(estimator.theta, truth.theta)
+    fresh = RecursiveArmax(2, 2, 2, warmup=0, initial=truth)
+    np.testing.assert_array_equal(estimator.run(data.y, data.u), fresh.run(data.y, data.u))
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="method must be 'rml' or 'rels'"):
         RecursiveArmax(2, 2, 2, method='rls')

@@ -18,7 +18,8 @@ from .exceptions import NotRealError, ParameterError, ShapeError
 from .plant_variants import SWITCH_KEYS, checked_switch_step, schedule_switch
 from .plants import armax_plant
 from .state_space_plant import PlantSwitch, StateSpacePlant, noise_for_snr, zero_order_hold
-from .validation import as_real_array, as_square_matrix, real_numbers
+from .validation import (as_real_array, as_square_matrix, check_bool, check_sample_time,
+                         check_snr, real_numbers)
 
 __all__ = ['plant_from_config', 'load_plant_file']
 
@@ -100,14 +101,14 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
     unknown = set(config) - known
     if unknown:
         raise ParameterError(f'{where}: unknown key(s) {", ".join(sorted(unknown))}')
-    dt = float(config.get('dt', 1.0))
-    if not (np.isfinite(dt) and dt > 0):
-        raise ParameterError(f'{where}: dt must be positive, got {dt}')
-    schedule = config.get('schedule', []) or []
-    if not isinstance(schedule, list):
-        raise ParameterError(f'{where}: schedule must be a list of switches')
-    name = str(config.get('name', 'user_plant'))
     try:
+        dt = check_sample_time(config.get('dt', 1.0))
+        schedule = config.get('schedule', []) or []
+        if not isinstance(schedule, list):
+            raise ParameterError(f'{where}: schedule must be a list of switches')
+        name = config.get('name', 'user_plant')
+        if not isinstance(name, str) or not name:
+            raise ParameterError(f'{where}: name must be a non-empty string, got {name!r}')
         if kind == 'state_space':
             A, B, C = (_matrix(config, key, where) for key in 'ABC')
             if 'D' in config and np.any(_matrix(config, 'D', where) != 0):
@@ -115,15 +116,17 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
                                      'observer and the block forms need a strictly proper plant)')
             as_square_matrix(f'{where}: A', A)
             as_real_array(f'{where}: B', B, (A.shape[0], None))
-            if config.get('continuous', False):
+            if check_bool('continuous', config.get('continuous', False)):
                 schedule = _sampled_schedule(schedule, A, B, dt)
                 A, B = zero_order_hold(A, B, dt)
             as_real_array(f'{where}: C', C, (None, A.shape[0]))
-            snr = float(config.get('snr_db', 30.0) if snr_db is None else snr_db)
-            if 'snr_db' in config and float(config['snr_db']) != snr:
+            file_snr = check_snr(config['snr_db']) if 'snr_db' in config else None
+            snr = check_snr(snr_db) if snr_db is not None else \
+                30.0 if file_snr is None else file_snr
+            if file_snr is not None and file_snr != snr:
                 warnings.warn(f"{where}: the noise is sized for snr_db {snr:g} as asked, not "
-                              f"the file's {float(config['snr_db']):g}", stacklevel=2)
-            G, H = noise_for_snr(A, B, C, snr, float(config.get('process_fraction', 0.5)))
+                              f"the file's {file_snr:g}", stacklevel=2)
+            G, H = noise_for_snr(A, B, C, snr, config.get('process_fraction', 0.5))
             switches = [schedule_switch(item, A, B, C) for item in schedule]
             return StateSpacePlant(A, B, C, G, H, dt=dt, seed=seed, schedule=switches,
                                    name=name)

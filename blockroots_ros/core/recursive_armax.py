@@ -337,7 +337,8 @@ class RecursiveArmax:
         Parameters
         ----------
         initial : ArmaxModel, optional
-            The estimate to start from, of this estimator's sizes.
+            The estimate to start from, of this estimator's sizes; it replaces
+            ``theta(0)``, so later resets start from it too.
         """
         if initial is not None:
             check_model_dimensions('initial', initial, self.p, self.m, self.order)
