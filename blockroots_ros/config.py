@@ -302,9 +302,10 @@ def desired_roots(parameters: Mapping, inputs: int, order: int) -> DesiredRoots:
     """``DesiredRoots`` from ``desired_solvents`` (if given) or ``desired_poles_real/imag``."""
     count = inputs * order
     try:
-        given = parameters.get('desired_solvents', []) or []
-        if len(given) > 1:  # [] or [0.0] mean "none" (ROS parameters cannot be empty arrays)
-            flat = _numbers(parameters, 'desired_solvents', order * inputs * inputs)
+        given = finite_numbers('desired_solvents', parameters.get('desired_solvents', []))
+        # [] or [0.0] mean "none" (ROS parameters cannot be empty arrays)
+        if given.size > 1 or (given.size == 1 and given[0] != 0.0):
+            flat = finite_numbers('desired_solvents', given, order * inputs * inputs)
             return DesiredRoots.from_solvents(flat.reshape(order, inputs, inputs))
         real = _numbers(parameters, 'desired_poles_real')
         imag = _numbers(parameters, 'desired_poles_imag')

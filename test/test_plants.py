@@ -178,15 +178,21 @@ def test_noise_for_snr_refuses_an_unstable_plant():
         noise_for_snr(1.05 * np.eye(4), plant.B, plant.C, 30.0, 0.5)
 
 
+SNR_MESSAGE = r'snr_db must be a number of dB in \[-20, 120\]'
+
+
 @pytest.mark.parametrize('make, keyword, value, message', [
     (two_link_robot, 'seed', None, r'seed must be a non-negative integer \(every plant is '
                                    r'seeded\), got None'),
     (two_link_robot, 'seed', 2.5, 'seed must be a non-negative integer'),
     (jet, 'seed', True, 'seed must be a non-negative integer'),
     (armax_example, 'seed', -1, 'seed must be a non-negative integer'),
-    (two_link_robot, 'snr_db', '30', "snr_db must be a finite number of dB, got '30'"),
-    (jet, 'snr_db', float('inf'), 'snr_db must be a finite number of dB, got inf'),
-    (armax_example, 'snr_db', True, 'snr_db must be a finite number of dB, got True'),
+    (two_link_robot, 'snr_db', '30', f"{SNR_MESSAGE}, got '30'"),
+    (jet, 'snr_db', float('inf'), f'{SNR_MESSAGE}, got inf'),
+    (armax_example, 'snr_db', True, f'{SNR_MESSAGE}, got True'),
+    (two_link_robot, 'snr_db', 1e300, f'{SNR_MESSAGE}, got 1e\\+300'),
+    (jet, 'snr_db', 120.5, f'{SNR_MESSAGE}, got 120.5'),
+    (armax_example, 'snr_db', -21, f'{SNR_MESSAGE}, got -21'),
     (two_link_robot, 'uncertainty', '0.04', r'uncertainty must be a number in \[0, 0.5\)'),
     (two_link_robot, 'uncertainty', 0.5, r'uncertainty must be a number in \[0, 0.5\), got 0.5'),
     (jet, 'dt', '0.05', "dt must be a positive number of seconds, got '0.05'"),
@@ -201,7 +207,7 @@ def test_a_plant_refuses_settings_of_the_wrong_kind_or_range(make, keyword, valu
 @pytest.mark.parametrize('snr_db', [True, '20', float('nan'), None])
 def test_example2_data_refuses_an_snr_that_is_not_a_number_of_db(snr_db):
     from blockroots_ros.core import example2_data
-    with pytest.raises(ParameterError, match='^snr_db must be a finite number of dB, got '):
+    with pytest.raises(ParameterError, match=f'^{SNR_MESSAGE}, got '):
         example2_data(np.random.default_rng(0), snr_db=snr_db)
 
 

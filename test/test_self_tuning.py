@@ -756,6 +756,11 @@ def test_paper_method_runs_and_is_reported():
     ({'desired_solvents': [0.5, 0.0, 0.0, 0.4] * 2}, 'desired roots: .*Vandermonde'),
     ({'desired_solvents': [0.5, 0.0, 0.0, 0.4, 0.3, 0.0, 0.0, float('nan')]},
      'desired_solvents holds NaN or Inf'),
+    ({'desired_solvents': 'x'}, "desired_solvents must be a list of numbers, got 'x'"),
+    ({'desired_solvents': True}, 'desired_solvents must be a list of numbers, got True'),
+    ({'desired_solvents': [0.5]}, 'desired_solvents must hold 8 numbers, got 1'),
+    ({'snr_db': 1e300}, r'plant two_link_robot: snr_db must be a number of dB in \[-20, 120\], '
+                        r'got 1e\+300'),
 ])
 def test_bad_configuration_fails_before_the_run(overrides, message):
     """A value of the wrong kind fails in ``load_parameters``, a wrong value of the right
@@ -793,6 +798,16 @@ def test_the_robot_loop_places_complex_poles_and_given_solvents(overrides):
     truth = plant.innovations_model()
     assert np.abs(state_feedback_poles(truth, design.K)).max() < 1.0
     assert relative_parameter_error(truth.theta, controller.model.theta) < 0.01
+
+
+@pytest.mark.parametrize('none', [[], [0.0]])
+def test_desired_solvents_of_none_or_one_zero_mean_none(none):
+    """ROS parameters cannot be empty arrays, so ``[0.0]`` stands for none, as ``[]`` does."""
+    parameters = load_parameters(ROBOT, {'desired_solvents': none})
+    controller = build_controller(parameters, build_plant(parameters))
+    assert controller.desired.solvents is None
+    np.testing.assert_allclose(np.sort(controller.desired.eigenvalues.real),
+                               sorted(parameters['desired_poles_real']), atol=0)
 
 
 def test_desired_roots_validation():

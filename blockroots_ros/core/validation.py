@@ -15,9 +15,13 @@ from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
            'check_bool', 'check_choice', 'check_limits', 'check_number', 'check_integer',
            'check_sample_time', 'check_snr', 'is_integer', 'is_positive_finite',
-           'is_real_number', 'real_numbers', 'shape_text']
+           'is_real_number', 'real_numbers', 'shape_text', 'SNR_RANGE_DB']
 
 Dimension = Optional[int]
+
+#: The plant noise SNRs accepted, dB: from noise 10 times the signal's amplitude to
+#: a millionth of it (the plant node's ``snr_db`` range too).
+SNR_RANGE_DB = (-20.0, 120.0)
 
 
 def shape_text(shape: Sequence[Union[int, str, None]]) -> str:
@@ -416,12 +420,13 @@ def check_sample_time(dt: object) -> float:
 
 
 def check_snr(snr_db: object) -> float:
-    """Return ``snr_db`` as a float if it is a finite number of decibels.
+    """Return ``snr_db`` as a float if it is a number of decibels in :data:`SNR_RANGE_DB`.
 
     Parameters
     ----------
     snr_db : object
-        A signal-to-noise ratio in dB; a bool, a string, NaN or inf is refused.
+        A signal-to-noise ratio in dB; a bool, a string, NaN, inf or a value out of
+        the range is refused (1e300 dB would overflow the noise variance).
 
     Returns
     -------
@@ -430,9 +435,11 @@ def check_snr(snr_db: object) -> float:
     Raises
     ------
     ParameterError
-        ``"snr_db must be a finite number of dB, got <snr_db>"``.
+        ``"snr_db must be a number of dB in [-20, 120], got <snr_db>"``.
     """
-    return check_number('snr_db', snr_db, 'a finite number of dB', np.isfinite)
+    low, high = SNR_RANGE_DB
+    return check_number('snr_db', snr_db, f'a number of dB in [{low:g}, {high:g}]',
+                        lambda number: low <= number <= high)
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> str:

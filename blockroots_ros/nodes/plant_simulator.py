@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 
 from ..config import DEFAULTS, build_plant, build_reference, check_loop_parameters
 from ..core.plants import PLANT_NAMES
-from ..core.validation import check_choice
+from ..core.validation import SNR_RANGE_DB, check_choice
 from .common import (
     DropCounter,
     LATCHED_QOS,
@@ -65,7 +65,7 @@ class PlantSimulatorNode(Node):
                 f'{", ".join(PLANT_NAMES)} or a plant YAML file', read_only=True)
         declare(self, 'seed', DEFAULTS['seed'], 'noise and uncertainty seed', True, 0, 2 ** 31)
         declare(self, 'snr_db', DEFAULTS['snr_db'],
-                'noise SNR per output against unit white inputs, dB', False, -20.0, 120.0)
+                'noise SNR per output against unit white inputs, dB', False, *SNR_RANGE_DB)
         declare(self, 'uncertainty', DEFAULTS['uncertainty'],
                 'robot model uncertainty |dH|/|H|', True, 0.0, 0.49)
         declare(self, 'sample_time', DEFAULTS['sample_time'], 'sample time T, s: the jet is '
