@@ -2,10 +2,15 @@
 
 import os
 
-import numpy as np
-import pytest
+# Before numpy loads OpenBLAS: the tests that compare the node processes (one BLAS thread,
+# ensure_local_ros_env) with the engine run in this process bit for bit need the same
+# thread count here, also when pytest is run without make.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
-from blockroots_ros.ros_env import ensure_local_ros_env
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from blockroots_ros.ros_env import ensure_local_ros_env  # noqa: E402
 
 # Any test that starts ROS 2 must never multicast beyond localhost, and parallel runs
 # must not cross-talk: force localhost discovery and keep a per-run domain id.
