@@ -62,6 +62,13 @@ def main(args: Optional[List[str]] = None) -> int:
     options = parser.parse_args(args)
     if options.steps < 1:
         parser.error('--steps must be positive')
+    if options.out is not None:  # before the run, so that a bad folder costs no run
+        try:
+            os.makedirs(options.out, exist_ok=True)
+        except OSError as error:
+            parser.error(f'--out {options.out}: cannot create the folder: {error.strerror}')
+        if not os.access(options.out, os.W_OK):
+            parser.error(f'--out {options.out}: the folder is not writable')
     path = options.config
     if path is None and not options.plant.endswith(('.yaml', '.yml')):
         path = config_path(options.plant)

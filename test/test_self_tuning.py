@@ -833,6 +833,17 @@ def test_cli_reports_a_bad_configuration(tmp_path):
     assert result.returncode == 2 and 'unknown plant' in result.stderr
 
 
+def test_cli_refuses_an_out_folder_it_cannot_write_before_the_run(tmp_path, capsys):
+    from blockroots_ros.sim import main
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('')
+    with pytest.raises(SystemExit) as exit_info:
+        main(['--steps', '100000', '--out', str(blocker / 'run')])  # would take minutes
+    assert exit_info.value.code == 2
+    assert f'--out {blocker / "run"}: cannot create the folder: Not a directory' in \
+        capsys.readouterr().err
+
+
 def test_adapt_then_output_is_control_and_checks_the_order(rng):
     from blockroots_ros.core.exceptions import StepOrderError
     from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
