@@ -74,9 +74,9 @@ DEFAULTS: Dict[str, Any] = {
 #: parameter file may set them beside the loop's :data:`DEFAULTS`.
 NODE_PARAMETERS = frozenset({
     'diagnostics_period', 'discovery_period', 'flush_interval', 'input_timeout',
-    'lockstep_timeout', 'loop', 'mode', 'nice', 'path', 'publish_clock', 'publish_reference',
-    'rate', 'realtime_priority', 'start_offset', 'startup_timeout', 'steps', 'topics',
-    'wait_for_subscribers', 'warmup',
+    'lockstep_timeout', 'loop', 'mode', 'nice', 'overwrite', 'path', 'publish_clock',
+    'publish_reference', 'rate', 'realtime_priority', 'start_offset', 'startup_timeout',
+    'steps', 'topics', 'wait_for_subscribers', 'warmup',
     'use_sim_time', 'start_type_description_service',
 })
 #: The names of this package's nodes: a parameter file's sections for them (and ``/**``)

@@ -113,17 +113,31 @@ class McapLog:
         is at most this much.
     chunk_size : int
         Bytes per chunk before one is closed anyway.
+    overwrite : bool
+        Write over a file already at ``path``; by default that is refused, so that
+        a second run never erases the recording of the first.
+
+    Raises
+    ------
+    McapFileError
+        If ``path`` exists (without ``overwrite``) or cannot be written.
     """
 
-    def __init__(self, path: str, flush_interval: float = 0.5, chunk_size: int = 1 << 20):
+    def __init__(self, path: str, flush_interval: float = 0.5, chunk_size: int = 1 << 20,
+                 overwrite: bool = False):
         from mcap.writer import CompressionType, Writer
 
         if not 0 < flush_interval <= 60:
             raise ParameterError(f'flush_interval must lie in (0, 60] s, got {flush_interval}')
-        directory = os.path.dirname(os.path.abspath(path))
-        os.makedirs(directory, exist_ok=True)
+        if not overwrite and os.path.lexists(path):
+            raise McapFileError(f'{path} exists; give another path, or overwrite it on '
+                                "purpose (the logger's overwrite parameter)")
+        try:
+            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+            self._stream = open(path, 'wb')
+        except OSError as error:
+            raise McapFileError(f'cannot write {path}: {error}') from error
         self.path = path
-        self._stream = open(path, 'wb')
         self._writer = Writer(self._stream, chunk_size=chunk_size,
                               compression=CompressionType.ZSTD)
         self._writer.start(profile='ros2', library='blockroots_ros')
@@ -275,6 +289,8 @@ def recover(source: str, target: str) -> Dict[str, int]:
 
     Reads ``source`` as a stream and stops at the first damaged record (the
     unfinished chunk of a killed writer). Returns the message count per topic.
+    ``target`` must be another file: ``source`` is the only copy of what was
+    recorded, and a write that fails half-way would lose it.
     """
     from mcap.records import Channel, Chunk, Message, Schema
     from mcap.stream_reader import StreamReader, breakup_chunk
@@ -284,6 +300,14 @@ def recover(source: str, target: str) -> Dict[str, int]:
         stream = open(source, 'rb')
     except OSError as error:
         raise McapFileError(f'cannot open {source}: {error}') from error
+    try:
+        same = os.path.exists(target) and os.path.samefile(source, target)
+    except OSError:
+        same = False
+    if same:
+        stream.close()
+        raise McapFileError(f'{target} is the file to recover; write the rescued copy to '
+                            'another file and keep the original')
     schemas, channels, messages = {}, {}, []
     try:
         for record in StreamReader(stream, skip_magic=False).records:
@@ -301,7 +325,11 @@ def recover(source: str, target: str) -> Dict[str, int]:
         stream.close()
     if not channels and not messages:
         raise McapFileError(f'{source}: nothing readable (not an MCAP file?)')
-    with open(target, 'wb') as output:
+    try:
+        output = open(target, 'wb')
+    except OSError as error:
+        raise McapFileError(f'cannot write {target}: {error}') from error
+    with output:
         writer = Writer(output, compression=CompressionType.ZSTD)
         writer.start(profile='ros2', library='blockroots_ros recover')
         schema_ids = {key: writer.register_schema(s.name, s.encoding, s.data)

@@ -235,6 +235,17 @@ def test_truncated_and_corrupt_files_give_clear_errors(tmp_path):
         recover(str(garbage), str(tmp_path / 'nothing.mcap'))
     with pytest.raises(McapFileError, match='cannot open'):
         summary(str(tmp_path / 'missing.mcap'))
+    # the damaged file is the only copy: never written over, also through a link
+    original = truncated.read_bytes()
+    link = tmp_path / 'link.mcap'
+    link.symlink_to(truncated)
+    for target in (truncated, link):
+        with pytest.raises(McapFileError, match='is the file to recover; write the rescued '
+                                                'copy to another file'):
+            recover(str(truncated), str(target))
+    assert truncated.read_bytes() == original
+    with pytest.raises(McapFileError, match='cannot write .*no_folder/rescued.mcap'):
+        recover(str(truncated), str(tmp_path / 'no_folder' / 'rescued.mcap'))
 
 
 def test_command_line(tmp_path):
@@ -267,3 +278,28 @@ def test_report_of_a_log_without_outputs_names_what_it_holds(tmp_path):
     log.close()
     with pytest.raises(McapFileError, match='holds no y messages, only /loop/u'):
         record_from_mcap(str(path))
+
+
+def test_a_recording_is_never_written_over_unless_asked(tmp_path):
+    from rclpy.serialization import serialize_message
+
+    from blockroots_ros.demo import executable
+    from blockroots_ros.nodes.common import vector_message
+    path = tmp_path / 'first.mcap'
+    log = McapLog(str(path))
+    log.add_channel('y', 'sensor_msgs/msg/JointState')
+    log.write('y', serialize_message(vector_message(0, 0.05, ['a'], [1.0])), 0, 0)
+    log.close()
+    recorded = path.read_bytes()
+    with pytest.raises(McapFileError, match=r'first.mcap exists; give another path, or '
+                                            r'overwrite it on purpose'):
+        McapLog(str(path))
+    result = subprocess.run([executable('mcap_logger'), '--ros-args', '-r',
+                             f'__ns:=/o{uuid.uuid4().hex[:6]}', '-p', f'path:={path}'],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode != 0 and 'first.mcap exists' in result.stdout + result.stderr
+    assert path.read_bytes() == recorded
+    McapLog(str(path), overwrite=True).close()  # asked for: an empty recording
+    assert summary(str(path)) == {}
+    with pytest.raises(McapFileError, match='cannot write .*first.mcap/inner.mcap'):
+        McapLog(str(path / 'inner.mcap'))

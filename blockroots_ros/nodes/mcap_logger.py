@@ -45,6 +45,8 @@ class McapLoggerNode(Node):
     def __init__(self, **kwargs):
         super().__init__('mcap_logger', **kwargs)
         declare(self, 'path', 'runs/latest/run.mcap', 'output MCAP file', read_only=True)
+        declare(self, 'overwrite', False, 'write over a file already at path (refused '
+                'otherwise, so that no recording is lost)', read_only=True)
         declare(self, 'topics', ['*'], "topics to record ('*' for all); relative names "
                 "resolve in the node's namespace", read_only=True)
         declare(self, 'flush_interval', 0.5, 'seconds between chunk flushes (at most what a '
@@ -52,7 +54,8 @@ class McapLoggerNode(Node):
         declare(self, 'discovery_period', 0.5, "seconds between looks for the topics' types",
                 True, 0.05, 10.0)
         self.log = McapLog(self.get_parameter('path').value,
-                           self.get_parameter('flush_interval').value)
+                           self.get_parameter('flush_interval').value,
+                           overwrite=self.get_parameter('overwrite').value)
         requested = [topic for topic in self.get_parameter('topics').value if topic]
         self.record_all = '*' in requested
         self.wanted = [self.resolve_topic_name(topic) for topic in requested if topic != '*']
