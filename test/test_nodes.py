@@ -489,6 +489,25 @@ def test_the_plant_snr_changes_at_run_time_as_if_the_plant_were_made_with_it(ros
         node.destroy_node()
 
 
+@pytest.mark.parametrize('name, arguments, message', [
+    ('plant_simulator', ['-p', 'snr_db:=500.0'], 'Parameter snr_db out of range Min: -20.0, '
+                                                 'Max: 120.0'),
+    ('ml_identifier', ['-p', 'forgetting:=fast'], "Trying to set parameter 'forgetting' to "
+                                                  "'fast' of type 'STRING'"),
+    ('mcap_replay', ['-p', 'rate:=-1.0'], 'Parameter rate out of range'),
+    ('block_observer', ['-r', '__ns:=/bad name'], "Couldn't parse remap rule"),
+])
+def test_a_start_up_argument_rclpy_refuses_is_an_error_not_a_traceback(name, arguments,
+                                                                         message):
+    """Out of a descriptor's range, of the wrong type, or not a valid rule: exit 2."""
+    from blockroots_ros.demo import executable
+    result = subprocess.run([executable(name), '--ros-args', *arguments],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert 'error: ' in result.stderr and message in result.stderr
+    assert 'Traceback' not in result.stderr
+
+
 def test_identifier_refuses_a_change_threshold_at_or_below_p_at_start_up():
     """The detector's statistic averages p = 2 while the model fits: 2.0 would restart always."""
     from blockroots_ros.demo import executable

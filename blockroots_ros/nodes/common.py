@@ -26,6 +26,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -332,7 +333,11 @@ def run_nodes(nodes: Sequence[Node], executor_kind: Optional[str] = None) -> Non
 
 def run(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = None) -> int:
     """``main()`` of the ros2/examples skeleton for one or several nodes in one process."""
-    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    except RuntimeError as error:  # rcl's RCLError: e.g. a malformed --ros-args rule
+        print(f'error: {error}', file=sys.stderr)
+        return 2
     nodes = []
     try:
         for factory in factories:
@@ -340,7 +345,9 @@ def run(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = Non
             warn_unknown_parameters(nodes[-1])
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
-    except ValueError as error:
+    except (ValueError, ParameterException, NameValidationException) as error:
+        # our checks, and rclpy's: a -p value outside its descriptor's range or of
+        # another type, a namespace that is not a valid name
         print(f'error: {error}', file=sys.stderr)
         for node in nodes:
             node.destroy_node()
