@@ -263,12 +263,14 @@ class BlockRootController:
             raise ShapeError(f'desired roots must be {self.n} poles in solvents of size {self.m}'
                              f', got {value.eigenvalues.size} in size {value.order}')
         self._desired = value
+        # a closed loop with a solvent_executor keeps the solvents in use until the choice
+        # for the new roots is in: the unit-vector ones can need far more gain (closed_loop
+        # is first set by reset(), which __init__ calls after this setter)
+        keep_in_use = getattr(self, 'closed_loop', False) and self.solvent_executor is not None
         if value.solvents is not None:
             self._set_solvents(value.solvents)
-        elif not (getattr(self, 'closed_loop', False) and self.solvent_executor is not None):
+        elif not keep_in_use:
             self._set_solvents(value.unit_solvents())
-        # else a closed loop keeps the solvents in use until the choice for the new roots
-        # is in from solvent_executor: the unit-vector ones can need far more gain
         self._chosen_norm = np.inf
         self._chosen_at = -10 ** 9
         self._chosen_theta = np.zeros(0)

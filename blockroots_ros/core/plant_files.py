@@ -121,8 +121,9 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
                 A, B = zero_order_hold(A, B, dt)
             as_real_array(f'{where}: C', C, (None, A.shape[0]))
             file_snr = check_snr(config['snr_db']) if 'snr_db' in config else None
-            snr = check_snr(snr_db) if snr_db is not None else \
-                30.0 if file_snr is None else file_snr
+            snr = check_snr(snr_db) if snr_db is not None else file_snr
+            if snr is None:
+                snr = 30.0
             if file_snr is not None and file_snr != snr:
                 warnings.warn(f"{where}: the noise is sized for snr_db {snr:g} as asked, not "
                               f"the file's {file_snr:g}", stacklevel=2)
