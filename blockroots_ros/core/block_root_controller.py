@@ -118,6 +118,23 @@ class Design:
         return UnstableModes.of(form.A_o, form.B_o)
 
 
+class _ChoiceRequest(NamedTuple):
+    """What a solvent choice needs, taken on the control thread when it is asked for.
+
+    A choice on ``solvent_executor`` then reads nothing of the controller, which the
+    control thread goes on changing meanwhile.
+    """
+
+    generation: int
+    objective: str
+    eigenvalues: NDArray
+    in_use: NDArray  # the solvents in use: a start of the search
+    refine_within: Optional[float]  # refine only, if that needs at most this |K_FB|
+    seed: int
+    model: ArmaxModel
+    xi_estimate: float  # the estimator's xi_hat for model
+
+
 class _SolventProposal(NamedTuple):
     """A solvent choice, as made on a worker or in line.
 
@@ -361,7 +378,7 @@ class BlockRootController:
         bool
             Whether solvents were chosen (a failure is counted as a rejected design).
         """
-        return self._take_choice(self._propose_solvents(model, xi_estimate))
+        return self._take_choice(_propose_solvents(self._choice_request(model, xi_estimate)))
 
     def _last_search(self, objective: str) -> Optional[Tuple[float, float]]:
         """``(|K_FB|, xi_hat)`` of the last full search if it was for ``objective``, or None.
@@ -379,33 +396,17 @@ class BlockRootController:
         return (last is not None and bool(np.isfinite(xi_estimate))
                 and xi_estimate * RESEARCH_CERTAINTY <= last[1])
 
-    def _propose_solvents(self, model: ArmaxModel, xi_estimate: float = np.inf
-                          ) -> _SolventProposal:
-        """A choice on ``model`` that changes nothing here (so it may run on a worker)."""
-        generation, objective = self._generation, self.solvent_objective
-        form = model.innovations_form()
-        eigenvalues = self._desired.eigenvalues
-        in_use, last = self._solvents, self._last_search(objective)
-        facts = (generation, objective, model.theta, float(xi_estimate))
-        if last is not None and not self._research_due(xi_estimate, objective):
-            try:
-                choice = minimum_gain_solvents(form.A_o, form.B_o, eigenvalues,
-                                               objective=objective, initial=in_use,
-                                               refine_only=True)
-            except (NotBlockControllableError, DesignError, ValueError):
-                choice = None
-            if choice is not None and choice.gain_norm <= 3 * last[0]:
-                return _SolventProposal(choice, False, None, *facts)
-            # else the minimum the search found has moved away: search again
-        try:
-            choice = choose_solvents(form.A_o, form.B_o, eigenvalues, objective=objective,
-                                     seed=self.seed, initial=in_use)
-        except (NotBlockControllableError, DesignError, ValueError) as error:
-            return _SolventProposal(None, True, str(error), *facts)
-        return _SolventProposal(choice, True, None, *facts)
+    def _choice_request(self, model: ArmaxModel, xi_estimate: float) -> _ChoiceRequest:
+        """The inputs of a choice on ``model`` (see :func:`_propose_solvents`)."""
+        objective = self.solvent_objective
+        last = self._last_search(objective)
+        refine = last is not None and not self._research_due(xi_estimate, objective)
+        return _ChoiceRequest(self._generation, objective, self._desired.eigenvalues,
+                              self._solvents.copy(), 3 * last[0] if refine else None,
+                              self.seed, model, float(xi_estimate))
 
     def _take_choice(self, proposal: _SolventProposal) -> bool:
-        """Put a proposal of :meth:`_propose_solvents` in force; ``False`` if it failed."""
+        """Put a proposal of :func:`_propose_solvents` in force; ``False`` if it failed."""
         if proposal.generation != self._generation:
             return False  # made for desired roots since replaced
         choice = proposal.choice
@@ -427,8 +428,8 @@ class BlockRootController:
         if self.solvent_executor is None:
             return self.choose_solvents(model, xi_estimate)
         if self._pending_choice is None:
-            self._pending_choice = self.solvent_executor.submit(self._propose_solvents, model,
-                                                                xi_estimate)
+            self._pending_choice = self.solvent_executor.submit(
+                _propose_solvents, self._choice_request(model, xi_estimate))
         return None
 
     def _choose_and_redesign(self, model: ArmaxModel, form: InnovationsForm,
@@ -668,6 +669,33 @@ class BlockRootController:
         signals = self._checked_signals(x, r, innovation)  # before adapt() changes anything
         self.adapt(model, status, form)
         return self._finish(*signals)
+
+
+def _propose_solvents(request: _ChoiceRequest) -> _SolventProposal:
+    """A solvent choice from ``request`` alone, so that it may run on a worker.
+
+    A refinement of the solvents in use (one local search) if the request allows one
+    and it needs at most ``refine_within``; a full search otherwise.
+    """
+    form = request.model.innovations_form()
+    facts = (request.generation, request.objective, request.model.theta, request.xi_estimate)
+    if request.refine_within is not None:
+        try:
+            choice = minimum_gain_solvents(form.A_o, form.B_o, request.eigenvalues,
+                                           objective=request.objective, initial=request.in_use,
+                                           refine_only=True)
+        except (NotBlockControllableError, DesignError, ValueError):
+            choice = None
+        if choice is not None and choice.gain_norm <= request.refine_within:
+            return _SolventProposal(choice, False, None, *facts)
+        # else the minimum the search found has moved away: search again
+    try:
+        choice = choose_solvents(form.A_o, form.B_o, request.eigenvalues,
+                                 objective=request.objective, seed=request.seed,
+                                 initial=request.in_use)
+    except (NotBlockControllableError, DesignError, ValueError) as error:
+        return _SolventProposal(None, True, str(error), *facts)
+    return _SolventProposal(choice, True, None, *facts)
 
 
 def check_max_gain_norm(value: float) -> float:
