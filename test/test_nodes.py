@@ -398,17 +398,29 @@ def test_shutdown_on_sigint_is_clean_and_quick(name, ros_node):
 def test_a_parameter_no_node_reads_is_named_in_a_warning(ros_node):
     """ROS 2 ignores an undeclared parameter; a misspelt one would go unnoticed."""
     from blockroots_ros.demo import executable
+    import threading
     namespace = unique_namespace()
     process = subprocess.Popen([executable('block_observer'), '--ros-args', '--params-file',
                                 config_path('two_link_robot'), '-r', f'__ns:={namespace}',
                                 '-p', 'forgeting:=0.98'],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(process.stdout), daemon=True)
+    reader.start()
     try:
+        # the warning, not the node's appearance in the graph: the node is in the graph
+        # before it has warned, and a SIGINT then ended it before the warning (CI, once)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not any('is read by no node' in line
+                                                      for line in list(lines)):
+            time.sleep(0.05)
         assert spin_until(ros_node, lambda: ('block_observer', namespace) in set(
             ros_node.get_node_names_and_namespaces()), 30)
     finally:
         process.send_signal(signal.SIGINT)
-        output, _ = process.communicate(timeout=10)
+        process.wait(timeout=10)
+        reader.join(timeout=10)
+    output = ''.join(lines)
     assert process.returncode == 0
     assert ("parameter 'forgeting' is read by no node of blockroots_ros and is ignored; did "
             "you mean 'forgetting'?") in output
