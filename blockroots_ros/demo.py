@@ -337,15 +337,14 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     monitor = LoopMonitor(node, steps, plant.dt, plant.p, plant.m, int(parameters['order']),
                           progress, subscribe=False, plant_name=plant.name)
     mcap_path = os.path.join(out, 'run.mcap')
-    if os.path.exists(mcap_path):
-        os.remove(mcap_path)
     from rclpy.parameter import Parameter
 
     from .nodes.common import make_executor
     from .nodes.mcap_logger import LOOP_TOPICS, McapLoggerNode
     # the logger runs in this process, beside the monitor: one DDS participant fewer
     recorder = McapLoggerNode(namespace=namespace, parameter_overrides=[
-        Parameter('path', value=os.path.abspath(mcap_path))])
+        Parameter('path', value=os.path.abspath(mcap_path)),
+        Parameter('overwrite', value=True)])  # OUT holds the last run of the demo
     executor = make_executor()
     executor.add_node(node)
     executor.add_node(recorder)

@@ -200,6 +200,7 @@ class BlockRootController:
         self.solvent_executor = solvent_executor
         self._pending_choice: Optional[concurrent.futures.Future] = None
         self._generation = 0  # counts changes of the desired roots
+        self.closed_loop = False  # reset() below starts the run open too
         self.desired = desired
         self.u_min = check_limits('u_min', u_min, self.m, -np.inf)
         self.u_max = check_limits('u_max', u_max, self.m, np.inf)
@@ -281,9 +282,8 @@ class BlockRootController:
                              f', got {value.eigenvalues.size} in size {value.order}')
         self._desired = value
         # a closed loop with a solvent_executor keeps the solvents in use until the choice
-        # for the new roots is in: the unit-vector ones can need far more gain (closed_loop
-        # is first set by reset(), which __init__ calls after this setter)
-        keep_in_use = getattr(self, 'closed_loop', False) and self.solvent_executor is not None
+        # for the new roots is in: the unit-vector ones can need far more gain
+        keep_in_use = self.closed_loop and self.solvent_executor is not None
         if value.solvents is not None:
             self._set_solvents(value.solvents)
         elif not keep_in_use:
