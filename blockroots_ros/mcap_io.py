@@ -11,7 +11,7 @@
   whose writer was killed into a new, valid file.
 
 Command line: ``python -m blockroots_ros.mcap_io info FILE`` and
-``python -m blockroots_ros.mcap_io recover IN OUT``.
+``python -m blockroots_ros.mcap_io recover IN OUT [--overwrite]``.
 """
 
 import argparse
@@ -24,7 +24,7 @@ from typing import Dict, Iterator, List, NamedTuple, Optional, Sequence
 from .core.exceptions import McapFileError, ParameterError
 
 __all__ = ['McapFileError', 'message_definition', 'McapLog', 'LoggedMessage',
-           'read_messages', 'summary', 'recover', 'message_class', 'qos_yaml', 'main']
+           'read_messages', 'summary', 'Recovery', 'recover', 'message_class', 'qos_yaml', 'main']
 
 SEPARATOR = '=' * 80
 
@@ -284,13 +284,43 @@ def read_messages(path: str, topics: Optional[Sequence[str]] = None,
         stream.close()
 
 
-def recover(source: str, target: str) -> Dict[str, int]:
+class Recovery(NamedTuple):
+    """What :func:`recover` kept and what it could not.
+
+    Attributes
+    ----------
+    counts : dict of str to int
+        Messages written to the rescued file, per topic.
+    damaged_at : int or None
+        Byte offset in the source of the first record that could not be read
+        (the unfinished chunk of a killed writer); None if the whole file read.
+    damage : str
+        The reader's error at ``damaged_at`` ('' if none).
+    orphan_messages : int
+        Readable messages whose channel record was lost, and which therefore
+        cannot be written (no topic, no type).
+    """
+
+    counts: Dict[str, int]
+    damaged_at: Optional[int]
+    damage: str
+    orphan_messages: int
+
+
+def recover(source: str, target: str, overwrite: bool = False) -> Recovery:
     """Copy every readable schema, channel and message of ``source`` into a valid ``target``.
 
     Reads ``source`` as a stream and stops at the first damaged record (the
-    unfinished chunk of a killed writer). Returns the message count per topic.
+    unfinished chunk of a killed writer); the result says where and why.
     ``target`` must be another file: ``source`` is the only copy of what was
-    recorded, and a write that fails half-way would lose it.
+    recorded, and a write that fails half-way would lose it. An existing
+    ``target`` is written over only with ``overwrite``.
+
+    Returns
+    -------
+    Recovery
+        Message counts per topic, where the source was damaged, and how many
+        messages had no channel to be written under.
     """
     from mcap.records import Channel, Chunk, Message, Schema
     from mcap.stream_reader import StreamReader, breakup_chunk
@@ -308,9 +338,15 @@ def recover(source: str, target: str) -> Dict[str, int]:
         stream.close()
         raise McapFileError(f'{target} is the file to recover; write the rescued copy to '
                             'another file and keep the original')
+    if not overwrite and os.path.lexists(target):
+        stream.close()
+        raise McapFileError(f'{target} exists; give another path, or overwrite it on purpose '
+                            '(--overwrite)')
     schemas, channels, messages = {}, {}, []
+    damaged_at, damage, read_until = None, '', 0
     try:
         for record in StreamReader(stream, skip_magic=False).records:
+            read_until = stream.tell()  # the end of the last whole record
             inner = breakup_chunk(record) if isinstance(record, Chunk) else [record]
             for item in inner:
                 if isinstance(item, Schema):
@@ -319,8 +355,9 @@ def recover(source: str, target: str) -> Dict[str, int]:
                     channels[item.id] = item
                 elif isinstance(item, Message):
                     messages.append(item)
-    except Exception:  # the damaged tail: keep what came before it
-        pass
+    except Exception as error:  # the damaged tail: keep what came before it
+        damaged_at = read_until
+        damage = f'{type(error).__name__}: {error}'.rstrip(': ')
     finally:
         stream.close()
     if not channels and not messages:
@@ -329,6 +366,8 @@ def recover(source: str, target: str) -> Dict[str, int]:
         output = open(target, 'wb')
     except OSError as error:
         raise McapFileError(f'cannot write {target}: {error}') from error
+    counts: Dict[str, int] = {}
+    orphan_messages = 0
     with output:
         writer = Writer(output, compression=CompressionType.ZSTD)
         writer.start(profile='ros2', library='blockroots_ros recover')
@@ -337,20 +376,20 @@ def recover(source: str, target: str) -> Dict[str, int]:
         channel_ids = {key: writer.register_channel(c.topic, c.message_encoding,
                                                     schema_ids.get(c.schema_id, 0), c.metadata)
                        for key, c in channels.items()}
-        counts: Dict[str, int] = {}
         for message in sorted(messages, key=lambda item: item.log_time):
             if message.channel_id not in channel_ids:
+                orphan_messages += 1
                 continue
             writer.add_message(channel_ids[message.channel_id], message.log_time, message.data,
                                message.publish_time, message.sequence)
             topic = channels[message.channel_id].topic
             counts[topic] = counts.get(topic, 0) + 1
         writer.finish()
-    return counts
+    return Recovery(counts, damaged_at, damage, orphan_messages)
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    """``info FILE`` or ``recover IN OUT``."""
+    """``info FILE`` or ``recover IN OUT [--overwrite]``."""
     parser = argparse.ArgumentParser(description='MCAP files of blockroots_ros')
     commands = parser.add_subparsers(dest='command', required=True)
     info_command = commands.add_parser('info', help='topics, types and counts')
@@ -358,15 +397,23 @@ def main(args: Optional[List[str]] = None) -> int:
     recover_command = commands.add_parser('recover', help='rescue a file whose writer was killed')
     recover_command.add_argument('source')
     recover_command.add_argument('target')
+    recover_command.add_argument('--overwrite', action='store_true',
+                                 help='write over an existing TARGET')
     options = parser.parse_args(args)
     try:
         if options.command == 'info':
             for topic, facts in sorted(summary(options.file).items()):
                 print(f'{topic:<40} {facts["type"]:<32} {facts["count"]:>9}')
         else:
-            counts = recover(options.source, options.target)
-            for topic, count in sorted(counts.items()):
+            rescued = recover(options.source, options.target, options.overwrite)
+            for topic, count in sorted(rescued.counts.items()):
                 print(f'{topic:<40} {count:>9}')
+            if rescued.damaged_at is not None:
+                print(f'{options.source} is damaged from byte {rescued.damaged_at} on '
+                      f'({rescued.damage}); kept what came before it')
+            if rescued.orphan_messages:
+                print(f'{rescued.orphan_messages} readable messages had no channel record and '
+                      'were not written', file=sys.stderr)
             print(f'wrote {options.target}')
     except McapFileError as error:
         print(f'error: {error}', file=sys.stderr)

@@ -169,7 +169,7 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
         rclpy.try_shutdown()
     with pytest.raises(McapFileError, match='recover'):
         summary(str(path))
-    counts = recover(str(path), str(tmp_path / 'recovered.mcap'))
+    counts = recover(str(path), str(tmp_path / 'recovered.mcap')).counts
     kept = [stamp_step(m.message.header.stamp, 0.05) for m in
             read_messages(str(tmp_path / 'recovered.mcap'))]
     before_last_flush = sum(1 for moment in sent if moment < killed_at - interval - 0.1)
@@ -225,8 +225,14 @@ def test_truncated_and_corrupt_files_give_clear_errors(tmp_path):
         summary(str(truncated))
     with pytest.raises(McapFileError, match='truncated or corrupt'):
         list(read_messages(str(truncated)))
-    counts = recover(str(truncated), str(tmp_path / 'rescued.mcap'))
-    assert 0 < counts['y'] < 300
+    rescued = recover(str(truncated), str(tmp_path / 'rescued.mcap'))
+    assert 0 < rescued.counts['y'] < 300
+    assert 0 < rescued.damaged_at <= len(data) // 2 and rescued.damage
+    assert rescued.orphan_messages == 0
+    assert summary(str(tmp_path / 'rescued.mcap'))['y']['count'] == rescued.counts['y']
+    # a complete file reads to its end
+    whole = recover(str(good), str(tmp_path / 'whole.mcap'))
+    assert whole.counts == {'y': 300} and whole.damaged_at is None and whole.damage == ''
     garbage = tmp_path / 'garbage.mcap'
     garbage.write_bytes(os.urandom(5000))
     with pytest.raises(McapFileError):
@@ -244,6 +250,14 @@ def test_truncated_and_corrupt_files_give_clear_errors(tmp_path):
                                                 'copy to another file'):
             recover(str(truncated), str(target))
     assert truncated.read_bytes() == original
+    # nor is an earlier rescue, or any other file, unless asked to
+    earlier = (tmp_path / 'rescued.mcap').read_bytes()
+    with pytest.raises(McapFileError, match='rescued.mcap exists; give another path, or '
+                                            'overwrite it on purpose'):
+        recover(str(truncated), str(tmp_path / 'rescued.mcap'))
+    assert (tmp_path / 'rescued.mcap').read_bytes() == earlier
+    again = recover(str(truncated), str(tmp_path / 'rescued.mcap'), overwrite=True)
+    assert again.counts == rescued.counts
     with pytest.raises(McapFileError, match='cannot write .*no_folder/rescued.mcap'):
         recover(str(truncated), str(tmp_path / 'no_folder' / 'rescued.mcap'))
 
@@ -253,6 +267,33 @@ def test_command_line(tmp_path):
     result = subprocess.run([sys.executable, '-m', 'blockroots_ros.mcap_io', 'info',
                              str(tmp_path / 'missing.mcap')], capture_output=True, text=True)
     assert result.returncode == 1 and 'cannot open' in result.stderr
+
+
+def test_command_line_recover_reports_the_damage_and_keeps_an_existing_target(tmp_path):
+    import sys
+
+    from rclpy.serialization import serialize_message
+
+    from blockroots_ros.nodes.common import vector_message
+    good = tmp_path / 'good.mcap'
+    log = McapLog(str(good), flush_interval=0.01, chunk_size=2000)
+    log.add_channel('y', 'sensor_msgs/msg/JointState')
+    for k in range(200):
+        log.write('y', serialize_message(vector_message(k, 0.05, ['a'], [float(k)])), k, k)
+    log.close()
+    damaged = tmp_path / 'damaged.mcap'
+    damaged.write_bytes(good.read_bytes()[:good.stat().st_size * 2 // 3])
+    command = [sys.executable, '-m', 'blockroots_ros.mcap_io', 'recover', str(damaged),
+               str(tmp_path / 'out.mcap')]
+    result = subprocess.run(command, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert 'is damaged from byte' in result.stdout and 'wrote' in result.stdout
+    written = (tmp_path / 'out.mcap').read_bytes()
+    result = subprocess.run(command, capture_output=True, text=True)
+    assert result.returncode == 1 and 'out.mcap exists' in result.stderr
+    assert (tmp_path / 'out.mcap').read_bytes() == written
+    result = subprocess.run(command + ['--overwrite'], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
 
 
 def test_report_refuses_a_parameter_file_of_another_sample_time(demo_run, tmp_path, capsys):
