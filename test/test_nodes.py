@@ -643,6 +643,72 @@ def test_real_time_starts_once_the_loop_is_connected(ros_node):
     assert stamp_step(outputs[0].header.stamp, 0.01) == 0
 
 
+def test_real_time_loop_closes_on_the_chosen_solvents(ros_node, tmp_path):
+    """The robot's four nodes in real time (T = 0.05 s): the solvents are chosen on a
+    worker thread, and the loop closes only once that choice is in, on its gains.
+
+    Before the choice the controller designs on unit-vector solvents, whose K_FB is
+    several times larger on this plant; the bound is computed here, from the offline
+    loop on the same configuration (synchronous choice), halfway between the two in
+    ratio.
+    """
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import start_nodes, stop_processes
+    from blockroots_ros.nodes.common import LOOP_QOS, named_values, stamp_step
+    parameters = load_parameters(config_path('two_link_robot'))
+    plant = build_plant(parameters)
+    engine = build_controller(parameters, plant)
+    reference = build_reference(parameters, 1500, plant.p)
+    norms = []  # |K_FB| of the design in use or on hold, and whether the loop is closed
+    for k in range(1500):
+        plant.step(engine.step(plant.output(), reference[k]))
+        design = engine.controller.design
+        if design is not None:
+            norms.append((engine.controller.closed_loop, np.linalg.norm(design.K)))
+        if engine.controller.closed_loop:
+            break
+    assert norms[-1][0], 'the offline loop did not close'
+    unit_norm, chosen_norm = norms[-2][1], norms[-1][1]
+    assert unit_norm > 2 * chosen_norm  # the two designs are told apart
+    bound = np.sqrt(unit_norm * chosen_norm)
+
+    namespace = unique_namespace()
+    extra = {'plant_simulator': ['-p', 'mode:=realtime']}
+    extra.update({name: ['-p', 'use_sim_time:=false']
+                  for name in ('ml_identifier', 'block_observer', 'block_root_controller')})
+    gains, outputs = {}, {}
+    ros_node.create_subscription(JointState, f'{namespace}/gains', lambda m: gains.__setitem__(
+        stamp_step(m.header.stamp, 0.05), named_values(m)), LOOP_QOS)
+    ros_node.create_subscription(JointState, f'{namespace}/y', lambda m: outputs.__setitem__(
+        stamp_step(m.header.stamp, 0.05), np.array(m.position)), LOOP_QOS)
+    processes = start_nodes(config_path('two_link_robot'), namespace, 100000, extra,
+                            log_dir=str(tmp_path), y_subscribers=3)
+    closed_at = []
+
+    def closed_and_run_on():
+        if not closed_at:
+            closed_at.extend(sorted(k for k, g in gains.items() if g['status/closed_loop'])[:1])
+        return bool(closed_at) and max(gains) >= closed_at[0] + 200
+
+    try:
+        # the offline loop closes at 480; 1500 steps are 75 s
+        assert spin_until(ros_node, closed_and_run_on, 100), 'the loop did not close'
+    finally:
+        stop_processes(processes)
+    first = closed_at[0]
+    K_first = [value for name, value in gains[first].items() if name.startswith('K_FB')]
+    print(f'offline: |K_FB| {unit_norm:.0f} on unit vectors, {chosen_norm:.0f} chosen; real '
+          f'time: closed at {first} with {np.linalg.norm(K_first):.0f} (bound {bound:.0f})')
+    assert np.linalg.norm(K_first) < bound
+    assert all(g['status/closed_loop'] for k, g in gains.items() if k >= first)
+    after = np.array([y for k, y in outputs.items() if k >= first])
+    amplitude = max(parameters['reference_amplitude'])
+    assert len(after) >= 150 and np.abs(after).max() < 3 * amplitude  # bounded, not diverging
+    log = (tmp_path / 'block_root_controller.log').read_text()
+    assert 'Traceback' not in log
+
+
 def test_executor_choice_is_checked():
     from blockroots_ros.core.exceptions import ConfigError
     from blockroots_ros.nodes.common import make_executor
