@@ -34,6 +34,9 @@ def main():
     parser.add_argument('--steps', type=int, default=3000)
     parser.add_argument('--plant', default='two_link_robot')
     options = parser.parse_args()
+    if options.steps < 1000:
+        parser.error(f'--steps must be at least 1000 (the table reports xi(k=1000)), '
+                     f'got {options.steps}')
     methods = ('rml', 'rels', 'true model')
     rows = {method: [] for method in methods}
     for seed in range(options.seeds):

@@ -824,6 +824,8 @@ def test_cli_writes_report_and_summary(tmp_path):
                    capture_output=True, timeout=300)
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['plant'] == 'two_link_robot' and summary['steps'] == 900
+    assert summary['xi_1000'] is None  # the run ends before k = 1000
+    assert summary['xi_final'] > 0
     assert (out / 'report.png').stat().st_size > 10000
 
 
@@ -1030,3 +1032,19 @@ def test_simulate_refuses_a_reference_or_lengths_that_do_not_fit():
     assert plant.k == 0  # nothing ran
     record = simulate(plant, controller, np.zeros((10, 2)), steps=5)
     assert record.y.shape == (5, 2) and plant.k == 5
+
+
+def test_simulate_warns_of_a_plant_switch_after_the_run():
+    import warnings
+
+    from blockroots_ros.core.simulation import simulate
+
+    parameters = load_parameters(ROBOT, {'seed': 0, 'schedule': ['unstable_real@40']})
+    plant = build_plant(parameters)
+    controller = build_controller(parameters, plant)
+    with pytest.warns(UserWarning, match=r'plant switches at steps \[40\] come after the last '
+                                         r'sample of this run \(29\); they never happen'):
+        simulate(plant, controller, np.zeros((30, 2)))
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        simulate(plant, controller, np.zeros((30, 2)))  # samples 30-59 see the switch

@@ -1,5 +1,6 @@
 """Offline closed-loop runs of a plant and the self-tuning controller, and their summary."""
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence
 
@@ -240,6 +241,11 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
         If ``reference`` is not ``(N, p)`` or ``steps`` exceeds ``N``.
     ParameterError
         If ``pole_interval`` is below 1.
+
+    Warns
+    -----
+    UserWarning
+        If the plant's schedule switches after the last sample of the run.
     """
     reference = as_real_array('reference', reference, (None, plant.p))
     steps = reference.shape[0] if steps is None else int(steps)
@@ -250,6 +256,10 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
     y = np.zeros((steps, plant.p))
     u = np.zeros((steps, plant.m))
     prediction_error = np.full((steps, plant.p), np.nan)
+    never = [step for step in plant.switch_steps() if step >= plant.k + steps]
+    if never:
+        warnings.warn(f'plant switches at steps {never} come after the last sample of this run '
+                      f'({plant.k + steps - 1}); they never happen', UserWarning, stacklevel=2)
     xi = np.full(steps, np.nan)
     closed = np.zeros(steps, dtype=bool)
     pole_steps: List[int] = []
@@ -358,7 +368,8 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
               ) -> Dict[str, Any]:
     """The ``summary.json`` of a run.
 
-    Keys: ``plant, steps, dt, xi_final, xi_1000, tracking_rms`` (per output, last third),
+    Keys: ``plant, steps, dt, xi_final, xi_1000`` (``None`` for a run of fewer than
+    1000 samples), ``tracking_rms`` (per output, last third),
     ``steady_state_error`` and ``overshoot`` (per output, worst step of the last
     third, as fractions of the step size; the mean of the last quarter of each step,
     so noise and dither enter it), ``static_error`` (per output, the noise-free
@@ -394,7 +405,7 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'steps': int(steps),
         'dt': record.dt,
         'xi_final': float(record.xi[-1]),
-        'xi_1000': float(record.xi[min(999, steps - 1)]),
+        'xi_1000': float(record.xi[999]) if steps >= 1000 else None,  # no k = 1000 yet
         'tracking_rms': [float(value) for value in np.sqrt(np.mean(error ** 2, axis=0))],
         'steady_state_error': _floats(steady),
         'static_error': (None if 'reference_dc_gain' not in record.final else
