@@ -481,6 +481,18 @@ def test_plant_simulator_runs_the_nonlinear_arm(ros_node):
     assert 'two_link_arm' in output and list(received[0].name) == ['theta1', 'theta2']
 
 
+@pytest.mark.parametrize('steps, warned', [(20, True), (0, False), (60, False)])
+def test_the_plant_warns_of_a_switch_after_its_last_step(ros_node, capfd, steps, warned):
+    from rclpy.parameter import Parameter
+
+    from blockroots_ros.nodes.plant_simulator import PlantSimulatorNode
+    node = PlantSimulatorNode(namespace=unique_namespace(), parameter_overrides=[
+        Parameter('schedule', value=['unstable_real@50']), Parameter('steps', value=steps)])
+    node.destroy_node()
+    message = 'plant switches at steps [50] come after the last sample (19); they never happen'
+    assert (message in capfd.readouterr().err) == warned
+
+
 def test_the_plant_snr_changes_at_run_time_as_if_the_plant_were_made_with_it(ros_node):
     """``ros2 param set .../plant_simulator snr_db 40`` scales the noise of the running plant
     to that of the plant made at 40 dB (the core's ``set_noise_scale``)."""

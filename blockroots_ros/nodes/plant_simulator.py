@@ -111,6 +111,10 @@ class PlantSimulatorNode(Node):
                                  ('lockstep', 'realtime'))
         self.dt = self.plant.dt
         self.total_steps = self.get_parameter('steps').value
+        never = [step for step in self.plant.switch_steps() if step >= self.total_steps]
+        if self.total_steps and never:
+            self.get_logger().warning(f'plant switches at steps {never} come after the last '
+                                      f'sample ({self.total_steps - 1}); they never happen')
         self.snr_db = self.get_parameter('snr_db').value
         self._reference_parameters = dict(values)
         self._reference = None
