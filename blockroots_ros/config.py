@@ -277,7 +277,7 @@ def load_parameters(path: Optional[str] = None, overrides: Optional[Mapping] = N
     return parameters
 
 
-def finite_numbers(name: str, value, count: Optional[int] = None) -> np.ndarray:
+def finite_numbers(name: str, value: object, count: Optional[int] = None) -> np.ndarray:
     """``value`` as a finite float vector (of ``count`` entries), else :class:`ConfigError`.
 
     Nested lists are flattened. A bool or a string is refused, not converted: YAML

@@ -14,9 +14,15 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import TYPE_CHECKING, Dict, List, Optional, Sequence
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from rclpy.executors import Executor
+
+    from .core.simulation import SimulationRecord
+    from .nodes.mcap_logger import McapLoggerNode
 
 __all__ = ['executable', 'LoopMonitor', 'start_nodes', 'stop_processes', 'main']
 
@@ -34,7 +40,7 @@ def executable(name: str) -> str:
 
 def start_nodes(params_file: str, namespace: str, steps: int,
                 extra: Optional[Dict[str, List[str]]] = None,
-                names=NODE_EXECUTABLES, log_dir: Optional[str] = None,
+                names: Sequence[str] = NODE_EXECUTABLES, log_dir: Optional[str] = None,
                 y_subscribers: int = 3) -> List[subprocess.Popen]:
     """Start the node executables as separate processes; return them.
 
@@ -202,7 +208,7 @@ class LoopMonitor:
         """Every step's ``u`` and gains have arrived."""
         return self.counts['u'] >= self.steps and self.counts['gains'] >= self.steps
 
-    def record(self):
+    def record(self) -> 'SimulationRecord':
         """A :class:`SimulationRecord` of the run, for :func:`summarize`."""
         from .core.armax import ArmaxModel, theta_size
         from .core.self_tuning import REJECTION_REASONS
@@ -278,7 +284,8 @@ def loop_timing(monitor: 'LoopMonitor') -> Dict[str, float]:
     return timing
 
 
-def logger_missing(recorder, namespace: str, received: Dict[str, int]) -> Dict[str, int]:
+def logger_missing(recorder: 'McapLoggerNode', namespace: str, received: Dict[str, int]
+                   ) -> Dict[str, int]:
     """Per topic, how many fewer messages ``recorder`` has logged than ``received``."""
     missing = {}
     for topic, count in received.items():
@@ -288,8 +295,8 @@ def logger_missing(recorder, namespace: str, received: Dict[str, int]) -> Dict[s
     return missing
 
 
-def wait_until_recording(executor, recorder, topics: Sequence[str], timeout: float,
-                         log_dir: str) -> None:
+def wait_until_recording(executor: 'Executor', recorder: 'McapLoggerNode',
+                         topics: Sequence[str], timeout: float, log_dir: str) -> None:
     """Spin ``executor`` until ``recorder`` (an ``McapLoggerNode``) records every topic.
 
     Raises

@@ -19,9 +19,12 @@ import importlib
 import os
 import sys
 import time
-from typing import Dict, Iterator, List, NamedTuple, Optional, Sequence
+from typing import TYPE_CHECKING, Dict, Iterator, List, NamedTuple, Optional, Sequence
 
 from .core.exceptions import McapFileError, ParameterError
+
+if TYPE_CHECKING:
+    from rclpy.qos import QoSProfile
 
 __all__ = ['McapFileError', 'message_definition', 'McapLog', 'LoggedMessage',
            'read_messages', 'summary', 'Recovery', 'recover', 'message_class', 'qos_yaml', 'main']
@@ -81,7 +84,7 @@ def message_definition(type_name: str) -> str:
     return '\n'.join(parts) + '\n'
 
 
-def message_class(type_name: str):
+def message_class(type_name: str) -> type:
     """The Python class of ``pkg/msg/Type`` (or ``pkg/Type``)."""
     package, _, name = type_name.replace('/msg/', '/').partition('/')
     try:
@@ -90,7 +93,7 @@ def message_class(type_name: str):
         raise McapFileError(f'message type {type_name} is not installed') from error
 
 
-def qos_yaml(profile) -> str:
+def qos_yaml(profile: 'QoSProfile') -> str:
     """``offered_qos_profiles`` metadata in rosbag2's YAML layout (durations: infinite)."""
     infinite = '    sec: 2147483647\n    nsec: 4294967295\n'
     return (f'- history: {int(profile.history)}\n  depth: {profile.depth}\n'

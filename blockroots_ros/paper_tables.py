@@ -6,7 +6,7 @@ paper_tables``. Every "ours" number is computed here, from the printed inputs.
 
 import argparse
 import sys
-from typing import List, Optional
+from typing import List, Optional, TextIO
 
 import numpy as np
 
@@ -118,7 +118,7 @@ def _format(array: np.ndarray) -> List[str]:
     return ['  '.join(f'{value:9.4f}' for value in row) for row in array]
 
 
-def print_table(title: str, rows: List[tuple], stream=sys.stdout) -> None:
+def print_table(title: str, rows: List[tuple], stream: TextIO = sys.stdout) -> None:
     """Print rows of (name, paper, ours, difference, relative) as a side-by-side table."""
     print(f'\n=== {title}', file=stream)
     for name, paper, ours, difference, relative in rows:

@@ -2,16 +2,21 @@
 
 import json
 import os
-from typing import Optional
+from typing import TYPE_CHECKING, Optional, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .core.simulation import SimulationRecord
 
 __all__ = ['report_figure', 'write_run']
 
 
-def report_figure(time, y, r, u, xi, pole_time, achieved, desired, path: str,
+def report_figure(time: ArrayLike, y: ArrayLike, r: ArrayLike, u: ArrayLike, xi: ArrayLike,
+                  pole_time: ArrayLike, achieved: ArrayLike, desired: ArrayLike, path: str,
                   title: str = '', closed_at: Optional[float] = None,
-                  switches=()) -> None:
+                  switches: Sequence[float] = ()) -> None:
     """Write ``report.png``: four panels (outputs and references, inputs, xi, poles).
 
     Parameters
@@ -76,7 +81,7 @@ def report_figure(time, y, r, u, xi, pole_time, achieved, desired, path: str,
     plt.close(figure)
 
 
-def write_run(record, summary: dict, out: str, title: str) -> None:
+def write_run(record: 'SimulationRecord', summary: dict, out: str, title: str) -> None:
     """Write ``out/summary.json`` and ``out/report.png`` for a :class:`SimulationRecord`."""
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, 'summary.json'), 'w', encoding='utf-8') as stream:

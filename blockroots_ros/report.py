@@ -8,18 +8,23 @@ re-identifies the plant from the logged ``u``/``y`` with the batch ML fit.
 import argparse
 import os
 import sys
-from typing import List, Optional
+from typing import TYPE_CHECKING, List, Optional, Tuple
 
 import numpy as np
 
 from .mcap_io import McapFileError, read_messages
+
+if TYPE_CHECKING:
+    from .core.simulation import SimulationRecord
+    from .demo import LoopMonitor
 
 __all__ = ['record_from_mcap', 'main']
 
 
 def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
                      desired_poles: Optional[np.ndarray] = None,
-                     plant_name: str = 'two_link_robot'):
+                     plant_name: str = 'two_link_robot'
+                     ) -> Tuple['SimulationRecord', 'LoopMonitor']:
     """``(record, monitor)`` rebuilt from a logged run (topics matched by their last name).
 
     ``sample_time`` is the run's ``T``: its ``y(k)`` are stamped ``k T``. A log whose

@@ -8,7 +8,7 @@ import argparse
 import os
 import sys
 import time
-from typing import List, Optional
+from typing import Any, Dict, List, Mapping, Optional
 
 
 from .config import ConfigError, build_controller, build_plant, build_reference, config_path
@@ -20,7 +20,8 @@ from .plots import write_run
 __all__ = ['run', 'main']
 
 
-def run(parameters, steps: int, out: Optional[str] = None, quiet: bool = True):
+def run(parameters: Mapping, steps: int, out: Optional[str] = None, quiet: bool = True
+        ) -> Dict[str, Any]:
     """Run the loop offline; write the report to ``out`` if given; return the summary."""
     plant = build_plant(parameters)
     controller = build_controller(parameters, plant)

@@ -78,7 +78,7 @@ def arm_dynamics(state: NDArray, torque: NDArray, p: SimpleNamespace = ARM) -> N
     return np.concatenate([dq, ddq])
 
 
-def hold_torque(p=ARM) -> NDArray:
+def hold_torque(p: SimpleNamespace = ARM) -> NDArray:
     """The torque that holds ``q0`` at rest: ``g(q0)``."""
     return _mass_coriolis_gravity(p.q0, np.zeros(2), p)[2]
 

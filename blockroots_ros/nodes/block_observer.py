@@ -8,7 +8,7 @@ to predict ``x_bar(k+1)``. The controller needs the innovation for its
 ``protect_unstable`` saturation rule.
 """
 
-from typing import Dict, Optional
+from typing import Dict, Optional, Tuple
 
 import numpy as np
 from rclpy.node import Node
@@ -43,7 +43,7 @@ def declare_estimate_delay(node: Node) -> int:
     return node.get_parameter('estimate_delay').value
 
 
-def take_parameters(node, message: Optional[WireSample], into: Dict[int, tuple]) -> bool:
+def take_parameters(node: Node, message: Optional[WireSample], into: Dict[int, tuple]) -> bool:
     """Store a decoded ``parameters`` message's model under the sample that uses it.
 
     That is its own sample index, or the next one with ``node.estimate_delay``
@@ -61,7 +61,8 @@ def take_parameters(node, message: Optional[WireSample], into: Dict[int, tuple])
     return True
 
 
-def model_from_message(message: WireSample, outputs: int, inputs: int, order: int):
+def model_from_message(message: WireSample, outputs: int, inputs: int, order: int
+                       ) -> Optional[Tuple[ArmaxModel, EstimatorStatus, np.ndarray]]:
     """``(ArmaxModel, EstimatorStatus, correction)`` from decoded ``parameters``, or ``None``.
 
     The values are taken by name when the names are not exactly ours in our order.

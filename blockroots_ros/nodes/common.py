@@ -13,7 +13,7 @@ import os
 import signal
 import sys
 import threading
-from typing import Callable, Dict, Iterable, List, Optional, Sequence
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -29,7 +29,9 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 
 from ..config import finite_numbers  # noqa: F401  (re-exported for the nodes)
@@ -110,9 +112,9 @@ def theta_names(outputs: int, inputs: int, order: int) -> List[str]:
     return names
 
 
-def declare(node: Node, name: str, default, description: str, read_only: bool = False,
+def declare(node: Node, name: str, default: Any, description: str, read_only: bool = False,
             low: Optional[float] = None, high: Optional[float] = None, step: float = 0.0,
-            dynamic_typing: bool = False):
+            dynamic_typing: bool = False) -> Parameter:
     """Declare a parameter with a descriptor (description, range, read-only).
 
     ``dynamic_typing`` lets the parameter take another type than its default's (one
@@ -237,7 +239,7 @@ class LoopPublisher:
 
 
 def loop_subscription(node: Node, topic: str, callback: Callable[[Optional[WireSample]], None],
-                      field: str = 'position', qos: QoSProfile = LOOP_QOS):
+                      field: str = 'position', qos: QoSProfile = LOOP_QOS) -> Subscription:
     """Subscribe to a loop topic's raw bytes; ``callback`` gets them decoded.
 
     ``callback`` receives a :class:`WireSample` of ``field``, or ``None`` if the
@@ -281,7 +283,7 @@ def valid_message(values: Sequence[float], count: int) -> bool:
 EXECUTORS = ('events', 'single')
 
 
-def make_executor(kind: Optional[str] = None):
+def make_executor(kind: Optional[str] = None) -> rclpy.executors.Executor:
     """The executor the nodes spin on.
 
     ``'events'`` (the default) is rclpy's ``EventsExecutor``

@@ -16,7 +16,7 @@ line, which keeps a lockstep run identical to the offline engine.
 
 import functools
 import time
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -49,7 +49,7 @@ __all__ = ['MlIdentifierNode', 'parameter_names', 'main']
 STATUS_NAMES = ['status/ready', 'status/xi_estimate', 'status/skipped_samples', 'status/unstable']
 
 
-def correction_names(outputs: int):
+def correction_names(outputs: int) -> List[str]:
     """Names of the ANFIS correction entries (zero when ANFIS is off)."""
     return [f'correction[{i + 1}]' for i in range(outputs)]
 
