@@ -11,7 +11,8 @@ INSTALL := $(abspath $(WS)/install)
 STEPS ?= 3000
 # the shipped config the demo runs: two_link_robot, jet, armax_example, quadruple_tank, ...
 PLANT ?= two_link_robot
-PYTEST_ARGS ?=
+# the slowest tests are listed at the end, to keep an eye on the suite's 15 minutes
+PYTEST_ARGS ?= --durations=15
 
 # ROS 2 must never multicast onto the network here, and parallel runs must not
 # cross-talk: discovery stays on localhost and each make run picks its own domain.
