@@ -205,18 +205,23 @@ def test_a_file_from_another_writer_is_read_or_refused_clearly(tmp_path):
         list(read_messages(str(path), ['weird']))
 
 
-def test_truncated_and_corrupt_files_give_clear_errors(tmp_path):
-    good = tmp_path / 'good.mcap'
-    log = McapLog(str(good), flush_interval=0.01, chunk_size=2000)
-    log.add_channel('y', 'sensor_msgs/msg/JointState')
+def write_counting_log(path, samples, flush_every=None):
+    """A file of ``samples`` JointState messages on ``y``, position ``k`` at sample ``k``."""
     from rclpy.serialization import serialize_message
 
     from blockroots_ros.nodes.common import vector_message
-    for k in range(300):
+    log = McapLog(str(path), flush_interval=0.01, chunk_size=2000)
+    log.add_channel('y', 'sensor_msgs/msg/JointState')
+    for k in range(samples):
         log.write('y', serialize_message(vector_message(k, 0.05, ['a'], [float(k)])), k, k)
-        if k % 50 == 0:
+        if flush_every and k % flush_every == 0:
             log.flush()
     log.close()
+
+
+def test_truncated_and_corrupt_files_give_clear_errors(tmp_path):
+    good = tmp_path / 'good.mcap'
+    write_counting_log(good, 300, flush_every=50)
     assert summary(str(good))['y']['count'] == 300
     truncated = tmp_path / 'truncated.mcap'
     data = good.read_bytes()
@@ -271,16 +276,8 @@ def test_command_line(tmp_path):
 
 def test_command_line_recover_reports_the_damage_and_keeps_an_existing_target(tmp_path):
     import sys
-
-    from rclpy.serialization import serialize_message
-
-    from blockroots_ros.nodes.common import vector_message
     good = tmp_path / 'good.mcap'
-    log = McapLog(str(good), flush_interval=0.01, chunk_size=2000)
-    log.add_channel('y', 'sensor_msgs/msg/JointState')
-    for k in range(200):
-        log.write('y', serialize_message(vector_message(k, 0.05, ['a'], [float(k)])), k, k)
-    log.close()
+    write_counting_log(good, 200)
     damaged = tmp_path / 'damaged.mcap'
     damaged.write_bytes(good.read_bytes()[:good.stat().st_size * 2 // 3])
     command = [sys.executable, '-m', 'blockroots_ros.mcap_io', 'recover', str(damaged),
