@@ -341,3 +341,41 @@ def test_a_recording_is_never_written_over_unless_asked(tmp_path):
     assert summary(str(path)) == {}
     with pytest.raises(McapFileError, match='cannot write .*first.mcap/inner.mcap'):
         McapLog(str(path / 'inner.mcap'))
+
+
+def test_replay_plays_each_message_once_and_refuses_an_offset_past_the_end(tmp_path):
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.nodes.common import LOOP_QOS, make_executor
+    from blockroots_ros.nodes.mcap_replay import McapReplayNode
+    path = tmp_path / 'counting.mcap'
+    write_counting_log(path, 50)  # log times 0..49 ns
+    namespace = '/p' + uuid.uuid4().hex[:6]
+    rclpy.init()
+    try:
+        with pytest.raises(McapFileError, match=r'start_offset 1 s is past the last message of '
+                                                r'.*counting.mcap, 4.9e-08 s after its first'):
+            McapReplayNode(namespace=namespace, parameter_overrides=[
+                Parameter('path', value=str(path)), Parameter('start_offset', value=1.0)])
+        replay = McapReplayNode(namespace=namespace, parameter_overrides=[
+            Parameter('path', value=str(path)), Parameter('rate', value=0.0)])
+        reader = rclpy.create_node('replay_reader', namespace=namespace)
+        received = []
+        reader.create_subscription(JointState, 'y', lambda m: received.append(m.position[0]),
+                                   LOOP_QOS)
+        executor = make_executor('single')
+        executor.add_node(replay)
+        executor.add_node(reader)
+        deadline = time.monotonic() + 20
+        while not (replay.finished and len(received) == 50) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(20):  # nothing more comes
+            executor.spin_once(timeout_sec=0.01)
+        executor.shutdown()
+        replay.destroy_node()
+        reader.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    assert replay.finished and replay.published == 50
+    assert received == [float(k) for k in range(50)]

@@ -37,9 +37,13 @@ class McapReplayNode(Node):
         self.messages = [item for item in read_messages(path, wanted) if item.topic != '/clock']
         if not self.messages:
             raise McapFileError(f'{path} holds no messages on {wanted or "any topic"}')
-        offset = int(self.get_parameter('start_offset').value * 1e9)
-        first = self.messages[0].log_time
-        self.messages = [item for item in self.messages if item.log_time - first >= offset]
+        start_offset = self.get_parameter('start_offset').value
+        first, last = self.messages[0].log_time, self.messages[-1].log_time
+        self.messages = [item for item in self.messages
+                         if item.log_time - first >= int(start_offset * 1e9)]
+        if not self.messages:
+            raise McapFileError(f'start_offset {start_offset:g} s is past the last message of '
+                                f'{path}, {(last - first) / 1e9:g} s after its first')
         self.rate = self.get_parameter('rate').value
         self.loop = self.get_parameter('loop').value
         self.publishers_ = {}
@@ -51,6 +55,7 @@ class McapReplayNode(Node):
         self.clock = self.create_publisher(Clock, '/clock', 10) if \
             self.get_parameter('publish_clock').value else None
         self.published = 0
+        self.finished = False  # every message published once (without loop)
         self._index = 0
         self._start_wall = None
         self.create_timer(0.001, self._tick)
@@ -75,9 +80,14 @@ class McapReplayNode(Node):
             self.published += 1
             self._index += 1
             budget -= 1
-        if self._index >= len(self.messages) and self.loop:
-            self._index = 0
-            self._start_wall = time.monotonic()
+        if self._index >= len(self.messages):
+            if self.loop:
+                self._index = 0
+                self._start_wall = time.monotonic()
+            elif not self.finished:
+                self.finished = True
+                self.get_logger().info(f'replayed all {self.published} messages; the node '
+                                       'stays up (latched topics keep their last value)')
 
 
 def _time(nanoseconds: int):
