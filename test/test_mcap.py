@@ -343,6 +343,23 @@ def test_a_recording_is_never_written_over_unless_asked(tmp_path):
         McapLog(str(path / 'inner.mcap'))
 
 
+def test_the_logger_refuses_a_topic_list_that_names_nothing(tmp_path):
+    from rclpy.parameter import Parameter
+
+    from blockroots_ros.core.exceptions import ConfigError
+    from blockroots_ros.nodes.mcap_logger import McapLoggerNode
+    path = tmp_path / 'nothing.mcap'
+    rclpy.init()
+    try:
+        with pytest.raises(ConfigError, match="topics names no topic; give topic names, or "
+                                              "'\\*' for all"):
+            McapLoggerNode(namespace='/e' + uuid.uuid4().hex[:6], parameter_overrides=[
+                Parameter('path', value=str(path)), Parameter('topics', value=['', ''])])
+    finally:
+        rclpy.try_shutdown()
+    assert not path.exists()  # refused before the file was made
+
+
 def test_replay_plays_each_message_once_and_refuses_an_offset_past_the_end(tmp_path):
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState

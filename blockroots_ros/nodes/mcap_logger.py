@@ -15,6 +15,7 @@ from typing import List, Sequence
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from ..core.exceptions import ConfigError
 from ..mcap_io import McapLog, message_class, qos_yaml
 from .common import LOOP_QOS, declare
 
@@ -53,10 +54,12 @@ class McapLoggerNode(Node):
                 'SIGKILL loses)', True, 0.01, 1.0)
         declare(self, 'discovery_period', 0.5, "seconds between looks for the topics' types",
                 True, 0.05, 10.0)
+        requested = [topic for topic in self.get_parameter('topics').value if topic]
+        if not requested:  # checked before the file is created
+            raise ConfigError("topics names no topic; give topic names, or '*' for all")
         self.log = McapLog(self.get_parameter('path').value,
                            self.get_parameter('flush_interval').value,
                            overwrite=self.get_parameter('overwrite').value)
-        requested = [topic for topic in self.get_parameter('topics').value if topic]
         self.record_all = '*' in requested
         self.wanted = [self.resolve_topic_name(topic) for topic in requested if topic != '*']
         self._recorded = {}
