@@ -425,6 +425,8 @@ def main(args: Optional[List[str]] = None) -> int:
                         'two_link_arm or quadruple_tank')
     parser.add_argument('--seed', type=int, default=None)
     options = parser.parse_args(args)
+    from .plots import make_out_folder
+    make_out_folder(parser, options.out)  # before the nodes start
     from .ros_env import ensure_local_ros_env
     ensure_local_ros_env()
     if os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':

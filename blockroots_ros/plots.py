@@ -1,5 +1,6 @@
 """The run report figure (matplotlib, Agg): outputs, inputs, xi(k) and poles."""
 
+import argparse
 import json
 import os
 from typing import TYPE_CHECKING, Optional, Sequence
@@ -10,7 +11,21 @@ from numpy.typing import ArrayLike
 if TYPE_CHECKING:
     from .core.simulation import SimulationRecord
 
-__all__ = ['report_figure', 'write_run']
+__all__ = ['report_figure', 'write_run', 'make_out_folder']
+
+
+def make_out_folder(parser: argparse.ArgumentParser, out: str) -> None:
+    """Create ``out`` for a command's files before its work, or end it with a usage error.
+
+    Called before a run or a long read, so that a folder that cannot be made costs
+    nothing: ``parser.error`` names the folder and why (exit status 2).
+    """
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as error:
+        parser.error(f'--out {out}: cannot create the folder: {error.strerror}')
+    if not os.access(out, os.W_OK):
+        parser.error(f'--out {out}: the folder is not writable')
 
 
 def report_figure(time: ArrayLike, y: ArrayLike, r: ArrayLike, u: ArrayLike, xi: ArrayLike,

@@ -28,7 +28,9 @@ def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
     """``(record, monitor)`` rebuilt from a logged run (topics matched by their last name).
 
     ``sample_time`` is the run's ``T``: its ``y(k)`` are stamped ``k T``. A log whose
-    stamps are not that raises :class:`McapFileError`.
+    stamps are not that raises :class:`McapFileError`, and so does one whose plant
+    (the ``hardware_id`` of the plant's ``/diagnostics``, when they were recorded) is
+    not ``plant_name``.
     """
     from .demo import LoopMonitor
     from .nodes.common import nanoseconds, stamp_step
@@ -51,6 +53,14 @@ def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
         raise McapFileError(f'{path}: its y messages are stamped {found}, not at multiples of '
                             f'T = {sample_time:g} s ({nanoseconds(sample_time)} ns); pass the '
                             "run's parameter file (--params-file)")
+    logged_plants = {status.hardware_id for item in messages
+                     if item.topic.rsplit('/', 1)[-1] == 'diagnostics'
+                     for status in item.message.status
+                     if status.name.endswith('plant_simulator: loop')}
+    if logged_plants and plant_name not in logged_plants:
+        raise McapFileError(f'{path} was recorded with the plant '
+                            f'{", ".join(sorted(logged_plants))} (its /diagnostics), not '
+                            f"{plant_name}; pass the run's parameter file (--params-file)")
     steps = 1 + max(y_steps)
     first_y = y_messages[0]
     first_u = next((item.message for item in loop if item.topic.rsplit('/', 1)[-1] == 'u'),
@@ -71,7 +81,7 @@ def main(args: Optional[List[str]] = None) -> int:
     """Command-line entry point."""
     from .config import ConfigError, build_plant, config_path, desired_roots, load_parameters
     from .core.simulation import summarize
-    from .plots import write_run
+    from .plots import make_out_folder, write_run
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('mcap')
@@ -81,6 +91,7 @@ def main(args: Optional[List[str]] = None) -> int:
     parser.add_argument('--refit', action='store_true',
                         help='also fit the ARMAX model to the logged u/y by batch ML')
     options = parser.parse_args(args)
+    make_out_folder(parser, options.out)  # before reading the log
     try:
         parameters = load_parameters(options.params_file or config_path('two_link_robot'))
         order = int(parameters['order'])

@@ -15,7 +15,7 @@ from .config import ConfigError, build_controller, build_plant, build_reference,
 from .config import load_parameters
 from .core.plants import PLANT_NAMES
 from .core.simulation import simulate, summarize
-from .plots import write_run
+from .plots import make_out_folder, write_run
 
 __all__ = ['run', 'main']
 
@@ -64,12 +64,7 @@ def main(args: Optional[List[str]] = None) -> int:
     if options.steps < 1:
         parser.error('--steps must be positive')
     if options.out is not None:  # before the run, so that a bad folder costs no run
-        try:
-            os.makedirs(options.out, exist_ok=True)
-        except OSError as error:
-            parser.error(f'--out {options.out}: cannot create the folder: {error.strerror}')
-        if not os.access(options.out, os.W_OK):
-            parser.error(f'--out {options.out}: the folder is not writable')
+        make_out_folder(parser, options.out)
     path = options.config
     if path is None and not options.plant.endswith(('.yaml', '.yml')):
         path = config_path(options.plant)

@@ -302,6 +302,33 @@ def test_report_refuses_a_parameter_file_of_another_sample_time(demo_run, tmp_pa
     assert 'stamped 0.05 s apart, not at multiples of T = 1 s' in capsys.readouterr().err
 
 
+def test_report_refuses_the_parameter_file_of_another_plant(demo_run, tmp_path, capsys):
+    """The jet's file has the robot's T, but the log's /diagnostics name the robot."""
+    from blockroots_ros.report import main
+    out, _, _ = demo_run
+    assert main([str(out / 'run.mcap'), '--out', str(tmp_path), '--params-file',
+                 config_path('jet')]) == 1
+    assert 'was recorded with the plant two_link_robot (its /diagnostics), not jet' in \
+        capsys.readouterr().err
+    assert not (tmp_path / 'summary.json').exists()
+
+
+@pytest.mark.parametrize('command', ['report', 'demo'])
+def test_an_out_folder_that_cannot_be_made_ends_the_command_first(command, tmp_path, capsys):
+    import importlib
+    main = importlib.import_module(f'blockroots_ros.{command}').main
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('')
+    arguments = ['--out', str(blocker / 'run')]
+    if command == 'report':
+        arguments.insert(0, str(tmp_path / 'missing.mcap'))  # not read: the folder comes first
+    with pytest.raises(SystemExit) as exit_info:
+        main(arguments)
+    assert exit_info.value.code == 2
+    assert f'--out {blocker / "run"}: cannot create the folder: Not a directory' in \
+        capsys.readouterr().err
+
+
 def test_report_of_a_log_without_outputs_names_what_it_holds(tmp_path):
     from rclpy.serialization import serialize_message
 
