@@ -13,6 +13,9 @@
     seed: 0
     snr_db: 80.0
     sample_time: 0.05
+    # The desired poles below are z-plane poles for this T: with another sample_time give
+    # e^(-T {1.0, 2.1, 3.0, 4.0}) for the same loop (at 0.01 s the numbers below ask for a
+    # loop five times faster, and no design on the estimates passes; README, Benchmarks).
     # Open loop {0.975, 0.928, 0.882, 0.839}; desired e^(-T {1.0, 2.1, 3.0, 4.0}), a
     # moderate speed-up. Moving the weakly reached modes further costs gain: with
     # [0.9, 0.85, 0.8, 0.75] the true-model design needs |K_FB| = 3.9e3 (robust
