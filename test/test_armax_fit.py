@@ -105,6 +105,10 @@ def test_non_convergence_warns(rng):
     with pytest.warns(ConvergenceWarning, match='did not converge in 1 iterations'):
         result = fit_armax(data.y, data.u, 2, max_iterations=1)
     assert not result.converged
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')  # no warning at all: warn=False leaves it to the caller
+        quiet = fit_armax(data.y, data.u, 2, max_iterations=1, warn=False)
+    assert not quiet.converged and quiet.loss == result.loss
 
 
 @pytest.mark.parametrize('p, m, order', [(3, 3, 1), (2, 1, 2), (1, 2, 3)])

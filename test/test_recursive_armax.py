@@ -547,3 +547,33 @@ def test_a_change_threshold_must_exceed_the_number_of_outputs(outputs):
         estimator.change_threshold = outputs - 0.5
     assert estimator.change_threshold == outputs + 0.5  # the refused value changed nothing
     assert check_change_threshold(None, outputs) is None
+
+
+def test_a_warm_start_fit_on_a_worker_leaves_other_threads_warnings_alone():
+    """The fit runs on fit_executor's thread in real time; silencing its own warnings
+    must not change the process-wide filters the other threads warn through."""
+    import threading
+    import time
+    import warnings
+
+    from blockroots_ros.core.recursive_armax import _warm_start_fit
+    data = example2_data(np.random.default_rng(4), samples=1500)
+    started, fitted = threading.Event(), []
+
+    def fit():
+        started.set()
+        fitted.append(_warm_start_fit(data.y, data.u, 2, 1.0))
+
+    filters = list(warnings.filters)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        worker = threading.Thread(target=fit)
+        worker.start()
+        started.wait()
+        time.sleep(0.05)  # inside the fit (about a second here)
+        busy = worker.is_alive()
+        warnings.warn('from the main thread during the fit', UserWarning, stacklevel=1)
+        worker.join()
+    assert busy and fitted[0] is not None
+    assert [str(item.message) for item in caught] == ['from the main thread during the fit']
+    assert warnings.filters == filters

@@ -291,6 +291,7 @@ def fit_armax(
     dt: float = 1.0,
     restarts: int = 0,
     seed: int = 0,
+    warn: bool = True,
 ) -> ArmaxFitResult:
     """Maximum-likelihood MIMO ARMAX estimate (Algorithm 2).
 
@@ -322,6 +323,10 @@ def fit_armax(
         Hannan-Rissanen start falls into.
     seed : int
         Seeds the restarts.
+    warn : bool
+        Warn if the search does not converge. ``False`` for a caller that reads
+        ``converged`` itself; unlike a warnings filter, this touches no state of
+        other threads.
 
     Returns
     -------
@@ -337,7 +342,7 @@ def fit_armax(
     Warns
     -----
     ConvergenceWarning
-        If the loss has not settled within ``max_iterations``.
+        If the loss has not settled within ``max_iterations`` (and ``warn``).
     """
     check_choice('method', method, ('gauss-newton', 'steepest-descent'))
     outputs, inputs = check_fit_data(y, u, order)
@@ -370,7 +375,7 @@ def fit_armax(
             continue
         if candidate[2] < loss:
             theta, e, loss, iterations, converged = candidate
-    if not converged:
+    if not converged and warn:
         warnings.warn(f'fit_armax ({method}) did not converge in {max_iterations} iterations; '
                       f'loss {loss:.6g}', ConvergenceWarning, stacklevel=2)
     A, B, D = _split(theta, p, m, order)

@@ -28,7 +28,6 @@ in, so the estimates are the same as with the fit in line, only later.
 
 import concurrent.futures
 import copy
-import warnings
 from typing import Any, Callable, Dict, List, Literal, NamedTuple, Optional, Tuple
 
 import numpy as np
@@ -722,9 +721,8 @@ class _PendingFit(NamedTuple):
 def _check_fit(y: NDArray, u: NDArray, order: int, dt: float, initial: ArmaxModel):
     """The batch ML fit of a check, from the estimate ``initial``; ``None`` if it fails."""
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter('ignore')
-            return fit_armax(y, u, order, dt=dt, initial=initial)
+        with np.errstate(all='ignore'):  # per thread, unlike a warnings filter
+            return fit_armax(y, u, order, dt=dt, initial=initial, warn=False)
     except (InsufficientDataError, np.linalg.LinAlgError, ValueError):
         return None
 
@@ -740,8 +738,7 @@ def _with_d_inside(result: ArmaxFitResult, y: NDArray, u: NDArray) -> ArmaxFitRe
 def _warm_start_fit(y: NDArray, u: NDArray, order: int, dt: float):
     """The batch ML fit of a warm start (:func:`fit_armax`), or ``None`` if too few samples."""
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter('ignore')
-            return fit_armax(y, u, order, dt=dt, restarts=_WARMUP_RESTARTS)
+        with np.errstate(all='ignore'):
+            return fit_armax(y, u, order, dt=dt, restarts=_WARMUP_RESTARTS, warn=False)
     except InsufficientDataError:
         return None
