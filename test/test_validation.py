@@ -174,3 +174,53 @@ def test_real_numbers_is_none_for_anything_but_real_numbers(value):
                                               (np.nan, False)])
 def test_is_positive_finite(number, expected):
     assert is_positive_finite(number) is expected
+
+
+def _wrong_type_calls():
+    """Public core calls given a number, an array or None where they take a core object."""
+    from blockroots_ros.core import (AnfisArmax, armax_plant, instability_evidence,
+                                     parameter_error_bound, summarize)
+    from blockroots_ros.core.plants import two_link_robot
+    from blockroots_ros.core.simulation import simulate
+    plant = two_link_robot()
+    return [
+        ('model', lambda bad: parameter_error_bound(bad, np.zeros((50, 2)), np.zeros((50, 2)))),
+        ('model', lambda bad: instability_evidence(bad, np.eye(24))),
+        ('model', lambda bad: armax_plant(bad, np.eye(2), 0, 'x')),
+        ('estimator', lambda bad: AnfisArmax(bad)),
+        ('plant', lambda bad: simulate(bad, None, np.zeros((5, 2)))),
+        ('controller', lambda bad: simulate(plant, bad, np.zeros((5, 2)))),
+        ('record', lambda bad: summarize(bad)),
+    ]
+
+
+@pytest.mark.parametrize('bad, type_name', [(None, 'NoneType'), (np.eye(2), 'ndarray'),
+                                            (2.0, 'float')])
+def test_a_core_object_argument_of_another_type_is_named(bad, type_name):
+    from blockroots_ros.core import WrongTypeError
+    from blockroots_ros.core.validation import check_instance
+    for name, call in _wrong_type_calls():
+        with pytest.raises(WrongTypeError, match=f'^{name} must be a [A-Za-z]+, got '
+                                                 f'{type_name}$'):
+            call(bad)
+    with pytest.raises(TypeError, match='^x must be a str, got float$'):
+        check_instance('x', 1.0, str)
+    assert check_instance('x', 'text', str) == 'text'
+
+
+def test_solvent_and_root_checks_refuse_nan_and_bad_shapes():
+    from blockroots_ros.core import block_transpose, check_stable, solvent_eigenvalues
+    with pytest.raises(NonFiniteError, match='^desired poles holds 1 NaN or Inf value'):
+        check_stable('desired poles', [0.5, np.nan])  # NaN is not inside the unit circle
+    with pytest.raises(NotRealError, match='^desired poles must be a numeric array'):
+        check_stable('desired poles', 'abc')
+    with pytest.raises(ShapeError, match=r'^solvents must have shape \(l, m, m\) with l >= 1, '
+                                         r'got \(1, 3, 5\)$'):
+        solvent_eigenvalues(np.ones((3, 5)))
+    with pytest.raises(NonFiniteError, match='^solvents holds 4 NaN or Inf'):
+        solvent_eigenvalues(np.full((2, 2), np.nan))
+    values = solvent_eigenvalues([[[0.5, 0.1], [0.0, 0.4]], [[0.3, 0.0], [0.0, 0.2]]])
+    np.testing.assert_allclose(values, [0.5, 0.4, 0.3, 0.2], rtol=0, atol=1e-15)
+    assert values.dtype == np.complex128
+    with pytest.raises(ParameterError, match='^block_size must be a positive integer, got 0$'):
+        block_transpose(np.ones((4, 2)), 0)

@@ -35,6 +35,7 @@ from .exceptions import (
     SingularVandermondeError,
     StepOrderError,
     UnstableRootsError,
+    WrongTypeError,
 )
 from .identifiability import ParameterErrorBound, instability_evidence, parameter_error_bound
 from .kalman import KalmanFilter, KalmanGain, kalman_gain
@@ -133,6 +134,7 @@ __all__ = [
     'SingularVandermondeError',
     'StepOrderError',
     'UnstableRootsError',
+    'WrongTypeError',
     'ParameterErrorBound',
     'parameter_error_bound',
     'instability_evidence',

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from .anfis import Anfis
 from .armax import ArmaxModel
 from .recursive_armax import RecursiveArmax
-from .validation import (as_real_array, check_bool, check_integer, check_number,
+from .validation import (as_real_array, check_bool, check_instance, check_integer, check_number,
                          is_positive_finite)
 
 __all__ = ['AnfisArmax']
@@ -40,7 +40,7 @@ class AnfisArmax:
 
     def __init__(self, estimator: RecursiveArmax, enabled: bool = False, n_mfs: int = 2,
                  step_size: float = 1e-3):
-        self.estimator = estimator
+        self.estimator = check_instance('estimator', estimator, RecursiveArmax)
         self.n_mfs = check_integer('n_mfs', n_mfs, 'a positive integer', 1)
         self.step_size = check_number('step_size', step_size, 'a positive number',
                                       is_positive_finite)

@@ -8,6 +8,7 @@ __all__ = [
     'ShapeError',
     'NonFiniteError',
     'NotRealError',
+    'WrongTypeError',
     'ConjugatePairError',
     'SingularVandermondeError',
     'NotBlockObservableError',
@@ -34,6 +35,10 @@ class NonFiniteError(ValueError):
 
 class NotRealError(TypeError):
     """A real array was expected and a complex or non-numeric one was given."""
+
+
+class WrongTypeError(TypeError):
+    """An argument is not the object the function works on (a model, a plant, a record)."""
 
 
 class ConjugatePairError(ValueError):

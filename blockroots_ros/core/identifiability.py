@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from .armax import ArmaxModel, theta_size
 from .armax_fit import _jacobian, _parameter_covariance, check_fit_data
 from .exceptions import InsufficientDataError, ParameterError, ShapeError
-from .validation import as_real_array
+from .validation import as_real_array, check_instance
 
 __all__ = ['ParameterErrorBound', 'parameter_error_bound', 'instability_evidence']
 
@@ -88,6 +88,7 @@ def parameter_error_bound(model: ArmaxModel, y: ArrayLike, u: ArrayLike) -> Para
     ParameterError
         If the model has no ``noise_cov`` or a singular one.
     """
+    check_instance('model', model, ArmaxModel)
     outputs, inputs = check_fit_data(y, u, model.order)
     if (outputs.shape[1], inputs.shape[1]) != (model.outputs, model.inputs):
         raise ShapeError(f'y and u must have {model.outputs} and {model.inputs} columns for '
@@ -144,6 +145,7 @@ def instability_evidence(model: ArmaxModel, covariance: ArrayLike) -> float:
     ShapeError
         If ``covariance`` is not ``(d, d)`` for this model.
     """
+    check_instance('model', model, ArmaxModel)
     p, order = model.outputs, model.order
     size = theta_size(p, model.inputs, order)
     covariance = as_real_array('covariance', covariance, (size, size))

@@ -20,7 +20,8 @@ from .exceptions import (DesignError, IllConditionedWarning, ParameterError, Sha
                          SingularVandermondeError)
 from .matrix_polynomial import Side, _complete_set_vandermonde, as_solvent_stack, block_companion
 from .matrix_polynomial import monic_coefficients
-from .validation import as_complex_array, as_real_array, as_square_matrix, shape_text
+from .validation import as_complex_array, as_real_array, as_square_matrix, check_integer
+from .validation import shape_text
 
 __all__ = ['observer_gain', 'feedback_gain', 'feedforward_gain', 'block_transpose',
            'pole_distance', 'PLACEMENT_RESIDUAL_LIMIT']
@@ -73,7 +74,8 @@ def block_transpose(column: ArrayLike, block_size: int) -> NDArray[np.float64]:
     row : (q, l r) ndarray
     """
     matrix = as_real_array('column', column)
-    if matrix.ndim != 2 or block_size < 1 or matrix.shape[0] % block_size:
+    block_size = check_integer('block_size', block_size, 'a positive integer', 1)
+    if matrix.ndim != 2 or matrix.shape[0] % block_size:
         raise ShapeError(
             f'column must have a multiple of {block_size} rows, got {shape_text(matrix.shape)}'
         )

@@ -34,7 +34,7 @@ from .paper_examples import example1_jet, example2_armax, example3_robot
 from .plant_variants import schedule_switch
 from .realization import frequency_response, hinf_norm, ho_kalman, markov_parameters
 from .state_space_plant import StateSpacePlant, check_seed, noise_for_snr, zero_order_hold
-from .validation import check_number, check_snr
+from .validation import check_instance, check_number, check_snr
 
 __all__ = [
     'PLANT_NAMES',
@@ -189,6 +189,7 @@ def armax_plant(model: ArmaxModel, noise_cov: NDArray, seed: int, name: str,
     StateSpacePlant
         With ``G = L_o chol(noise_cov)``, ``H = chol(noise_cov)`` and the model's ``dt``.
     """
+    check_instance('model', model, ArmaxModel)
     form = model.innovations_form()
     root = np.linalg.cholesky(noise_cov)
     switches = [schedule_switch(item, form.A_o, form.B_o, form.C_o) for item in schedule]

@@ -12,7 +12,7 @@ from .placement import pole_distance
 from .exceptions import DesignError, ParameterError, ShapeError
 from .plants import StateSpacePlant
 from .self_tuning import SelfTuningController
-from .validation import as_real_array, check_integer, is_integer
+from .validation import as_real_array, check_instance, check_integer, is_integer
 
 __all__ = ['square_wave', 'SimulationRecord', 'simulate', 'summarize', 'closed_loop_matrix',
            'loop_matrix', 'reference_dc_gain', 'state_feedback_poles', 'static_error',
@@ -247,6 +247,8 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
     UserWarning
         If the plant's schedule switches after the last sample of the run.
     """
+    check_instance('plant', plant, StateSpacePlant)
+    check_instance('controller', controller, SelfTuningController)
     reference = as_real_array('reference', reference, (None, plant.p))
     steps = reference.shape[0] if steps is None else int(steps)
     if not 0 <= steps <= reference.shape[0]:
@@ -395,6 +397,7 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     dict
         JSON-ready: floats, lists and ``None``, no arrays.
     """
+    check_instance('record', record, SimulationRecord)
     steps = record.y.shape[0]
     third = steps - steps // 3
     error = record.y[third:] - record.r[third:]

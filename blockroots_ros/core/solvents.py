@@ -84,8 +84,10 @@ def check_stable(name: str, eigenvalues: ArrayLike, margin: float = 0.0) -> None
     ------
     UnstableRootsError
         Naming the roots on or outside ``|z| = 1 - margin``.
+    NonFiniteError, NotRealError
+        For NaN or Inf, or values that are not numbers.
     """
-    values = np.asarray(eigenvalues, dtype=np.complex128).ravel()
+    values = as_complex_array(name, eigenvalues).ravel()  # NaN is not inside the circle
     bad = values[np.abs(values) >= 1.0 - margin]
     if bad.size:
         listed = ', '.join(f'{value:.4g}' for value in bad)
@@ -294,8 +296,14 @@ def solvent_eigenvalues(solvents: ArrayLike) -> NDArray[np.complex128]:
     -------
     (l m,) complex ndarray
         Solvent by solvent, in order.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, ConjugatePairError
+        As :func:`~blockroots_ros.core.matrix_polynomial.as_solvent_stack`.
     """
-    stack = np.asarray(solvents)
-    if stack.ndim == 2:
-        stack = stack[np.newaxis]
-    return np.concatenate([np.linalg.eigvals(matrix) for matrix in stack])
+    from .matrix_polynomial import as_solvent_stack
+    stack = as_solvent_stack('solvents', solvents)
+    if not np.any(stack.imag):
+        stack = stack.real  # real solvents: the real eigenvalue routine, as before
+    return np.concatenate([np.linalg.eigvals(matrix) for matrix in stack]).astype(np.complex128)

@@ -294,6 +294,7 @@ def innovations_armax(A: NDArray, B: NDArray, C: NDArray, Q: NDArray, R: NDArray
         Of order ``n / p``, with ``noise_cov`` the innovations covariance
         ``C P C^T + R``.
     """
+    C = as_real_array('C', C, (None, None))  # kalman_gain checks the rest against it
     outputs = C.shape[0]
     gain = kalman_gain(A, C, Q, R, S)
     form = block_observable_form(A, B, C)

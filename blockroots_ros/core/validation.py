@@ -5,19 +5,21 @@ that every error names the offending argument and states the expected and the
 actual shape.
 """
 
-from typing import Callable, Optional, Sequence, Union
+from typing import Callable, Optional, Sequence, Type, TypeVar, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError
+from .exceptions import NonFiniteError, NotRealError, ParameterError, ShapeError, WrongTypeError
 
 __all__ = ['as_real_array', 'as_complex_array', 'as_square_matrix', 'check_amplitudes',
-           'check_bool', 'check_choice', 'check_limits', 'check_number', 'check_integer',
+           'check_bool', 'check_choice', 'check_instance', 'check_limits', 'check_number',
+           'check_integer',
            'check_sample_time', 'check_snr', 'is_integer', 'is_positive_finite',
            'is_real_number', 'real_numbers', 'shape_text', 'SNR_RANGE_DB']
 
 Dimension = Optional[int]
+Expected = TypeVar('Expected')
 
 #: The plant noise SNRs accepted, dB: from noise 10 times the signal's amplitude to
 #: a millionth of it (the plant node's ``snr_db`` range too).
@@ -440,6 +442,23 @@ def check_snr(snr_db: object) -> float:
     low, high = SNR_RANGE_DB
     return check_number('snr_db', snr_db, f'a number of dB in [{low:g}, {high:g}]',
                         lambda number: low <= number <= high)
+
+
+def check_instance(name: str, value: object, expected: Type[Expected]) -> Expected:
+    """Return ``value`` if it is an ``expected``, else raise :class:`WrongTypeError`.
+
+    For the arguments that are objects of the core (an ``ArmaxModel``, a plant, a
+    record), which would otherwise fail later on a missing attribute.
+
+    Raises
+    ------
+    WrongTypeError
+        ``"<name> must be a <expected>, got <type>"``.
+    """
+    if not isinstance(value, expected):
+        raise WrongTypeError(f'{name} must be a {expected.__name__}, got '
+                             f'{type(value).__name__}')
+    return value
 
 
 def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
