@@ -23,6 +23,8 @@ def test_check_choice_names_the_argument_and_every_choice(choices, listed):
 def test_check_choice_refuses_what_is_not_a_string():
     with pytest.raises(ValueError, match=r"^method must be 'rml' or 'rels', got None$"):
         check_choice('method', None, ('rml', 'rels'))
+    with pytest.raises(ParameterError, match="^variant must be 'unstable', got array"):
+        check_choice('variant', np.array(['unstable', 'x']), ('unstable',))  # no single `in`
 
 
 @pytest.mark.parametrize('value', [3, 3.0, np.int64(3), np.float32(3.0)])
@@ -200,7 +202,7 @@ def test_a_core_object_argument_of_another_type_is_named(bad, type_name):
     from blockroots_ros.core import WrongTypeError
     from blockroots_ros.core.validation import check_instance
     for name, call in _wrong_type_calls():
-        with pytest.raises(WrongTypeError, match=f'^{name} must be a [A-Za-z]+, got '
+        with pytest.raises(WrongTypeError, match=f'^{name} must be an? [A-Za-z]+, got '
                                                  f'{type_name}$'):
             call(bad)
     with pytest.raises(TypeError, match='^x must be a str, got float$'):
@@ -224,3 +226,25 @@ def test_solvent_and_root_checks_refuse_nan_and_bad_shapes():
     assert values.dtype == np.complex128
     with pytest.raises(ParameterError, match='^block_size must be a positive integer, got 0$'):
         block_transpose(np.ones((4, 2)), 0)
+
+
+@pytest.mark.parametrize('function, arguments, message', [
+    ('theta_size', (2, None, 2), '^inputs must be a positive integer, got None$'),
+    ('example2_data', (3,), '^rng must be a Generator, got int$'),
+    ('simulate_switched', ('abc', [], np.zeros((5, 2)), np.zeros((5, 2))),
+     '^models must be a non-empty sequence of ArmaxModel, got str$'),
+    ('load_plant_file', (1,), '^path must be a str or PathLike, got int$'),  # open(1): stdout
+    ('make_plant', (None,), '^name must be a str, got NoneType$'),
+    ('spectral_radius', ('abc',), '^coefficients must be a real numeric array'),
+    ('polynomial_filter', (np.ones((1, 2, 3)), np.ones((5, 3))),
+     r'^coefficients must have shape \(l, p, p\) with l >= 1, got \(1, 2, 3\)$'),
+    ('noise_scale_for_snr', (np.ones(2), np.ones(3), 20.0),
+     r'^noise_energy must have shape \(2, any\)'),
+    ('armax_loss', (None, np.zeros((9, 2)), np.zeros((9, 2))),
+     '^model must be an ArmaxModel, got NoneType$'),
+])
+def test_core_functions_name_a_bad_argument(function, arguments, message):
+    import blockroots_ros.core as core
+    with pytest.raises((ValueError, TypeError), match=message) as error:
+        getattr(core, function)(*arguments)
+    assert type(error.value).__name__ in core.exceptions.__all__  # ours, not numpy's

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .exceptions import ParameterError, ShapeError
 from .polynomial_filter import inverse_polynomial_filter, polynomial_filter, spectral_radius
-from .validation import as_real_array, check_sample_time, shape_text
+from .validation import as_real_array, check_integer, check_sample_time, shape_text
 
 __all__ = ['ArmaxModel', 'InnovationsForm', 'check_model_dimensions',
            'relative_parameter_error', 'theta_size']
@@ -59,6 +59,8 @@ def theta_size(outputs: int, inputs: int, order: int) -> int:
         ``l (2 p^2 + p m)``: the entries of ``A_1 .. A_l``, ``B_1 .. B_l`` and
         ``D_1 .. D_l`` (eq. 42).
     """
+    for name, value in (('outputs', outputs), ('inputs', inputs), ('order', order)):
+        check_integer(name, value, 'a positive integer', 1)
     return order * (2 * outputs * outputs + outputs * inputs)
 
 

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .exceptions import ParameterError
+from .validation import check_instance
 from .armax import ArmaxModel
 from .paper_examples import example2_armax
 from .polynomial_filter import inverse_polynomial_filter, polynomial_filter
@@ -59,6 +60,8 @@ def simulate_armax_snr(model: ArmaxModel, u: NDArray, snr_db: float,
         ``y``, ``u``, the innovations ``e`` and the model with the ``noise_cov``
         used.
     """
+    check_instance('model', model, ArmaxModel)
+    check_instance('rng', rng, np.random.Generator)
     clean = inverse_polynomial_filter(model.A, polynomial_filter(model.B, u, monic=False))
     energy = impulse_response_energy(
         lambda impulse: inverse_polynomial_filter(model.A, polynomial_filter(model.D, impulse)),
@@ -94,6 +97,9 @@ def example2_data(rng: np.random.Generator, samples: int = 1000, snr_db: float =
     -------
     ArmaxData
     """
+    check_instance('rng', rng, np.random.Generator)
+    if model is not None:
+        check_instance('model', model, ArmaxModel)
     process = example2_model() if model is None else model
     return simulate_armax_snr(process, prbs(samples, process.inputs, rng), snr_db, rng)
 
@@ -119,6 +125,14 @@ def simulate_switched(models: Sequence[ArmaxModel], switch_steps: Sequence[int],
     -------
     y : (N, p) ndarray
     """
+    if isinstance(models, (ArmaxModel, str)) or not isinstance(models, Sequence) or not models:
+        raise ParameterError(f'models must be a non-empty sequence of ArmaxModel, got '
+                             f'{type(models).__name__}')
+    for index, model in enumerate(models):
+        check_instance(f'models[{index}]', model, ArmaxModel)
+    if not isinstance(switch_steps, Sequence):
+        raise ParameterError(f'switch_steps must be a sequence of steps, got '
+                             f'{type(switch_steps).__name__}')
     if len(switch_steps) != len(models) - 1 or list(switch_steps) != sorted(switch_steps):
         raise ParameterError('switch_steps must hold len(models) - 1 increasing steps')
     order = models[0].order

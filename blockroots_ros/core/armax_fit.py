@@ -17,8 +17,8 @@ from numpy.typing import ArrayLike, NDArray
 from .armax import ArmaxModel, _residuals, check_model_dimensions
 from .exceptions import ConvergenceWarning, InsufficientDataError, ShapeError
 from .polynomial_filter import inverse_polynomial_filter, spectral_radius
-from .validation import (as_real_array, check_choice, check_integer, check_number,
-                         check_sample_time, is_positive_finite, shape_text)
+from .validation import (as_real_array, check_choice, check_instance, check_integer,
+                         check_number, check_sample_time, is_positive_finite, shape_text)
 
 __all__ = ['ArmaxFitResult', 'fit_armax', 'hannan_rissanen', 'armax_loss', 'check_fit_data']
 
@@ -217,6 +217,7 @@ def armax_loss(model: ArmaxModel, y: ArrayLike, u: ArrayLike) -> float:
     float
         The ML criterion of Algorithm 2: smaller is likelier.
     """
+    check_instance('model', model, ArmaxModel)
     return _loss(model.residuals(y, u), model.order)[0]
 
 

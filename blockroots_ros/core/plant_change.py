@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from .armax_fit import _lags
 from .exceptions import ParameterError
 from .polynomial_filter import spectral_radius
-from .validation import check_integer, check_number, is_positive_finite
+from .validation import as_real_array, check_integer, check_number, is_positive_finite
 
 __all__ = ['ChangeDetector', 'check_change_threshold', 'ChangeRefit', 'refit_after_change']
 
@@ -168,6 +168,9 @@ def refit_after_change(y: NDArray, u_prev: NDArray, order: int, gain_before_chan
     ChangeRefit or None
         ``None`` if the samples do not excite every lag yet (or the solve fails).
     """
+    y = as_real_array('y', y, (None, None))
+    u_prev = as_real_array('u_prev', u_prev, (y.shape[0], None))
+    order = check_integer('order', order, 'a positive integer', 1)
     samples, p = y.shape
     m = u_prev.shape[1]
     # u(k-i) = u_prev[j - i + 1] for y[j] = y(k)

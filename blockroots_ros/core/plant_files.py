@@ -7,6 +7,7 @@ zero-order hold, its schedule's matrices with it; an ARMAX plant's schedule swit
 its coefficients.
 """
 
+import os
 import warnings
 from typing import Any, List, Mapping, Optional, Sequence
 
@@ -18,8 +19,8 @@ from .exceptions import NotRealError, ParameterError, ShapeError
 from .plant_variants import SWITCH_KEYS, checked_switch_step, schedule_switch
 from .plants import armax_plant
 from .state_space_plant import PlantSwitch, StateSpacePlant, noise_for_snr, zero_order_hold
-from .validation import (as_real_array, as_square_matrix, check_bool, check_sample_time,
-                         check_snr, real_numbers)
+from .validation import (as_real_array, as_square_matrix, check_bool, check_instance,
+                         check_sample_time, check_snr, real_numbers)
 
 __all__ = ['plant_from_config', 'load_plant_file']
 
@@ -171,6 +172,7 @@ def load_plant_file(path: str, seed: int = 0, snr_db: Optional[float] = None) ->
         If the file cannot be read, is not YAML, or holds a malformed plant (the
         message names the file and the key).
     """
+    check_instance('path', path, (str, os.PathLike))
     import yaml
 
     try:

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from .exceptions import ParameterError
 from .state_space_plant import PlantSwitch
-from .validation import is_integer
+from .validation import check_choice, is_integer
 
 __all__ = ['SWITCH_KEYS', 'checked_switch_step', 'robot_variant', 'schedule_switch']
 
@@ -50,6 +50,7 @@ def robot_variant(A: NDArray, B: NDArray, C: NDArray, kind: str
     ParameterError
         For another ``kind``, or ``'unstable_real'`` on a plant without a real pole.
     """
+    check_choice('variant', kind, ('unstable', 'unstable_real', 'nonminimum_phase'))
     if kind in ('unstable', 'unstable_real'):
         values, vectors = np.linalg.eig(A)
         moved = values.copy()

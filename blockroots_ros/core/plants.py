@@ -249,6 +249,7 @@ def make_plant(name: str, **options) -> StateSpacePlant:
     ParameterError
         For an unknown name.
     """
+    check_instance('name', name, str)
     from .arm import two_link_arm
     builders = {'two_link_robot': two_link_robot, 'jet': jet, 'armax_example': armax_example,
                 'two_link_arm': two_link_arm}

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import ShapeError
+from .exceptions import NotRealError, ShapeError
 from .validation import shape_text
 
 __all__ = [
@@ -80,8 +80,24 @@ def determinant_adjugate(coefficients: NDArray[np.float64]) -> DeterminantAdjuga
                                adjugate[:degree * (size - 1) + 1])
 
 
+def _as_stack(coefficients: ArrayLike, square: bool) -> NDArray:
+    """``coefficients`` as an ``(l, r, s)`` float stack (``r = s`` if ``square``)."""
+    try:
+        stack = np.asarray(coefficients, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise NotRealError(f'coefficients must be a real numeric array: {error}') from error
+    if stack.ndim != 3 or stack.shape[0] == 0 or (square and stack.shape[1] != stack.shape[2]):
+        expected = '(l, p, p)' if square else '(l, r, s)'
+        raise ShapeError(f'coefficients must have shape {expected} with l >= 1, got '
+                         f'{shape_text(stack.shape)}')
+    return stack
+
+
 def _as_sequence(name: str, x: ArrayLike, size: int) -> NDArray:
-    array = np.asarray(x, dtype=np.float64)
+    try:
+        array = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise NotRealError(f'{name} must be a real numeric array: {error}') from error
     if array.ndim < 2 or array.shape[1] != size:
         raise ShapeError(
             f'{name} must have shape (N, {size}, ...), got {shape_text(array.shape)}')
@@ -115,7 +131,7 @@ def polynomial_filter(coefficients: ArrayLike, x: ArrayLike, monic: bool = True)
     -------
     out : (N, r, ...) ndarray
     """
-    stack = np.asarray(coefficients, dtype=np.float64)
+    stack = _as_stack(coefficients, square=monic)
     sequence = _as_sequence('x', x, stack.shape[2])
     delayed = np.concatenate([np.zeros((1,) + stack.shape[1:]), stack])
     out = _fir(delayed, sequence)
@@ -139,7 +155,7 @@ def inverse_polynomial_filter(coefficients: ArrayLike, x: ArrayLike) -> NDArray:
     z : (N, p, ...) ndarray
         The solution of ``P(q^-1) z = x``.
     """
-    stack = np.asarray(coefficients, dtype=np.float64)
+    stack = _as_stack(coefficients, square=True)
     sequence = _as_sequence('x', x, stack.shape[1])
     factors = determinant_adjugate(stack)
     scalar_filtered = scipy.signal.lfilter([1.0], factors.determinant, sequence, axis=0)
@@ -159,7 +175,7 @@ def inverse_polynomial_filter_recursive(coefficients: ArrayLike, x: ArrayLike) -
     (N, p) ndarray
         From zero initial conditions, one sample at a time (slow; for tests).
     """
-    stack = np.asarray(coefficients, dtype=np.float64)
+    stack = _as_stack(coefficients, square=True)
     sequence = _as_sequence('x', x, stack.shape[1])
     out = np.zeros_like(sequence)
     for k in range(sequence.shape[0]):
@@ -184,10 +200,7 @@ def spectral_radius(coefficients: ArrayLike) -> float:
     -------
     float
     """
-    stack = np.asarray(coefficients, dtype=np.float64)
-    if stack.ndim != 3 or stack.shape[1] != stack.shape[2] or stack.shape[0] == 0:
-        raise ShapeError(f'coefficients must have shape (l, p, p) with l >= 1, got '
-                         f'{shape_text(stack.shape)}')
+    stack = _as_stack(coefficients, square=True)
     degree, size, _ = stack.shape
     companion = np.zeros((degree * size, degree * size))
     companion[:size, :] = -np.concatenate(list(stack), axis=1)

@@ -5,7 +5,7 @@ from typing import Callable, Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from .validation import check_integer, check_number, check_snr
+from .validation import as_real_array, check_integer, check_number, check_snr
 
 __all__ = ['prbs', 'impulse_response_energy', 'noise_scale_for_snr']
 
@@ -109,6 +109,8 @@ def noise_scale_for_snr(signal_variance: NDArray, noise_energy: NDArray,
     -------
     sigma : (q,) ndarray
     """
+    signal_variance = as_real_array('signal_variance', signal_variance, (None,))
+    noise_energy = as_real_array('noise_energy', noise_energy, (signal_variance.size, None))
     target = np.asarray(signal_variance, dtype=float) / 10.0 ** (check_snr(snr_db) / 10.0)
     energy = np.asarray(noise_energy, dtype=float)
     if energy.shape[0] == energy.shape[1]:

@@ -5,7 +5,7 @@ that every error names the offending argument and states the expected and the
 actual shape.
 """
 
-from typing import Callable, Optional, Sequence, Type, TypeVar, Union
+from typing import Callable, Optional, Sequence, Tuple, Type, TypeVar, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -444,20 +444,35 @@ def check_snr(snr_db: object) -> float:
                         lambda number: low <= number <= high)
 
 
-def check_instance(name: str, value: object, expected: Type[Expected]) -> Expected:
+def check_instance(name: str, value: object,
+                   expected: Union[Type[Expected], Tuple[type, ...]]) -> Expected:
     """Return ``value`` if it is an ``expected``, else raise :class:`WrongTypeError`.
 
     For the arguments that are objects of the core (an ``ArmaxModel``, a plant, a
     record), which would otherwise fail later on a missing attribute.
 
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+    expected : type or tuple of type
+
+    Returns
+    -------
+    object
+        ``value`` itself.
+
     Raises
     ------
     WrongTypeError
-        ``"<name> must be a <expected>, got <type>"``.
+        ``"<name> must be a(n) <expected>, got <type>"``.
     """
     if not isinstance(value, expected):
-        raise WrongTypeError(f'{name} must be a {expected.__name__}, got '
-                             f'{type(value).__name__}')
+        names = ' or '.join(kind.__name__ for kind in
+                            (expected if isinstance(expected, tuple) else (expected,)))
+        article = 'an' if names[0] in 'AEIOUaeiou' else 'a'
+        raise WrongTypeError(f'{name} must be {article} {names}, got {type(value).__name__}')
     return value
 
 
@@ -476,7 +491,7 @@ def check_choice(name: str, value: object, choices: Sequence[str]) -> str:
     ParameterError
         ``"<name> must be 'a', 'b' or 'c', got <value>"``.
     """
-    if value not in choices:
+    if not isinstance(value, str) or value not in choices:  # an array has no single `in`
         quoted = [repr(choice) for choice in choices]
         listed = quoted[0] if len(quoted) == 1 else ', '.join(quoted[:-1]) + ' or ' + quoted[-1]
         raise ParameterError(f'{name} must be {listed}, got {value!r}')
