@@ -382,7 +382,8 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
         # which is gone once they stop
         # the observer's topics go by the monitor: one message per sample each
         received = dict(monitor.counts, state=monitor.counts['u'],
-                        innovation=monitor.counts['u'], observer_gain=monitor.counts['u'])
+                        innovation=monitor.counts['u'], observer_gain=monitor.counts['u'],
+                        u_applied=monitor.counts['u'])  # lockstep: the plant applies each u
         missing = logger_missing(recorder, namespace, received)
         catch_up_until = time.monotonic() + 10.0
         while missing and time.monotonic() < catch_up_until:

@@ -20,7 +20,7 @@ from blockroots_ros.mcap_io import (  # noqa: E402
     summary,
 )
 
-LOOP = ('y', 'u', 'r', 'state', 'innovation', 'parameters', 'gains', 'observer_gain')
+LOOP = ('y', 'u', 'u_applied', 'r', 'state', 'innovation', 'parameters', 'gains', 'observer_gain')
 
 
 @pytest.fixture(scope='module')
@@ -57,6 +57,9 @@ def test_decoded_values_equal_the_published_ones(demo_run):
                                                           [f'{namespace}/u'])])
     np.testing.assert_array_equal(y, signals['y'])
     np.testing.assert_array_equal(u, signals['u'])
+    applied = np.array([m.message.effort for m in read_messages(
+        str(out / 'run.mcap'), [f'{namespace}/u_applied'])])
+    np.testing.assert_array_equal(applied, u)  # lockstep, no timeout: each u is applied
 
 
 def test_file_follows_the_ros2_profile(demo_run):
@@ -120,10 +123,11 @@ def test_replay_into_a_fresh_identifier_gives_the_same_estimates(demo_run):
     identifier = subprocess.Popen([executable('ml_identifier'), '--ros-args', '--params-file',
                                    config_path('two_link_robot'), '-p', 'use_sim_time:=true',
                                    '-r', f'__ns:={fresh}',
-                                   '-r', f'y:={namespace}/y', '-r', f'u:={namespace}/u'])
+                                   '-r', f'y:={namespace}/y',
+                                   '-r', f'u_applied:={namespace}/u_applied'])
     replay = subprocess.Popen([executable('mcap_replay'), '--ros-args', '-p',
                                f'path:={out / "run.mcap"}', '-p', 'rate:=0.0', '-p',
-                               f'topics:=["{namespace}/y", "{namespace}/u"]', '-p',
+                               f'topics:=["{namespace}/y", "{namespace}/u_applied"]', '-p',
                                'publish_clock:=false', '-r', f'__ns:={fresh}'])
     try:
         deadline = time.monotonic() + 60

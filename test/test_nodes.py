@@ -234,8 +234,9 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
     from blockroots_ros.nodes.common import LOOP_QOS, matrix_names, named_values, stamp_step
 
     namespace, _ = running_loop
-    expected = {f'{namespace}/{topic}' for topic in ('y', 'u', 'r', 'state', 'innovation',
-                                                     'parameters', 'gains', 'observer_gain')}
+    expected = {f'{namespace}/{topic}' for topic in (
+        'y', 'u', 'u_applied', 'r', 'state', 'innovation', 'parameters', 'gains',
+        'observer_gain')}
     assert spin_until(ros_node, lambda: expected <= {
         name for name, _ in ros_node.get_topic_names_and_types()}, 30)
     types = dict(ros_node.get_topic_names_and_types())
@@ -719,6 +720,47 @@ def test_real_time_loop_closes_on_the_chosen_solvents(ros_node, tmp_path):
     assert len(after) >= 150 and np.abs(after).max() < 3 * amplitude  # bounded, not diverging
     log = (tmp_path / 'block_root_controller.log').read_text()
     assert 'Traceback' not in log
+
+
+def test_the_plant_reports_the_input_it_applied_when_one_came_late(ros_node):
+    """Real time: a u(k) that has not come by the next tick leaves the last input held,
+    and u_applied(k) says so; the identifier and the observer learn from u_applied."""
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import executable, stop_processes
+    from blockroots_ros.nodes.common import LOOP_QOS, stamp_step, vector_message
+    namespace = unique_namespace()
+    process = subprocess.Popen([executable('plant_simulator'), '--ros-args', '--params-file',
+                                config_path('two_link_robot'), '-r', f'__ns:={namespace}',
+                                '-p', 'mode:=realtime', '-p', 'steps:=30', '-p',
+                                'wait_for_subscribers:=1'])
+    publisher = ros_node.create_publisher(JointState, f'{namespace}/u', LOOP_QOS)
+    withheld = {5, 6, 12}  # the controller "misses" these: no u(k) at all
+    applied = {}
+
+    def on_output(message):
+        step = stamp_step(message.header.stamp, 0.05)
+        if step not in withheld:
+            publisher.publish(vector_message(step, 0.05, ['u1', 'u2'], [float(step), -1.0],
+                                             'effort'))
+
+    ros_node.create_subscription(JointState, f'{namespace}/y', on_output, LOOP_QOS)
+    ros_node.create_subscription(JointState, f'{namespace}/u_applied', lambda m: applied.
+                                 __setitem__(stamp_step(m.header.stamp, 0.05), m.effort[0]),
+                                 LOOP_QOS)
+    try:
+        assert spin_until(ros_node, lambda: len(applied) >= 29, 30)
+    finally:
+        stop_processes([process])
+    # each step applied its own u(k), or the newest earlier one the plant had when u(k)
+    # had not come by the next tick (on a loaded machine a u can come late and be held)
+    sequence = [applied[k] for k in range(29)]
+    print('applied:', sequence)
+    assert all(value <= k for k, value in enumerate(sequence))  # never one from the future
+    assert sequence == sorted(sequence)  # never an older one than before
+    assert not withheld & set(sequence)  # never sent, never applied
+    assert applied[5] == applied[6] == 4.0 or applied[4] < 4.0  # u(4) held over 5 and 6
+    assert sum(value == k for k, value in enumerate(sequence)) >= 20
 
 
 def test_executor_choice_is_checked():

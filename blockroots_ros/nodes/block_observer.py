@@ -3,8 +3,9 @@
 Takes ``y(k)`` and ``parameters(k)`` (``parameters(k-1)`` with ``estimate_delay``
 1), publishes ``innovation`` = ``e_bar(k) = y(k) - C_o x_bar(k)`` (names ``e1 ..
 ep``; zero for a lost ``y(k)``), ``state`` = ``x_bar(k)`` (names ``x1 .. xn``) and
-``observer_gain`` = ``L_o = D_hat - A_hat`` (names ``L_o[i,j]``), then takes ``u(k)``
-to predict ``x_bar(k+1)``. The controller needs the innovation for its
+``observer_gain`` = ``L_o = D_hat - A_hat`` (names ``L_o[i,j]``), then takes
+``u_applied(k)``, the input the plant applied (see ``ml_identifier``), to predict
+``x_bar(k+1)``. The controller needs the innovation for its
 ``protect_unstable`` saturation rule.
 """
 
@@ -113,7 +114,7 @@ class BlockObserverNode(Node):
         self.state_publisher = LoopPublisher(self, 'state', self.state_names, self.dt)
         self.gain_publisher = LoopPublisher(self, 'observer_gain', self.gain_names, self.dt)
         loop_subscription(self, 'y', self.on_output)
-        loop_subscription(self, 'u', self.on_input, field='effort')
+        loop_subscription(self, 'u_applied', self.on_input, field='effort')
         loop_subscription(self, 'parameters', self.on_parameters)
 
     def on_output(self, message: Optional[WireSample]) -> None:
@@ -127,8 +128,8 @@ class BlockObserverNode(Node):
             self._process()
 
     def on_input(self, message: Optional[WireSample]) -> None:
-        """``u(k)``."""
-        if take_vector(message, self.m, self.dt, self._drop, 'u', self.inputs):
+        """``u_applied(k)``."""
+        if take_vector(message, self.m, self.dt, self._drop, 'u_applied', self.inputs):
             self._process()
 
     def _process(self) -> None:

@@ -21,8 +21,8 @@ from .common import LOOP_QOS, declare
 
 __all__ = ['McapLoggerNode', 'LOOP_TOPICS', 'recording_qos', 'main']
 
-LOOP_TOPICS = ['y', 'u', 'r', 'state', 'innovation', 'parameters', 'gains', 'observer_gain',
-               'true_parameters', '/clock']
+LOOP_TOPICS = ['y', 'u', 'u_applied', 'r', 'state', 'innovation', 'parameters', 'gains',
+               'observer_gain', 'true_parameters', '/clock']
 
 
 def recording_qos(offered: Sequence[QoSProfile]) -> QoSProfile:

@@ -1,4 +1,10 @@
-"""``ml_identifier``: recursive ML (or RELS) ARMAX estimation from ``y`` and ``u``.
+"""``ml_identifier``: recursive ML (or RELS) ARMAX estimation from ``y`` and ``u_applied``.
+
+``u_applied(k)`` is the input the plant applied over sample ``k`` (the plant
+simulator publishes it): in real time a ``u(k)`` that comes after the next tick is
+applied a sample late, and learning from the controller's ``u`` would pair the
+outputs with inputs the plant never had. With a plant that applies every ``u`` on
+time, remap ``u_applied:=u``.
 
 Publishes ``parameters`` for every sample: theta in eq. 42's order (names
 ``A1[1,1]`` ..), the innovation covariance (``noise_cov[i,j]``) and the
@@ -137,7 +143,7 @@ class MlIdentifierNode(Node):
         self._drop = DropCounter(self)
         self.publisher = LoopPublisher(self, 'parameters', self.names, self.dt)
         loop_subscription(self, 'y', self.on_output)
-        loop_subscription(self, 'u', self.on_input, field='effort')
+        loop_subscription(self, 'u_applied', self.on_input, field='effort')
         # applies input_timeout while waiting; on the steady clock, since the timeout is in
         # wall seconds and simulated time stands still while the loop waits
         self.create_timer(0.05, self._process, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -179,8 +185,8 @@ class MlIdentifierNode(Node):
             self._process()
 
     def on_input(self, message: Optional[WireSample]) -> None:
-        """``u(k)``: keep it for the update with ``y(k+1)``."""
-        if take_vector(message, self.m, self.dt, self._drop, 'u', self.inputs):
+        """``u_applied(k)``, what the plant applied: kept for the update with ``y(k+1)``."""
+        if take_vector(message, self.m, self.dt, self._drop, 'u_applied', self.inputs):
             self._input_seen = True
             self._process()
 

@@ -135,6 +135,11 @@ class PlantSimulatorNode(Node):
         self._waiting_since: Optional[float] = None
         self._started = False
         self.y_publisher = LoopPublisher(self, 'y', self.plant.output_names, self.dt)
+        # the input the plant applied over [k, k + 1): u(k), or the last one held when u(k)
+        # came late (real time) or not at all (a lockstep timeout); the identifier and the
+        # observer learn from this, not from the controller's u
+        self.applied_publisher = LoopPublisher(self, 'u_applied', self.plant.input_names,
+                                               self.dt, field='effort')
         self.r_publisher = LoopPublisher(self, 'r', self.plant.output_names, self.dt) if \
             self.get_parameter('publish_reference').value else None
         self.truth_publisher = self.create_publisher(JointState, 'true_parameters', LATCHED_QOS)
@@ -220,6 +225,7 @@ class PlantSimulatorNode(Node):
 
     def _advance(self, u: np.ndarray) -> None:
         self.u = u
+        self.applied_publisher.publish(self.k, u)  # before y(k + 1), which the nodes pair it with
         self.plant.step(u)
         self.k += 1
         if self.total_steps and self.k % max(1, self.total_steps // 10) == 0:
