@@ -132,9 +132,7 @@ class McapLog:
 
         if not 0 < flush_interval <= 60:
             raise ParameterError(f'flush_interval must lie in (0, 60] s, got {flush_interval}')
-        if not overwrite and os.path.lexists(path):
-            raise McapFileError(f'{path} exists; give another path, or overwrite it on '
-                                "purpose (the logger's overwrite parameter)")
+        _refuse_existing(path, overwrite, "the logger's overwrite parameter")
         try:
             os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
             self._stream = open(path, 'wb')
@@ -210,6 +208,16 @@ class LoggedMessage(NamedTuple):
     log_time: int
     publish_time: int
     message: object
+
+
+def _refuse_existing(path: str, overwrite: bool, how_to_overwrite: str) -> None:
+    """Raise :class:`McapFileError` if ``path`` exists and ``overwrite`` is not set.
+
+    A recording or a rescued copy is never written over by accident.
+    """
+    if not overwrite and os.path.lexists(path):
+        raise McapFileError(f'{path} exists; give another path, or overwrite it on purpose '
+                            f'({how_to_overwrite})')
 
 
 def _reader(path: str):
@@ -341,10 +349,11 @@ def recover(source: str, target: str, overwrite: bool = False) -> Recovery:
         stream.close()
         raise McapFileError(f'{target} is the file to recover; write the rescued copy to '
                             'another file and keep the original')
-    if not overwrite and os.path.lexists(target):
+    try:
+        _refuse_existing(target, overwrite, '--overwrite')
+    except McapFileError:
         stream.close()
-        raise McapFileError(f'{target} exists; give another path, or overwrite it on purpose '
-                            '(--overwrite)')
+        raise
     schemas, channels, messages = {}, {}, []
     damaged_at, damage, read_until = None, '', 0
     try:

@@ -34,6 +34,7 @@ def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
     """
     from .demo import LoopMonitor
     from .nodes.common import nanoseconds, stamp_step
+    from .nodes.plant_simulator import loop_status_name
 
     messages = list(read_messages(path))
     loop = [item for item in messages if item.topic.rsplit('/', 1)[-1] in
@@ -56,7 +57,7 @@ def record_from_mcap(path: str, sample_time: float = 0.05, order: int = 2,
     logged_plants = {status.hardware_id for item in messages
                      if item.topic.rsplit('/', 1)[-1] == 'diagnostics'
                      for status in item.message.status
-                     if status.name.endswith('plant_simulator: loop')}
+                     if status.name.endswith(loop_status_name('plant_simulator'))}
     if logged_plants and plant_name not in logged_plants:
         raise McapFileError(f'{path} was recorded with the plant '
                             f'{", ".join(sorted(logged_plants))} (its /diagnostics), not '

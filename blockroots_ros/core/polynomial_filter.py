@@ -80,12 +80,17 @@ def determinant_adjugate(coefficients: NDArray[np.float64]) -> DeterminantAdjuga
                                adjugate[:degree * (size - 1) + 1])
 
 
+def _float_array(name: str, value: ArrayLike) -> NDArray:
+    """``value`` as a float array (no copy, no finiteness check: these run in the fits)."""
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise NotRealError(f'{name} must be a real numeric array: {error}') from error
+
+
 def _as_stack(coefficients: ArrayLike, square: bool) -> NDArray:
     """``coefficients`` as an ``(l, r, s)`` float stack (``r = s`` if ``square``)."""
-    try:
-        stack = np.asarray(coefficients, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise NotRealError(f'coefficients must be a real numeric array: {error}') from error
+    stack = _float_array('coefficients', coefficients)
     if stack.ndim != 3 or stack.shape[0] == 0 or (square and stack.shape[1] != stack.shape[2]):
         expected = '(l, p, p)' if square else '(l, r, s)'
         raise ShapeError(f'coefficients must have shape {expected} with l >= 1, got '
@@ -94,10 +99,7 @@ def _as_stack(coefficients: ArrayLike, square: bool) -> NDArray:
 
 
 def _as_sequence(name: str, x: ArrayLike, size: int) -> NDArray:
-    try:
-        array = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise NotRealError(f'{name} must be a real numeric array: {error}') from error
+    array = _float_array(name, x)
     if array.ndim < 2 or array.shape[1] != size:
         raise ShapeError(
             f'{name} must have shape (N, {size}, ...), got {shape_text(array.shape)}')
