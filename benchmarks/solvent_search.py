@@ -1,10 +1,11 @@
 """How often a full smallest-gain solvent search finds the smallest gain, by random starts.
 
 Run with ``python benchmarks/solvent_search.py [--seed 14] [--searches 20]
-[--starts 0 1 4] [--own-model]``. It runs the jet's config (``config/jet.yaml``, seed
-``--seed``) until its loop closes and takes the model of that step and the solvents in
-use before it: what the controller's first full search runs on. With ``--own-model`` it
-takes the plant's own innovations model instead, and no solvents in use. On that model
+[--starts 0 1 4] [--own-model | --perturbed N [--perturbation 0.01]]``. It runs the
+jet's config (``config/jet.yaml``, seed ``--seed``) until its loop closes and takes the
+model of that step and the solvents in use before it: what the controller's first full
+search runs on. With ``--own-model`` it takes the plant's own innovations model instead,
+and no solvents in use. On that model
 it makes ``--searches`` full searches (:func:`minimum_gain_solvents`, objective
 ``gain``, the config's desired poles) with the search seeds 0, 1, ..., for each count of
 random starts per grouping in ``--starts`` (``SEARCH_STARTS`` is the core's default;
@@ -13,6 +14,13 @@ count, the smallest, median and largest ``|K_FB|`` found, the misses (searches t
 stopped more than twice above the smallest gain any search of the run found) and the
 time per search. The controller searches with its own seed, the run's: that search is
 marked.
+
+With ``--perturbed N`` it searches instead on N models near the plant's own: its ``A``
+and ``B`` coefficients each scaled by ``1 + --perturbation * n``, ``n`` standard normal
+(model ``i`` drawn with seed ``i``), one search per model and count of starts (search
+seed ``i``). It prints, for each count, on how many models the search came within 1 %
+of the smallest gain any count found on that model, and the largest ratio to it: how
+the landscapes of the estimates a run meets treat the search.
 
 Each search costs about one L-BFGS run per start (3 groupings of the jet's four real
 poles); the time per search grows with the starts.
@@ -28,13 +36,50 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
 from blockroots_ros.config import build_reference  # noqa: E402
-from blockroots_ros.core.armax import relative_parameter_error  # noqa: E402
+from blockroots_ros.core.armax import ArmaxModel, relative_parameter_error  # noqa: E402
 from blockroots_ros.core.solvent_design import SEARCH_STARTS, minimum_gain_solvents  # noqa
 
 from robot_seeds import _setup  # noqa: E402  (same folder: a config's plant and controller)
 
 #: A search misses when it stops this many times above the smallest gain found.
 MISS_FACTOR = 2.0
+#: ``--perturbed``: a search "finds" a model's smallest gain within this ratio of it.
+FOUND_RATIO = 1.01
+
+
+def perturbed_models(model, count: int, scale: float):
+    """``count`` copies of ``model`` with each ``A``, ``B`` coefficient scaled by ``1 + scale n``.
+
+    Model ``i`` draws ``n`` with ``numpy.random.default_rng(i)``; ``D`` is kept.
+    """
+    p, m, order = model.outputs, model.inputs, model.order
+    size = order * p * (p + m)  # the A, B part of theta
+    models = []
+    for index in range(count):
+        theta = model.theta.copy()
+        theta[:size] *= 1 + scale * np.random.default_rng(index).standard_normal(size)
+        models.append(ArmaxModel.from_theta(theta, p, m, order, dt=model.dt))
+    return models
+
+
+def perturbed_searches(model, eigenvalues, count: int, scale: float, starts_counts) -> None:
+    """Print how often a search finds the smallest gain on models near ``model``."""
+    forms = [near.innovations_form() for near in perturbed_models(model, count, scale)]
+    gains = np.empty((len(starts_counts), count))
+    seconds = []
+    for row, starts in enumerate(starts_counts):
+        start = time.perf_counter()
+        for index, form in enumerate(forms):
+            gains[row, index] = minimum_gain_solvents(
+                form.A_o, form.B_o, eigenvalues, starts=starts, seed=index,
+                objective='gain').gain_norm
+        seconds.append((time.perf_counter() - start) / count)
+    ratios = gains / gains.min(axis=0)
+    for row, starts in enumerate(starts_counts):
+        print(f'starts {starts}: within {100 * (FOUND_RATIO - 1):.0f} % of the smallest gain '
+              f'found on {np.sum(ratios[row] <= FOUND_RATIO)} of {count} models, largest '
+              f'ratio {ratios[row].max():.3g}, median |K_FB| {np.median(gains[row]):.3g}, '
+              f'{seconds[row]:.1f} s per search')
 
 
 def closing_model(seed: int, max_steps: int = 3000):
@@ -68,11 +113,26 @@ def main(args=None) -> int:
                         help=f'random starts per grouping (default: 1 {SEARCH_STARTS})')
     parser.add_argument('--own-model', action='store_true',
                         help="search on the plant's own model, not the run's estimate")
+    parser.add_argument('--perturbed', type=int, default=0, metavar='N',
+                        help="search once on each of N models near the plant's own")
+    parser.add_argument('--perturbation', type=float, default=0.01,
+                        help='--perturbed: relative size of the A, B changes (default 0.01)')
     options = parser.parse_args(args)
     if options.searches < 1:
         parser.error(f'--searches must be at least 1, got {options.searches}')
     if min(options.starts) < 0:
         parser.error(f'--starts must not be negative, got {min(options.starts)}')
+    if options.perturbed < 0:
+        parser.error(f'--perturbed must not be negative, got {options.perturbed}')
+    if not (np.isfinite(options.perturbation) and options.perturbation > 0):
+        parser.error(f'--perturbation must be a positive number, got {options.perturbation}')
+    if options.perturbed:
+        _, plant, self_tuning = _setup(options.seed, None, None, 'jet')
+        print(f"jet seed {options.seed}: {options.perturbed} models with A, B "
+              f"{options.perturbation:g} (relative) off the plant's own")
+        perturbed_searches(plant.innovations_model(), self_tuning.controller.desired.eigenvalues,
+                           options.perturbed, options.perturbation, options.starts)
+        return 0
     if options.own_model:
         _, plant, self_tuning = _setup(options.seed, None, None, 'jet')
         model, in_use = plant.innovations_model(), None

@@ -74,6 +74,9 @@ def test_overrides_are_checked_against_the_chosen_plant_config(parser, capsys):
     (plant_jumps, ['--plant', 'armax_example'], "invalid choice: 'armax_example'"),
     (solvent_search, ['--searches', '0'], '--searches must be at least 1, got 0'),
     (solvent_search, ['--starts', '1', '-1'], '--starts must not be negative, got -1'),
+    (solvent_search, ['--perturbed', '-2'], '--perturbed must not be negative, got -2'),
+    (solvent_search, ['--perturbed', '2', '--perturbation', 'nan'],
+     '--perturbation must be a positive number, got nan'),
 ])
 def test_a_benchmark_refuses_bad_options_before_it_runs(capsys, script, arguments, message):
     with pytest.raises(SystemExit):
@@ -126,6 +129,29 @@ def test_the_search_benchmark_counts_the_searches_that_miss(capsys):
     assert lines[0] == "jet seed 14: the plant's own model"
     assert lines[1].startswith('starts 0: |K_FB| 2.49 / 2.49 / 2.49')
     assert '0 of 2 searches missed (seeds none)' in lines[1]
+
+
+def test_the_search_benchmark_compares_the_starts_on_models_near_the_plants_own(capsys):
+    """Each model's smallest gain is the least any count of starts found on it, so the
+    count that found it on every model has ratio 1; the models are A, B changes of the
+    plant's own, drawn per index."""
+    from blockroots_ros.core.plants import jet
+    model = jet(seed=14, snr_db=80.0).innovations_model()
+    near = solvent_search.perturbed_models(model, 2, 0.01)
+    ab_size = 2 * 2 * (2 + 2)
+    for index, other in enumerate(near):
+        ratio = other.theta[:ab_size] / model.theta[:ab_size]
+        expected = 1 + 0.01 * np.random.default_rng(index).standard_normal(ab_size)
+        np.testing.assert_allclose(ratio, expected, rtol=1e-12)
+        np.testing.assert_array_equal(other.theta[ab_size:], model.theta[ab_size:])
+    assert solvent_search.main(['--perturbed', '2', '--starts', '0', '1']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "jet seed 14: 2 models with A, B 0.01 (relative) off the plant's own"
+    found = [int(line.split(' found on ')[1].split(' of ')[0]) for line in lines[1:]]
+    ratios = [float(line.split('largest ratio ')[1].split(',')[0]) for line in lines[1:]]
+    assert [line.split(':')[0] for line in lines[1:]] == ['starts 0', 'starts 1']
+    assert all(0 <= count <= 2 for count in found) and min(ratios) >= 1.0
+    assert sum(found) >= 2  # on each model some count found its least, by definition
 
 
 def test_the_jets_zeros_and_hankel_singular_values_match_independent_computations():

@@ -77,11 +77,11 @@ def test_jet_loop_is_stable_tracks_and_places_its_poles():
 
 def test_jet_loop_closes_on_solvents_that_need_about_the_plants_own_smallest_gain():
     """Jet seed 14 closes its loop at step 1199 with a full solvent search on its estimate
-    (xi 3.9e-4). The unit-vector, plant and in-use starts of that search give ``|K_FB|``
-    324 at best there, and L-BFGS from a random start reaches the smallest-gain branch
-    (2.9) only now and then: with one random start per grouping, 6 of 20 search seeds
-    missed it, seed 14 among them (210; the loop then hit the input limits at each
-    reference step from sample 1200 to 2100), and with ``SEARCH_STARTS`` (4) none did
+    (xi 3.9e-4). The search's cost has many local minima: with finite-difference
+    gradients and one random start per grouping 6 of 20 search seeds missed the
+    smallest-gain branch there (2.9), seed 14 among them (210; the loop then hit the input
+    limits at each reference step from sample 1200 to 2100). With the exact gradient
+    every search seed finds it, with any number of random starts
     (``benchmarks/solvent_search.py``). The bound is the plant's own smallest gain.
     """
     parameters = load_parameters(JET, {'seed': 14})
@@ -231,6 +231,10 @@ def test_jet_readapts_after_a_jump_to_a_nonminimum_phase_jet():
     after the jump (xi 101 at step 3000 on this seed) and the loop swings to 27 rad.
     With it, ``A`` and ``B`` are found again within 100 samples; the warm start on the
     samples after the change later gives a ``D`` about 3.5 % off in xi (docs/known_limits.md).
+    Between its batch checks the recursion wanders off for a few samples (xi up to 9.2e-4
+    at step 1729 here, 1.1e-3 with OpenBLAS's SkylakeX kernel, 2.4e-4 on both with the
+    finite-difference solvent search), so the bound on the maximum is looser than on the
+    median.
     """
     from blockroots_ros.config import build_reference
     from blockroots_ros.core.simulation import simulate, step_metrics
@@ -240,7 +244,8 @@ def test_jet_readapts_after_a_jump_to_a_nonminimum_phase_jet():
     controller = build_controller(parameters, plant)
     record = simulate(plant, controller, build_reference(parameters, 3000, 2))
     assert controller.estimator.restarts == 1 and controller.estimator.warm_started
-    assert record.xi[1600:2000].max() < 1e-3  # against the new plant's own model
+    assert np.median(record.xi[1600:2000]) < 1e-4  # against the new plant's own model
+    assert record.xi[1600:2000].max() < 3e-3
     assert record.xi[-1] < 0.05
     assert record.final['loop_spectral_radius'] < 1.0
     assert np.abs(record.y[2500:]).max() < 1.0  # the references are 0.5 and 0.25
@@ -330,11 +335,65 @@ def test_a_new_choice_refines_the_solvents_in_use_and_searches_when_that_fails()
     assert (counters.solvent_choices, counters.solvent_searches) == (4, 3)
 
 
-def test_a_choice_searches_again_once_the_estimate_is_known_far_better():
+def test_a_choice_refines_or_searches_again_by_the_gain_and_the_certainty(monkeypatch):
+    """The rule of ``choose_solvents``, with the searches replaced by stand-ins that return
+    set gains: a refinement is taken up to three times the gain of the last full search;
+    above that, or once xi_hat has fallen to 1 / RESEARCH_CERTAINTY of its value at the
+    last search, a full search runs; a choice with no xi_hat never counts as more
+    certain. (Where real local searches stop on a rough model moves with the rounding of
+    the CPU, so the rule is tested apart from them.)"""
+    from blockroots_ros.core import block_root_controller as design_module
+    from blockroots_ros.core.plants import jet
+    from blockroots_ros.core.self_tuning import RESEARCH_CERTAINTY, BlockRootController
+    from blockroots_ros.core.solvent_design import SolventChoice
+    model = jet(snr_db=80.0).innovations_model()
+    calls = []
+    gains = {'search': [], 'refine': []}
+
+    def stand_in(kind):
+        def search(A, B, eigenvalues, **options):
+            calls.append((kind, options.get('initial') is not None))
+            solvents = np.array([np.diag(eigenvalues[:2].real), np.diag(eigenvalues[2:].real)])
+            return SolventChoice(solvents, gains[kind].pop(0), [])
+        return search
+    monkeypatch.setattr(design_module, 'choose_solvents', stand_in('search'))
+    monkeypatch.setattr(design_module, 'minimum_gain_solvents', stand_in('refine'))
+    controller = BlockRootController(
+        2, 2, 2, DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2),
+        solvent_objective='gain', max_gain_norm=np.inf)
+    counters = controller.counters
+    xi_hat = 1e-3
+    gains['search'].append(10.0)
+    assert controller.choose_solvents(model, xi_hat)
+    assert calls == [('search', True)] and counters.solvent_searches == 1
+    gains['refine'].append(30.0)  # three times the last search's gain: taken
+    assert controller.choose_solvents(model, 0.6 * xi_hat)
+    assert calls[1:] == [('refine', True)]
+    assert (counters.solvent_choices, counters.solvent_searches) == (2, 1)
+    gains['refine'].append(30.1)  # more: a full search, from the solvents in use too
+    gains['search'].append(12.0)
+    assert controller.choose_solvents(model, 0.6 * xi_hat)
+    assert calls[2:] == [('refine', True), ('search', True)]
+    assert (counters.solvent_choices, counters.solvent_searches) == (3, 2)
+    # the last search was at 0.6 xi_hat: 1 / RESEARCH_CERTAINTY of that searches at once
+    gains['search'].append(11.0)
+    assert controller.choose_solvents(model, 0.6 * xi_hat / RESEARCH_CERTAINTY)
+    assert calls[4:] == [('search', True)]
+    assert (counters.solvent_choices, counters.solvent_searches) == (4, 3)
+    gains['refine'] += [20.0, 20.0]
+    for unknown in (np.inf, np.nan):  # no xi_hat: a refinement
+        assert controller.choose_solvents(model, unknown)
+    assert calls[5:] == [('refine', True)] * 2
+    assert (counters.solvent_choices, counters.solvent_searches) == (6, 3)
+    assert gains == {'search': [], 'refine': []}
+
+
+def test_a_search_once_the_model_is_known_better_leaves_a_branch_refining_kept():
     """Solvents searched on a rough model can sit on a branch that needs far more gain
-    than the model needs once it is known better, and refining them stays there; so a
-    choice searches afresh once xi_hat has fallen to 1 / RESEARCH_CERTAINTY of its value
-    at the last search (jet seed 13 closed on such a branch: |K_FB| 217 against 2.5)."""
+    than the model needs once it is known better (jet seed 13 closed on such a branch:
+    |K_FB| 217 against 2.5). The search that a more certain estimate starts finds the
+    true model's smallest gain, 2.49, and never needs more than keeping the solvents in
+    use, which are among its starts."""
     from blockroots_ros.core import feedback_gain
     from blockroots_ros.core.plants import jet
     from blockroots_ros.core.self_tuning import RESEARCH_CERTAINTY, BlockRootController
@@ -345,32 +404,20 @@ def test_a_choice_searches_again_once_the_estimate_is_known_far_better():
     jet_model = jet(snr_db=80.0).innovations_model()
     theta = jet_model.theta.copy()
     ab_size = 2 * 2 * (2 + 2)  # l p (p + m): the A, B part of theta
-    # a rough model whose smallest-gain branch (29.7) is not the true model's: refined
-    # onto the true model it needs 64.5, under three times 29.7, so the refinement keeps it
     theta[:ab_size] *= 1 + 1e-2 * np.random.default_rng(3).standard_normal(ab_size)
     rough = ArmaxModel.from_theta(theta, 2, 2, 2)
     controller = BlockRootController(
         2, 2, 2, DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2),
         solvent_objective='gain', max_gain_norm=np.inf)
-    counters = controller.counters
     xi_hat = 1e-3
     assert controller.choose_solvents(rough, xi_hat)
-    assert (counters.solvent_choices, counters.solvent_searches) == (1, 1)
-    # known better, but not yet RESEARCH_CERTAINTY times: the refinement keeps the branch
-    assert controller.choose_solvents(jet_model, 0.6 * xi_hat)
-    assert (counters.solvent_choices, counters.solvent_searches) == (2, 1)
     kept = gain_on(jet_model)
+    assert kept > 1e3  # the rough model's branch, on the true model (7.0e5 here)
     assert controller.choose_solvents(jet_model, xi_hat / RESEARCH_CERTAINTY)
-    assert (counters.solvent_choices, counters.solvent_searches) == (3, 2)
+    assert controller.counters.solvent_searches == 2
     found = gain_on(jet_model)
-    assert found < 3.0  # the model's own smallest gain, 2.49
-    # it started from the solvents in use too, so it never needs more than keeping them
-    # (kept is 64.5 on an AMD EPYC with OpenBLAS's Haswell kernel; where a local search
-    # ends moves with the CPU, so that figure is not asserted)
-    assert found <= kept * (1 + 1e-6)
-    # a choice with no xi_hat (or an infinite one) never counts as more certain
-    assert controller.choose_solvents(jet_model)
-    assert (counters.solvent_choices, counters.solvent_searches) == (4, 2)
+    np.testing.assert_allclose(found, 2.492, rtol=1e-3)  # the model's own smallest gain
+    assert found <= kept
 
 
 def test_solvents_chosen_on_an_executor_keep_the_loop_running_until_they_are_in():

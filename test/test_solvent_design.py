@@ -180,6 +180,57 @@ def test_complex_poles_are_placed_with_each_pair_inside_one_real_solvent(robot_f
     if objective == 'robust':  # the eigenvectors of robust placement, so its gain
         robust = scipy.signal.place_poles(A, B, poles).gain_matrix
         np.testing.assert_allclose(K, robust, rtol=1e-6, atol=1e-8)
-    else:  # the latent vectors' freedom: 12.9 to 31 here against 2584 and 2816 for unit ones
+    else:  # the latent vectors' freedom: 12.9 to 248 here against 2584 and 2816 for unit ones
         unit = _gain_norm(A, B, solvents_from_eigenvalues(poles, 2))
         assert choice.gain_norm < 0.1 * unit
+
+
+def _search_groups(poles, order):
+    from blockroots_ros.core.solvent_design import _canonical_group, _groupings
+    return [[_canonical_group(group) for group in grouping]
+            for grouping in _groupings(np.asarray(poles, dtype=complex), order)]
+
+
+@pytest.mark.parametrize('objective', ['gain', 'balanced'])
+@pytest.mark.parametrize('inputs, degree, poles', [
+    (2, 2, [0.95, 0.9, 0.86, 0.82]),
+    (2, 2, [0.8 + 0.1j, 0.8 - 0.1j, 0.7 + 0.2j, 0.7 - 0.2j]),
+    (2, 3, [0.9, 0.8 + 0.1j, 0.8 - 0.1j, 0.6, 0.5, 0.4]),
+    (3, 2, [0.9 + 0.2j, 0.9 - 0.2j, 0.7, 0.6, 0.5 + 0.1j, 0.5 - 0.1j]),
+])
+def test_the_search_cost_has_an_exact_gradient(rng, objective, inputs, degree, poles):
+    """The search's cost is ``log |K_FB|_F`` (plus ``log cond X`` of the unit closed-loop
+    eigenvectors for 'balanced'), and its gradient matches central differences on every
+    grouping, real roots and conjugate pairs alike."""
+    from blockroots_ros.core.solvent_design import _GainEvaluator, _solvents_for
+    size = inputs * degree
+    A = rng.standard_normal((size, size)) / np.sqrt(size)
+    B = rng.standard_normal((size, inputs))
+    evaluator = _GainEvaluator(A, B)
+    for groups in _search_groups(poles, inputs):
+        parameters = rng.standard_normal(degree * inputs * inputs)
+        value, gradient = evaluator.cost(groups, parameters, objective == 'balanced')
+        K = feedback_gain(A, B, _solvents_for(groups, parameters))
+        expected = np.log(np.linalg.norm(K))
+        if objective == 'balanced':
+            eigenvalues, eigenvectors = np.linalg.eig(A - B @ K)
+            np.testing.assert_allclose(np.sort_complex(eigenvalues), np.sort_complex(poles),
+                                       atol=1e-8)
+            expected += np.log(np.linalg.cond(eigenvectors))
+        np.testing.assert_allclose(value, expected, rtol=0, atol=1e-6)
+        step = 1e-6
+        differences = np.array([
+            evaluator.cost(groups, parameters + step * unit, objective == 'balanced')[0]
+            - evaluator.cost(groups, parameters - step * unit, objective == 'balanced')[0]
+            for unit in np.eye(parameters.size)]) / (2 * step)
+        np.testing.assert_allclose(gradient, differences, rtol=1e-5,
+                                   atol=1e-6 * np.abs(differences).max())
+
+
+def test_the_fixed_starts_reach_the_jets_smallest_gain(jet_form):
+    """On the jet's own model the unit-vector and plant starts alone find 2.49, as the full
+    search does (they stopped at 299 to 960 with finite-difference gradients on one
+    OpenBLAS kernel of this machine and reached 2.49 on another)."""
+    choice = minimum_gain_solvents(jet_form.A_o, jet_form.B_o, JET_POLES, objective='gain',
+                                   starts=0)
+    np.testing.assert_allclose(choice.gain_norm, 2.492, rtol=1e-3)

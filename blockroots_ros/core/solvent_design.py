@@ -7,11 +7,11 @@ feedback gain. :func:`minimum_gain_solvents` picks them to minimise
 fed back small. It starts from the plant's own latent vectors
 (Theorem 1: ``v_i = T_c1 V_i``), from unit vectors and, if given, from the
 solvents in use, and refines with L-BFGS over the real parameters of the
-latent vectors.
+latent vectors, on the exact gradient of the cost (:meth:`_GainEvaluator.cost`).
 """
 
 import itertools
-from typing import List, NamedTuple, Optional, Sequence
+from typing import List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 import scipy.optimize
@@ -28,13 +28,13 @@ from .validation import as_real_array, as_square_matrix, check_choice, check_int
 __all__ = ['SEARCH_STARTS', 'SolventChoice', 'minimum_gain_solvents', 'robust_solvents',
            'choose_solvents']
 
-#: Random starts per grouping in a full search of :func:`minimum_gain_solvents`. Its cost
-#: has many local minima. On the estimate jet seed 14 closes its loop on (step 1199, xi
-#: 3.9e-4) the unit-vector, plant and in-use starts give ``|K_FB|`` 324 at best, against
-#: 2.9 at the smallest. With one random start per grouping 6 of 20 search seeds missed
-#: that one, the run's own seed among them (210: its loop then ran into the input limits
-#: at each reference step from sample 1200 to 2100); with four none did
-#: (``benchmarks/solvent_search.py``; on the plant's own model every start reaches its 2.5).
+#: Random starts per grouping in a full search of :func:`minimum_gain_solvents`, besides
+#: the unit-vector and plant starts and the solvents in use. The cost has many local
+#: minima. On 40 models whose ``A, B`` coefficients are 1 % off the jet's own, the search
+#: came within 1 % of the smallest gain found on 25, 30, 37 and 39 of them with 0, 1, 4
+#: and 8 random starts (``benchmarks/solvent_search.py --perturbed 40 --starts 0 1 4 8``,
+#: which also prints the time per search; README, *A full search takes four random
+#: starts*).
 SEARCH_STARTS = 4
 
 
@@ -142,33 +142,152 @@ class _GainEvaluator:
     def __init__(self, A: NDArray, B: NDArray):
         self.m = B.shape[1]
         self.degree = A.shape[0] // self.m
-        transform = _controllability_transform(A, B)
-        self.inverse = np.linalg.inv(transform)
-        controllable = self.inverse @ A @ transform
+        self.transform = _controllability_transform(A, B)
+        self.inverse = np.linalg.inv(self.transform)
+        controllable = self.inverse @ A @ self.transform
         self.last_row = controllable[-self.m:, :]  # -[A_l, ..., A_1]
 
-    def gain(self, solvents: NDArray) -> NDArray:
+    def _desired_row(self, solvents: NDArray) -> Tuple[NDArray, NDArray]:
+        """``(V_R, [S_1^l ... S_l^l] V_R^-1)``: the last row that places ``solvents``."""
         vandermonde = _vandermonde(solvents, 'right')
         if np.linalg.cond(vandermonde) > VANDERMONDE_CONDITION_LIMIT:
             raise DesignError('singular Vandermonde')
         powers = np.concatenate([np.linalg.matrix_power(s, self.degree) for s in solvents], axis=1)
         # desired last row of A_c - B_c K_c is [S_1^l ... S_l^l] V_R^-1
-        desired_row = np.linalg.solve(vandermonde.T, powers.T).T
-        gain_c = self.last_row - desired_row
+        return vandermonde, np.linalg.solve(vandermonde.T, powers.T).T
+
+    def gain(self, solvents: NDArray) -> NDArray:
+        _, desired_row = self._desired_row(solvents)
+        gain_c = self.last_row - desired_row  # eq. 45, in block controllable form
         return np.real_if_close(gain_c @ self.inverse, tol=1e6)
 
+    def cost(self, groups: Sequence[NDArray], parameters: NDArray, balanced: bool
+             ) -> Tuple[float, NDArray]:
+        """The search's cost at ``parameters`` and its exact gradient.
 
-def _solvents_for(groups: Sequence[NDArray], parameters: NDArray) -> NDArray:
+        The cost is ``log |K|_F``, plus ``log cond(X)`` if ``balanced``, with ``X``
+        the closed-loop eigenvectors scaled to unit length. ``X`` is built from the
+        latent vectors (``x_i = T [v_i; lambda_i v_i; ...; lambda_i^(l-1) v_i]``, the
+        eigenvectors of the block companion form that the solvents' right Vandermonde
+        diagonalises), not by ``eig`` of ``A - B K``. The search used to take forward
+        differences (L-BFGS-B's step of 1e-8): on the jet's path to its smallest gain
+        they were off by up to a few percent of the gradient, and near the minimum by
+        more than all of it; with ``eig`` in the cost they were noise. Where L-BFGS
+        stopped then moved with the CPU's rounding (README, *The search follows the
+        exact gradient*).
+
+        Both gradients are adjoints: with ``G = dcost/dK``, the gain of eq. 45,
+        ``K = (last_row - P V_R^-1) T^-1`` with ``P = [S_1^l ... S_l^l]``, gives
+        ``dcost = -<Z, dP - R dV_R>`` (``Z = G T^-T V_R^-T``, ``R = P V_R^-1``); the
+        powers of ``S_i`` pass that on to ``dS_i``, and ``S_i = X_i Lambda_i X_i^-1``
+        (eq. 5) to the latent vectors, ``dS_i = (dX_i Lambda_i - S_i dX_i) X_i^-1``.
+
+        Raises
+        ------
+        DesignError, ConjugatePairError, numpy.linalg.LinAlgError
+            Where the parameters give no valid design.
+        """
+        vectors, solvents = _latent_solvents(groups, parameters)
+        order, degree = self.m, self.degree
+        vandermonde, desired_row = self._desired_row(solvents)
+        gain = (self.last_row - desired_row) @ self.inverse  # eq. 45
+        squared_norm = float(np.sum(np.abs(gain) ** 2))
+        if not (np.isfinite(squared_norm) and squared_norm > 0):
+            raise DesignError('no finite nonzero gain')
+        value = 0.5 * np.log(squared_norm)
+        adjoint = (gain / squared_norm) @ np.linalg.solve(vandermonde, self.inverse).T  # Z
+        vandermonde_adjoint = desired_row.T @ adjoint  # R^T Z, against dV_R
+        vector_gradients = []
+        for index, solvent in enumerate(solvents):
+            columns = slice(index * order, (index + 1) * order)
+            powers = [np.eye(order, dtype=complex)]
+            for _ in range(degree):
+                powers.append(powers[-1] @ solvent)
+            # cost against d(S^p): -Z_i for p = l (P), R^T Z blocks for p < l (V_R)
+            by_power = [(degree, -adjoint[:, columns])]
+            by_power += [(power, vandermonde_adjoint[power * order:(power + 1) * order, columns])
+                         for power in range(1, degree)]
+            solvent_gradient = np.zeros((order, order), dtype=complex)  # against dS_i
+            for power, weight in by_power:
+                for left in range(power):  # d(S^p) = sum_q S^q dS S^(p-1-q)
+                    solvent_gradient += powers[left].T @ weight @ powers[power - 1 - left].T
+            scaled = solvent_gradient @ np.linalg.inv(vectors[index]).T
+            vector_gradients.append(scaled * groups[index] - solvent.T @ scaled)
+        gradient = np.concatenate(vector_gradients, axis=1)  # against dX, (m, n)
+        if balanced:
+            condition, condition_gradient = self._eigenvector_condition(groups, vectors)
+            value += condition
+            gradient = gradient + condition_gradient
+        return float(value), _parameter_gradient(groups, gradient)
+
+    def _eigenvector_condition(self, groups: Sequence[NDArray], vectors: Sequence[NDArray]
+                               ) -> Tuple[float, NDArray]:
+        """``log cond(X)`` of the unit closed-loop eigenvectors, and its gradient against dX."""
+        eigenvalues = np.concatenate(list(groups))
+        latent = np.concatenate(list(vectors), axis=1)
+        weights = np.stack([eigenvalues ** power for power in range(self.degree)])  # (l, n)
+        companion = (weights[:, None, :] * latent[None, :, :]).reshape(latent.shape[1], -1)
+        eigenvectors = self.transform @ companion
+        lengths = np.linalg.norm(eigenvectors, axis=0)
+        unit = eigenvectors / lengths
+        left, singular, right = np.linalg.svd(unit)
+        # d log(s_1 / s_n) = Re(u_1^H dN w_1) / s_1 - Re(u_n^H dN w_n) / s_n
+        unit_gradient = (np.outer(left[:, 0].conj(), right[0].conj()) / singular[0]
+                         - np.outer(left[:, -1].conj(), right[-1].conj()) / singular[-1])
+        # through the unit scaling N_i = x_i / |x_i|
+        along = np.real(np.sum(unit_gradient * unit, axis=0))
+        eigenvector_gradient = (unit_gradient - along * unit.conj()) / lengths
+        stacked = (self.transform.T @ eigenvector_gradient).reshape(self.degree, self.m, -1)
+        gradient = np.einsum('pc,prc->rc', weights, stacked)  # through x_i = T [v_i; ...]
+        return float(np.log(singular[0] / singular[-1])), gradient
+
+
+def _latent_solvents(groups: Sequence[NDArray], parameters: NDArray
+                     ) -> Tuple[List[NDArray], NDArray]:
+    """``(latent vectors, solvents)`` for ``parameters``: ``S_i = X_i Lambda_i X_i^-1`` (eq. 5).
+
+    The solvents stay complex (their imaginary parts are rounding); a solvent with
+    more than rounding in them raises :class:`ConjugatePairError`.
+    """
     order = groups[0].size
-    stack = []
+    vectors, stack = [], []
     for index, group in enumerate(groups):
         block = parameters[index * order * order:(index + 1) * order * order]
-        vectors = _vectors_from_parameters(group, block)
-        stack.append(np.linalg.solve(vectors.T, (vectors * group).T).T)
+        latent = _vectors_from_parameters(group, block)
+        vectors.append(latent)
+        stack.append(np.linalg.solve(latent.T, (latent * group).T).T)
     solvents = np.array(stack)
     if np.abs(solvents.imag).max() > 1e-8 * max(1.0, np.abs(solvents).max()):
         raise ConjugatePairError('complex solvent')
-    return solvents.real
+    return vectors, solvents
+
+
+def _solvents_for(groups: Sequence[NDArray], parameters: NDArray) -> NDArray:
+    return _latent_solvents(groups, parameters)[1].real
+
+
+def _parameter_gradient(groups: Sequence[NDArray], vector_gradient: NDArray) -> NDArray:
+    """The gradient against the real parameters from ``G`` with ``dcost = Re <G, dX>``.
+
+    A real root's column is a parameter column; a pair's ``a, b`` give the vectors
+    ``a + i b`` and ``a - i b`` (see :func:`_vectors_from_parameters`).
+    """
+    order = groups[0].size
+    blocks = []
+    for index, group in enumerate(groups):
+        weight = vector_gradient[:, index * order:(index + 1) * order]
+        block = np.zeros((order, order))
+        k = 0
+        while k < order:
+            if _is_complex(group[k]):
+                block[:, k] = (weight[:, k] + weight[:, k + 1]).real
+                block[:, k + 1] = (weight[:, k + 1] - weight[:, k]).imag
+                k += 2
+            else:
+                block[:, k] = weight[:, k].real
+                k += 1
+        blocks.append(block.ravel())
+    return np.concatenate(blocks)
 
 
 def _start_from_solvents(solvents: NDArray, eigenvalues: NDArray):
@@ -341,20 +460,15 @@ def minimum_gain_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
 
         def cost(parameters, groups=groups):
             try:
-                gain = evaluator.gain(_solvents_for(groups, parameters))
+                value, gradient = evaluator.cost(groups, parameters, objective == 'balanced')
             except (np.linalg.LinAlgError, DesignError, ConjugatePairError):
-                return 1e12
-            norm = float(np.linalg.norm(gain))
-            if not (np.isfinite(norm) and norm > 0):
-                return 1e12
-            value = np.log(norm)
-            if objective == 'balanced':
-                _, vectors = np.linalg.eig(state - inputs @ gain)
-                value += np.log(np.linalg.cond(vectors))
-            return value if np.isfinite(value) else 1e12
+                return 1e12, np.zeros(parameters.size)
+            if not (np.isfinite(value) and np.all(np.isfinite(gradient))):
+                return 1e12, np.zeros(parameters.size)
+            return value, gradient
 
         for start in candidates:
-            result = scipy.optimize.minimize(cost, start, method='L-BFGS-B',
+            result = scipy.optimize.minimize(cost, start, method='L-BFGS-B', jac=True,
                                              options={'maxiter': 200})
             if result.fun >= 1e11:
                 continue
