@@ -388,7 +388,7 @@ def test_a_choice_refines_or_searches_again_by_the_gain_and_the_certainty(monkey
     assert gains == {'search': [], 'refine': []}
 
 
-def test_a_search_once_the_model_is_known_better_leaves_a_branch_refining_kept():
+def test_a_search_on_the_model_known_better_finds_its_smallest_gain():
     """Solvents searched on a rough model can sit on a branch that needs far more gain
     than the model needs once it is known better (jet seed 13 closed on such a branch:
     |K_FB| 217 against 2.5). The search that a more certain estimate starts finds the
