@@ -78,10 +78,10 @@ def test_jet_loop_is_stable_tracks_and_places_its_poles():
 def test_jet_loop_closes_on_solvents_that_need_about_the_plants_own_smallest_gain():
     """Jet seed 14 closes its loop at step 1199 with a full solvent search on its estimate
     (xi 3.9e-4). The search's cost has many local minima: with finite-difference
-    gradients and one random start per grouping 6 of 20 search seeds missed the
-    smallest-gain branch there (2.9), seed 14 among them (210; the loop then hit the input
-    limits at each reference step from sample 1200 to 2100). With the exact gradient
-    every search seed finds it, with any number of random starts
+    gradients, two BLAS threads and one random start per grouping, 6 of 20 search seeds
+    missed the smallest-gain branch there (2.9), seed 14 among them (210; the loop then
+    hit the input limits at each reference step from sample 1200 to 2100). With the exact
+    gradient every search seed finds it, with any number of random starts
     (``benchmarks/solvent_search.py``). The bound is the plant's own smallest gain.
     """
     parameters = load_parameters(JET, {'seed': 14})
