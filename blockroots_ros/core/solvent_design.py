@@ -562,7 +562,7 @@ def choose_solvents(A: ArrayLike, B: ArrayLike, eigenvalues: ArrayLike,
 
     ``'robust'`` -- :func:`robust_solvents` (fast, well-conditioned, the default);
     ``'gain'`` and ``'balanced'`` -- :func:`minimum_gain_solvents` with
-    ``SEARCH_STARTS`` random starts per grouping (seconds), which also starts from
+    ``SEARCH_STARTS`` random starts per grouping (about a second), which also starts from
     ``initial``, the solvents in use.
 
     Parameters

@@ -9,7 +9,7 @@ beyond the limits, and those on which ``saturation: protect_unstable`` took the 
 that holds the model's unstable modes back).
 
 In real time (``use_sim_time`` false) solvents are chosen on a worker thread, so
-that a smallest-gain choice (seconds) does not hold up ``u``; the loop keeps its
+that a smallest-gain choice (about a second) does not hold up ``u``; the loop keeps its
 solvents, or stays open, until the choice is in. In simulation mode they are
 chosen in line, which keeps a lockstep run identical to the offline engine.
 """
