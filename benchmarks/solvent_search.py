@@ -1,19 +1,18 @@
 """How often a full smallest-gain solvent search finds the smallest gain, by random starts.
 
 Run with ``python benchmarks/solvent_search.py [--seed 14] [--searches 20]
-[--starts 0 1 4] [--own-model | --perturbed N [--perturbation 0.01]]``. It runs the
-jet's config (``config/jet.yaml``, seed ``--seed``) until its loop closes and takes the
-model of that step and the solvents in use before it: what the controller's first full
-search runs on. With ``--own-model`` it takes the plant's own innovations model instead,
-and no solvents in use. On that model
-it makes ``--searches`` full searches (:func:`minimum_gain_solvents`, objective
-``gain``, the config's desired poles) with the search seeds 0, 1, ..., for each count of
-random starts per grouping in ``--starts`` (``SEARCH_STARTS`` is the core's default;
-0 leaves the unit-vector and plant starts and the solvents in use). It prints, for each
-count, the smallest, median and largest ``|K_FB|`` found, the misses (searches that
-stopped more than twice above the smallest gain any search of the run found) and the
-time per search. The controller searches with its own seed, the run's: that search is
-marked.
+[--starts 0 1 4] [--own-model | --perturbed N [--perturbation 0.01]]``. It runs the jet's config
+(``config/jet.yaml``, seed ``--seed``) until its loop closes and takes the model of that
+step and the solvents in use before it: what the controller's first full search runs on.
+With ``--own-model`` it takes the plant's own innovations model instead, and no solvents
+in use. On that model it makes ``--searches`` full searches
+(:func:`minimum_gain_solvents`, objective ``gain``, the config's desired poles) with the
+search seeds 0, 1, ..., for each count of random starts per grouping in ``--starts``
+(``SEARCH_STARTS`` is the core's default; 0 leaves the unit-vector and plant starts and
+the solvents in use). It prints, for each count, the smallest, median and largest
+``|K_FB|`` found, the misses (searches that stopped more than twice above the smallest
+gain any search of the run found) and the time per search. The controller searches with
+its own seed, the run's: that search is marked.
 
 With ``--perturbed N`` it searches instead on N models near the plant's own: its ``A``
 and ``B`` coefficients each scaled by ``1 + --perturbation * n``, ``n`` standard normal
@@ -107,8 +106,8 @@ def closing_model(seed: int, max_steps: int = 3000):
 def main(args=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seed', type=int, default=14, help='the jet run (default: 14)')
-    parser.add_argument('--searches', type=int, default=20,
-                        help='search seeds 0 .. N-1 per count of starts')
+    parser.add_argument('--searches', type=int, default=None,
+                        help='search seeds 0 .. N-1 per count of starts (default 20)')
     parser.add_argument('--starts', type=int, nargs='+', default=[1, SEARCH_STARTS],
                         help=f'random starts per grouping (default: 1 {SEARCH_STARTS})')
     parser.add_argument('--own-model', action='store_true',
@@ -118,6 +117,10 @@ def main(args=None) -> int:
     parser.add_argument('--perturbation', type=float, default=0.01,
                         help='--perturbed: relative size of the A, B changes (default 0.01)')
     options = parser.parse_args(args)
+    if options.perturbed and (options.own_model or options.searches is not None):
+        parser.error('--perturbed makes one search per model: it takes neither --own-model '
+                     'nor --searches')
+    options.searches = 20 if options.searches is None else options.searches
     if options.searches < 1:
         parser.error(f'--searches must be at least 1, got {options.searches}')
     if min(options.starts) < 0:

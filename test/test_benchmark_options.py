@@ -77,6 +77,10 @@ def test_overrides_are_checked_against_the_chosen_plant_config(parser, capsys):
     (solvent_search, ['--perturbed', '-2'], '--perturbed must not be negative, got -2'),
     (solvent_search, ['--perturbed', '2', '--perturbation', 'nan'],
      '--perturbation must be a positive number, got nan'),
+    (solvent_search, ['--perturbed', '2', '--own-model'],
+     '--perturbed makes one search per model: it takes neither --own-model nor --searches'),
+    (solvent_search, ['--perturbed', '2', '--searches', '5'],
+     '--perturbed makes one search per model: it takes neither --own-model nor --searches'),
 ])
 def test_a_benchmark_refuses_bad_options_before_it_runs(capsys, script, arguments, message):
     with pytest.raises(SystemExit):
