@@ -46,6 +46,12 @@ MISS_FACTOR = 2.0
 FOUND_RATIO = 1.01
 
 
+def own_model(seed: int):
+    """``(model, eigenvalues)``: the jet plant's own innovations model and the desired poles."""
+    _, plant, self_tuning = _setup(seed, None, None, 'jet')
+    return plant.innovations_model(), self_tuning.controller.desired.eigenvalues
+
+
 def perturbed_models(model, count: int, scale: float):
     """``count`` copies of ``model`` with each ``A``, ``B`` coefficient scaled by ``1 + scale n``.
 
@@ -130,16 +136,13 @@ def main(args=None) -> int:
     if not (np.isfinite(options.perturbation) and options.perturbation > 0):
         parser.error(f'--perturbation must be a positive number, got {options.perturbation}')
     if options.perturbed:
-        _, plant, self_tuning = _setup(options.seed, None, None, 'jet')
         print(f"jet seed {options.seed}: {options.perturbed} models with A, B "
               f"{options.perturbation:g} (relative) off the plant's own")
-        perturbed_searches(plant.innovations_model(), self_tuning.controller.desired.eigenvalues,
-                           options.perturbed, options.perturbation, options.starts)
+        perturbed_searches(*own_model(options.seed), options.perturbed, options.perturbation,
+                           options.starts)
         return 0
     if options.own_model:
-        _, plant, self_tuning = _setup(options.seed, None, None, 'jet')
-        model, in_use = plant.innovations_model(), None
-        eigenvalues = self_tuning.controller.desired.eigenvalues
+        (model, eigenvalues), in_use = own_model(options.seed), None
         print(f"jet seed {options.seed}: the plant's own model")
     else:
         model, in_use, step, xi, eigenvalues = closing_model(options.seed)
