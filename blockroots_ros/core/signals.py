@@ -109,10 +109,9 @@ def noise_scale_for_snr(signal_variance: NDArray, noise_energy: NDArray,
     -------
     sigma : (q,) ndarray
     """
-    signal_variance = as_real_array('signal_variance', signal_variance, (None,))
-    noise_energy = as_real_array('noise_energy', noise_energy, (signal_variance.size, None))
-    target = np.asarray(signal_variance, dtype=float) / 10.0 ** (check_snr(snr_db) / 10.0)
-    energy = np.asarray(noise_energy, dtype=float)
+    variance = as_real_array('signal_variance', signal_variance, (None,))
+    energy = as_real_array('noise_energy', noise_energy, (variance.size, None))
+    target = variance / 10.0 ** (check_snr(snr_db) / 10.0)
     if energy.shape[0] == energy.shape[1]:
         try:
             variances = np.linalg.solve(energy, target)
