@@ -162,3 +162,70 @@ def test_a_closed_loop_keeps_its_solvents_until_the_choice_for_new_roots_is_in(r
     form = robot_model.innovations_form()
     placed = np.linalg.eigvals(form.A_o - form.B_o @ controller.design.K)
     np.testing.assert_allclose(np.sort(placed.real), sorted(new_poles), atol=1e-8)
+
+
+def _weaker_second_output(model):
+    """``model`` with the second output's rows of ``B`` divided by 4: the solvents chosen
+    on ``model`` need 3.8 times the gain on it (robust), or 67 times (smallest gain)."""
+    B = model.B.copy()
+    B[:, 1] /= 4.0
+    return ArmaxModel(model.A, B, model.D, model.noise_cov)
+
+
+@pytest.mark.parametrize('objective', ['robust', 'gain'])
+def test_a_closed_loop_chooses_again_at_once_when_its_gain_has_tripled(robot_model, objective):
+    """The model moves so that the solvents in use need over three times the gain of the
+    last choice: the choice is made on that step, not ``rechoose_interval`` steps after the
+    last one (a move of the model alone waits for the interval)."""
+    desired = DesiredRoots.from_eigenvalues(POLES, 2)
+    controller = BlockRootController(2, 2, 2, desired, rechoose_interval=10, seed=3,
+                                     solvent_objective=objective)
+    _step(controller, robot_model)
+    assert controller.closed_at == 0 and controller.counters.solvent_choices == 1
+    first_gain = np.linalg.norm(controller.design.K)
+    weaker = _weaker_second_output(robot_model)
+    kept = BlockRootController(2, 2, 2, DesiredRoots.from_solvents(controller.solvents))
+    kept_gain = np.linalg.norm(kept.redesign(weaker).K)
+    assert kept_gain > 3 * first_gain  # what the choice must not wait with
+    _step(controller, weaker)  # step 1
+    assert controller.counters.solvent_choices == 2
+    assert np.linalg.norm(controller.design.K) < kept_gain / 3
+    form = weaker.innovations_form()
+    placed = np.linalg.eigvals(form.A_o - form.B_o @ controller.design.K)
+    np.testing.assert_allclose(np.sort(placed.real), sorted(POLES), atol=1e-8)
+    _step(controller, weaker, 20)
+    assert controller.counters.solvent_choices == 2  # the new gain is the one to compare with
+
+
+def test_a_failed_choice_on_a_grown_gain_is_tried_again_after_rechoose_interval(robot_model,
+                                                                                 monkeypatch):
+    """The gain stays over three times the chosen one after the failure, yet the choice
+    is not tried every step: the next attempt waits for the interval."""
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2),
+                                     rechoose_interval=10, seed=3)
+    _step(controller, robot_model)
+    monkeypatch.setattr('blockroots_ros.core.block_root_controller.choose_solvents',
+                        _failing_choice)
+    weaker = _weaker_second_output(robot_model)
+    _step(controller, weaker)  # step 1: tried at once, and fails
+    assert controller.rejected_designs['design_failed'] == 1
+    _step(controller, weaker, 9)  # steps 2-10
+    assert controller.rejected_designs['design_failed'] == 1
+    _step(controller, weaker)  # step 11: the gain is still grown, the interval has passed
+    assert controller.rejected_designs['design_failed'] == 2
+    assert controller.counters.solvent_choices == 1
+
+
+def test_a_grown_gain_on_an_uncertain_estimate_waits_for_rechoose_interval(robot_model):
+    """An estimate with ``xi_hat`` above ``close_loop_xi`` (a restarted estimator's) is no
+    better ground for new solvents than for closing the loop: the choice waits."""
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2),
+                                     rechoose_interval=10, seed=3)
+    _step(controller, robot_model)
+    weaker = _weaker_second_output(robot_model)
+    uncertain = EstimatorStatus(True, 2 * controller.close_loop_xi)
+    for _ in range(9):  # steps 1-9
+        controller.control(np.zeros(4), weaker, np.zeros(2), uncertain)
+    assert controller.counters.solvent_choices == 1
+    controller.control(np.zeros(4), weaker, np.zeros(2), uncertain)  # step 10
+    assert controller.counters.solvent_choices == 2

@@ -30,9 +30,12 @@ solvents until the estimate is ready to close the loop, then chooses the
 latent vectors on the model it has (the freedom Section 4.2 describes): by
 default from the robust eigenstructure (:func:`robust_solvents`), or for the
 smallest gain (``solvent_objective='gain'`` or ``'balanced'``). It chooses
-again when the model has moved by more than ``rechoose_change`` (10 %) of
-``|theta|`` or ``|K_FB|`` has tripled, at most every ``rechoose_interval``
-steps; a smallest-gain choice then also starts from the solvents in use, so it
+again when ``|K_FB|`` on the current estimate is over three times what it was
+at the last choice, or the model has moved by more than ``rechoose_change``
+(10 %) of ``|theta|``, at most every ``rechoose_interval`` steps; for a tripled
+gain at once if the estimate is certain enough to close the loop on (the
+second condition of the start-up rule) and the last choice did not fail. A
+smallest-gain choice also starts from the solvents in use, so it
 never needs more gain than keeping them. Such a later choice refines the
 solvents in use (one local search), and makes a full search again when the
 refined ones need over three times the gain the last search found, or once the
@@ -291,6 +294,7 @@ class BlockRootController:
         self._chosen_norm = np.inf
         self._chosen_at = -10 ** 9
         self._chosen_theta = np.zeros(0)
+        self._last_choice_failed = False
         self._needs_choice = value.solvents is None
         self._searched = None  # (objective, |K_FB|, xi_hat) of the last full search
         self._generation += 1  # a choice still running for the old roots is dropped
@@ -420,6 +424,7 @@ class BlockRootController:
         self._chosen_norm = choice.gain_norm
         self._chosen_at = self.k
         self._chosen_theta = proposal.theta
+        self._last_choice_failed = False
         self.counters.solvent_choices += 1
         return True
 
@@ -442,7 +447,12 @@ class BlockRootController:
         if chosen:
             self.redesign(model, form)
         elif chosen is not None:
-            self._chosen_at = self.k
+            self._choice_failed()
+
+    def _choice_failed(self) -> None:
+        """Try a failed choice again ``rechoose_interval`` steps later, not every step."""
+        self._chosen_at = self.k
+        self._last_choice_failed = True
 
     def _collect_choice(self, model: ArmaxModel, form: InnovationsForm) -> None:
         """Take a background choice that is done (see ``solvent_executor``)."""
@@ -454,7 +464,7 @@ class BlockRootController:
         if self._take_choice(proposal):
             self.redesign(model, form)
         elif proposal.generation == self._generation:
-            self._chosen_at = self.k  # a failed choice is retried later
+            self._choice_failed()
 
     def redesign(self, model: ArmaxModel, form: Optional[InnovationsForm] = None
                  ) -> Optional[Design]:
@@ -513,11 +523,24 @@ class BlockRootController:
         self.counters.last_rejection = f'step {self.k}: {reason}: {message}'
         return None
 
-    def _model_moved(self, model: ArmaxModel) -> bool:
+    def _gain_grown(self) -> bool:
+        """Whether ``|K_FB|`` in force is over three times that of the last choice."""
+        return self.design is not None and np.linalg.norm(self.design.K) > 3 * self._chosen_norm
+
+    def _rechoice_due(self, model: ArmaxModel, status: EstimatorStatus) -> bool:
+        """Whether the closed loop should choose its solvents again (module notes)."""
+        waited = self.k - self._chosen_at >= self.rechoose_interval
+        # at once on an estimate certain enough to close the loop on (the start-up rule's)
+        certain = status.ready and status.xi_estimate <= self.close_loop_xi
+        if self._gain_grown() and (waited or (certain and not self._last_choice_failed)):
+            return True  # the solvents in use no longer fit the model
+        if not waited:
+            return False
         theta = model.theta
         change = np.linalg.norm(theta - self._chosen_theta) if self._chosen_theta.size else np.inf
-        grown = self.design is not None and np.linalg.norm(self.design.K) > 3 * self._chosen_norm
-        return bool(grown or change > self.rechoose_change * np.linalg.norm(theta))
+        # the model moved far from the one they fit, or is now known far better
+        return bool(change > self.rechoose_change * np.linalg.norm(theta)
+                    or self._research_due(status.xi_estimate, self.solvent_objective))
 
     def _estimate_ready(self, status: EstimatorStatus) -> bool:
         """The start-up rule's conditions on the data and the estimate (module notes)."""
@@ -574,11 +597,7 @@ class BlockRootController:
                 self._redesign_now = False
         if not self.closed_loop and self._estimate_ready(status):
             self._close_if_designed(model, form, status.xi_estimate)
-        elif (self.closed_loop and self._needs_choice
-              and self.k - self._chosen_at >= self.rechoose_interval
-              and (self._model_moved(model)
-                   or self._research_due(status.xi_estimate, self.solvent_objective))):
-            # the model moved far from the one they fit, or is now known far better
+        elif self.closed_loop and self._needs_choice and self._rechoice_due(model, status):
             self._choose_and_redesign(model, form, status.xi_estimate)
         self._adapted_step = self.k
 

@@ -138,7 +138,9 @@ class SelfTuningController:
         this fraction, ``|theta - theta_chosen| > rechoose_change |theta|``, or
         when ``|K_FB|`` has grown past three times its value at the choice.
     rechoose_interval : int
-        At most one such new choice every this many steps.
+        At most one such new choice every this many steps, except for a tripled
+        ``|K_FB|`` on an estimate whose ``xi_hat`` is at most ``close_loop_xi``:
+        that one is made at once (unless the last choice failed).
     anfis : bool
         Correct the measurement by an online ANFIS before the identifier and the
         observer see it (:class:`AnfisArmax`).
