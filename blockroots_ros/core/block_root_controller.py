@@ -530,8 +530,8 @@ class BlockRootController:
     def _rechoice_due(self, model: ArmaxModel, status: EstimatorStatus) -> bool:
         """Whether the closed loop should choose its solvents again (module notes)."""
         waited = self.k - self._chosen_at >= self.rechoose_interval
-        # at once on an estimate certain enough to close the loop on (the start-up rule's)
-        certain = status.ready and status.xi_estimate <= self.close_loop_xi
+        # at once on an estimate certain enough to close the loop on
+        certain = self._estimate_certain(status)
         if self._gain_grown() and (waited or (certain and not self._last_choice_failed)):
             return True  # the solvents in use no longer fit the model
         if not waited:
@@ -546,9 +546,13 @@ class BlockRootController:
         """The start-up rule's conditions on the data and the estimate (module notes)."""
         if self.k < self.min_open_loop_steps:
             return False
-        if status.ready and status.xi_estimate <= self.close_loop_xi:
+        if self._estimate_certain(status):
             return True
         return status.unstable  # an open loop that diverges cannot wait for xi_hat
+
+    def _estimate_certain(self, status: EstimatorStatus) -> bool:
+        """The start-up rule's second condition: ``xi_hat`` at most ``close_loop_xi``."""
+        return status.ready and status.xi_estimate <= self.close_loop_xi
 
     def _close_if_designed(self, model: ArmaxModel, form: InnovationsForm,
                            xi_estimate: float) -> None:
