@@ -305,8 +305,10 @@ def desired_roots(parameters: Mapping, inputs: int, order: int) -> DesiredRoots:
         given = finite_numbers('desired_solvents', parameters.get('desired_solvents', []))
         # [] or [0.0] mean "none" (ROS parameters cannot be empty arrays)
         if given.size > 1 or (given.size == 1 and given[0] != 0.0):
-            flat = finite_numbers('desired_solvents', given, order * inputs * inputs)
-            return DesiredRoots.from_solvents(flat.reshape(order, inputs, inputs))
+            if given.size != order * inputs * inputs:
+                raise ConfigError(f'desired_solvents must hold {order * inputs * inputs} '
+                                  f'numbers, got {given.size}')
+            return DesiredRoots.from_solvents(given.reshape(order, inputs, inputs))
         real = _numbers(parameters, 'desired_poles_real')
         imag = _numbers(parameters, 'desired_poles_imag')
         if real.size != count:
