@@ -42,8 +42,8 @@ class ManualExecutor(concurrent.futures.Executor):
         self.waiting.clear()
 
 
-def _step(controller, model, steps=1):
-    return [controller.control(np.zeros(4), model, np.zeros(2), READY) for _ in range(steps)]
+def _step(controller, model, steps=1, status=READY):
+    return [controller.control(np.zeros(4), model, np.zeros(2), status) for _ in range(steps)]
 
 
 @pytest.mark.parametrize('objective', ['robust', 'gain'])
@@ -224,8 +224,7 @@ def test_a_grown_gain_on_an_uncertain_estimate_waits_for_rechoose_interval(robot
     _step(controller, robot_model)
     weaker = _weaker_second_output(robot_model)
     uncertain = EstimatorStatus(True, 2 * controller.close_loop_xi)
-    for _ in range(9):  # steps 1-9
-        controller.control(np.zeros(4), weaker, np.zeros(2), uncertain)
+    _step(controller, weaker, 9, uncertain)  # steps 1-9
     assert controller.counters.solvent_choices == 1
-    controller.control(np.zeros(4), weaker, np.zeros(2), uncertain)  # step 10
+    _step(controller, weaker, 1, uncertain)  # step 10
     assert controller.counters.solvent_choices == 2
