@@ -52,6 +52,8 @@ DEFAULTS: Dict[str, Any] = {
     'design_method': 'controllable',
     'close_loop_xi': 0.01,
     'max_gain_norm': 1e4,
+    'rechoose_change': 0.1,
+    'rechoose_interval': 50,
     'anfis': False,
     'estimate_delay': 0,
     # the change detector is on unless a file turns it off (0): without it, and with
@@ -413,6 +415,8 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             design_method=str(parameters['design_method']),
             close_loop_xi=parameters['close_loop_xi'], seed=int(parameters['seed']),
             max_gain_norm=_setting(parameters, 'max_gain_norm'),
+            rechoose_change=_setting(parameters, 'rechoose_change'),
+            rechoose_interval=_setting(parameters, 'rechoose_interval'),
             dt=plant.dt, solvent_objective=str(parameters['solvent_choice'])
             if parameters['solvent_choice'] != 'unit' else 'robust',
             anfis=bool(_setting(parameters, 'anfis')),

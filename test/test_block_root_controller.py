@@ -228,3 +228,50 @@ def test_a_grown_gain_on_an_uncertain_estimate_waits_for_rechoose_interval(robot
     assert controller.counters.solvent_choices == 1
     _step(controller, weaker, 1, uncertain)  # step 10
     assert controller.counters.solvent_choices == 2
+
+
+def test_rechoose_change_and_rechoose_interval_set_when_a_moved_model_is_chosen_on(robot_model):
+    """Both may change at run time (the controller node's parameters): with
+    ``rechoose_change`` infinite a move of the model calls for no choice; at 10 % it
+    does once ``rechoose_interval`` steps have passed, and a shorter interval takes
+    effect from the last choice."""
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2),
+                                     rechoose_change=float('inf'), rechoose_interval=10,
+                                     seed=3)
+    _step(controller, robot_model)  # step 0: the first choice
+    stronger = ArmaxModel(robot_model.A, 4.0 * robot_model.B, robot_model.D,
+                          robot_model.noise_cov)  # needs a quarter of the gain
+    move = np.linalg.norm(stronger.theta - robot_model.theta) / np.linalg.norm(stronger.theta)
+    assert 0.1 < move < 1.0
+    _step(controller, stronger, 20)  # steps 1-20: the gain does not grow
+    assert controller.counters.solvent_choices == 1
+    controller.rechoose_change = 0.1
+    _step(controller, stronger)  # step 21
+    assert controller.counters.solvent_choices == 2
+    controller.rechoose_interval = 5
+    strongest = ArmaxModel(robot_model.A, 8.0 * robot_model.B, robot_model.D,
+                           robot_model.noise_cov)  # moved on again, half the gain
+    _step(controller, strongest, 4)  # steps 22-25
+    assert controller.counters.solvent_choices == 2
+    _step(controller, strongest)  # step 26, five after the last choice
+    assert controller.counters.solvent_choices == 3
+    form = strongest.innovations_form()
+    placed = np.linalg.eigvals(form.A_o - form.B_o @ controller.design.K)
+    np.testing.assert_allclose(np.sort(placed.real), sorted(POLES), atol=1e-8)
+
+
+@pytest.mark.parametrize('name, value, message', [
+    ('rechoose_change', -0.1, 'rechoose_change must be a non-negative number, got -0.1'),
+    ('rechoose_change', float('nan'), 'rechoose_change must be a non-negative number'),
+    ('rechoose_change', '0.1', "rechoose_change must be a non-negative number, got '0.1'"),
+    ('rechoose_interval', 0, 'rechoose_interval must be an integer of at least 1, got 0'),
+    ('rechoose_interval', 2.5, 'rechoose_interval must be an integer'),
+])
+def test_a_bad_rechoose_setting_is_refused_and_the_old_one_kept(name, value, message):
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2))
+    kept = getattr(controller, name)
+    with pytest.raises(ValueError, match=message):
+        setattr(controller, name, value)
+    assert getattr(controller, name) == kept
+    with pytest.raises(ValueError, match=message):
+        BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2), **{name: value})

@@ -139,6 +139,20 @@ def test_the_simulator_runs_a_shipped_config_by_name(tmp_path):
     assert '"plant": "quadruple_tank"' in (tmp_path / 'summary.json').read_text()
 
 
+@pytest.mark.parametrize('key, value', [
+    ('close_loop_xi', 0.02), ('max_gain_norm', 5e3), ('rechoose_change', 0.3),
+    ('rechoose_change', float('inf')), ('rechoose_interval', 20), ('excitation_hold', 3),
+])
+def test_a_files_controller_settings_reach_the_controller(tmp_path, key, value):
+    assert DEFAULTS[key] != value
+    path = tmp_path / 'loop.yaml'
+    path.write_text(yaml.safe_dump({'block_root_controller': {'ros__parameters': {
+        key: value}}}))
+    parameters = load_parameters(str(path))
+    engine = build_controller(parameters, build_plant(parameters))
+    assert getattr(engine.controller, key) == value
+
+
 def test_a_plant_file_takes_its_switches_from_its_own_schedule():
     parameters = load_parameters(config_path('quadruple_tank'),
                                  {'schedule': ['nonminimum_phase@1500']})

@@ -839,6 +839,33 @@ def test_slow_work_runs_off_the_loop_only_in_real_time(ros_node, sim_time, node_
         node.destroy_node()
 
 
+def test_the_controllers_rechoice_settings_are_runtime_parameters(ros_node):
+    """``rechoose_change`` and ``rechoose_interval`` reach the core controller at start-up
+    and when set later; a value out of range is refused and the old one kept."""
+    from rclpy.parameter import Parameter
+
+    from blockroots_ros.nodes.block_root_controller import BlockRootControllerNode
+    node = BlockRootControllerNode(namespace=unique_namespace(), parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('rechoose_interval', value=20)])
+    try:
+        controller = node.controller
+        assert controller.rechoose_interval == 20 and controller.rechoose_change == 0.1
+        descriptors = node.describe_parameters(['rechoose_change', 'rechoose_interval'])
+        assert not any(descriptor.read_only for descriptor in descriptors)
+        assert descriptors[1].integer_range[0].from_value == 1
+        for name, value in (('rechoose_interval', 0), ('rechoose_change', -0.1),
+                            ('rechoose_change', float('nan')), ('rechoose_interval', 2.5)):
+            result = node.set_parameters([Parameter(name, value=value)])[0]
+            assert not result.successful, (name, value)
+        assert controller.rechoose_interval == 20 and controller.rechoose_change == 0.1
+        results = node.set_parameters([Parameter('rechoose_interval', value=5),
+                                       Parameter('rechoose_change', value=float('inf'))])
+        assert all(result.successful for result in results)
+        assert controller.rechoose_interval == 5 and controller.rechoose_change == float('inf')
+    finally:
+        node.destroy_node()
+
+
 @pytest.mark.skipif(not fifo_allowed(), reason='SCHED_FIFO not permitted here')
 def test_daemon_executor_runs_its_work_in_the_normal_class_under_a_real_time_caller():
     import threading

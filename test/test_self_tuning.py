@@ -795,6 +795,9 @@ def test_paper_method_runs_and_is_reported():
     ({'max_gain_norm': 0.0}, 'max_gain_norm must be a positive number'),
     ({'max_gain_norm': 'large'}, "max_gain_norm must be a number, got 'large'"),
     ({'close_loop_xi': -0.01}, 'close_loop_xi must be a non-negative number'),
+    ({'rechoose_change': -0.1}, 'rechoose_change must be a non-negative number'),
+    ({'rechoose_interval': 0}, 'rechoose_interval must be an integer of at least 1, got 0'),
+    ({'rechoose_interval': 2.5}, 'rechoose_interval must be an integer, got 2.5'),
     ({'forgetting': 2.0}, r'forgetting must be a number in \[0.5, 1\], got 2.0'),
     ({'desired_poles_imag': [0.1, -0.1]}, 'desired_poles_imag must hold 4 numbers like '
                                           'desired_poles_real, got 2'),

@@ -222,10 +222,8 @@ class BlockRootController:
         self.seed = check_integer('seed', seed, 'a non-negative integer', 0)
         self.solvent_objective = check_choice('solvent_objective', solvent_objective,
                                               SOLVENT_OBJECTIVES)
-        self.rechoose_change = check_number('rechoose_change', rechoose_change,
-                                            'a non-negative number', lambda number: number >= 0)
-        self.rechoose_interval = check_integer('rechoose_interval', rechoose_interval,
-                                               'an integer of at least 1', 1)
+        self.rechoose_change = rechoose_change
+        self.rechoose_interval = rechoose_interval
         self.saturation = saturation
         self.reset()
 
@@ -248,6 +246,30 @@ class BlockRootController:
     @max_gain_norm.setter
     def max_gain_norm(self, value: float) -> None:
         self._max_gain_norm = check_max_gain_norm(value)
+
+    @property
+    def rechoose_change(self) -> float:
+        """The model's move, as a fraction of ``|theta|``, that calls for a new solvent choice.
+
+        ``inf`` leaves only the tripled gain to call for one. May change at run time, like
+        :attr:`rechoose_interval`.
+        """
+        return self._rechoose_change
+
+    @rechoose_change.setter
+    def rechoose_change(self, value: float) -> None:
+        self._rechoose_change = check_number('rechoose_change', value, 'a non-negative number',
+                                             lambda number: number >= 0)
+
+    @property
+    def rechoose_interval(self) -> int:
+        """The steps between solvent choices, but for a tripled gain on a certain estimate."""
+        return self._rechoose_interval
+
+    @rechoose_interval.setter
+    def rechoose_interval(self, value: int) -> None:
+        self._rechoose_interval = check_integer('rechoose_interval', value,
+                                                'an integer of at least 1', 1)
 
     @property
     def saturation(self) -> str:

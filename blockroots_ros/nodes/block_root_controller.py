@@ -83,6 +83,13 @@ class BlockRootControllerNode(Node):
         declare(self, 'max_gain_norm', DEFAULTS['max_gain_norm'],
                 'reject a design whose |K_FB| (Frobenius) exceeds this and keep the last good '
                 'gains', False, 0.0, float('inf'))
+        declare(self, 'rechoose_change', DEFAULTS['rechoose_change'],
+                'choose the solvents again once the model has moved by this fraction of '
+                '|theta| since the last choice (poles given without latent vectors; inf: '
+                'only a tripled |K_FB| calls for a choice)', False, 0.0, float('inf'))
+        declare(self, 'rechoose_interval', DEFAULTS['rechoose_interval'],
+                'steps between solvent choices; a tripled |K_FB| on an estimate certain '
+                'enough to close the loop on is answered at once', False, 1, 10 ** 6)
         declare(self, 'saturation', DEFAULTS['saturation'], "a closed-loop u beyond the "
                 "limits: 'clip' each input, 'scale' the whole vector (keeps its direction), "
                 "or 'protect_unstable' (scale unless that lets an unstable mode of the model "
@@ -107,6 +114,8 @@ class BlockRootControllerNode(Node):
             design_method=self.get_parameter('design_method').value,
             close_loop_xi=self.get_parameter('close_loop_xi').value,
             max_gain_norm=self.get_parameter('max_gain_norm').value,
+            rechoose_change=self.get_parameter('rechoose_change').value,
+            rechoose_interval=self.get_parameter('rechoose_interval').value,
             min_open_loop_steps=minimum, seed=self.get_parameter('seed').value,
             solvent_objective='robust' if choice == 'unit' else choice,
             solvent_executor=self._solvent_worker,
@@ -147,7 +156,8 @@ class BlockRootControllerNode(Node):
                       excitation=lambda values: check_amplitudes('excitation',
                                                                  values['excitation'], self.m),
                       excitation_hold=lambda v: None,
-                      close_loop_xi=lambda v: None,
+                      close_loop_xi=lambda v: None, rechoose_change=lambda v: None,
+                      rechoose_interval=lambda v: None,
                       max_gain_norm=lambda values: check_max_gain_norm(values['max_gain_norm']))
         ParameterGuard(self, checks, self._apply)
 
@@ -174,6 +184,9 @@ class BlockRootControllerNode(Node):
             self.controller.close_loop_xi = changed['close_loop_xi']
         if 'max_gain_norm' in changed:
             self.controller.max_gain_norm = changed['max_gain_norm']
+        for name in ('rechoose_change', 'rechoose_interval'):
+            if name in changed:
+                setattr(self.controller, name, changed[name])
 
     def on_state(self, message: Optional[WireSample]) -> None:
         """``x_bar(k)``."""
