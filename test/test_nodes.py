@@ -839,6 +839,51 @@ def test_slow_work_runs_off_the_loop_only_in_real_time(ros_node, sim_time, node_
         node.destroy_node()
 
 
+def readme_parameter_table():
+    """The README's table of node parameters: node -> (runtime names, read-only names).
+
+    The backticked words of each column; values such as `rml` or `clip` among them are
+    no parameter's name, and the comparison below leaves them out.
+    """
+    import re
+    text = (ROOT / 'README.md').read_text()
+    header = '| node | changeable at run time | read-only |'
+    rows = text[text.index(header):].split('\n\n', 1)[0].splitlines()[2:]
+    table = {}
+    for row in rows:
+        cells = re.split(r'(?<!\\)\|', row)[1:-1]
+        node, runtime, read_only = (set(re.findall(r'`([^`]+)`', cell)) for cell in cells)
+        table[node.pop()] = (runtime, read_only)
+    return table
+
+
+@pytest.mark.parametrize('node_module, node_class', [
+    ('plant_simulator', 'PlantSimulatorNode'), ('ml_identifier', 'MlIdentifierNode'),
+    ('block_observer', 'BlockObserverNode'),
+    ('block_root_controller', 'BlockRootControllerNode'),
+])
+def test_the_readme_lists_each_nodes_parameters_in_the_right_column(ros_node, node_module,
+                                                                     node_class):
+    """What ``ros2 param describe`` would say of each parameter, against the README."""
+    import importlib
+    node_type = getattr(importlib.import_module(f'blockroots_ros.nodes.{node_module}'),
+                        node_class)
+    node = node_type(namespace=unique_namespace())
+    try:
+        names = [name for name in node.list_parameters([], 0).names  # 0: every depth
+                 if name not in ('use_sim_time', 'start_type_description_service')
+                 and not name.startswith('qos_overrides.')]
+        descriptors = node.describe_parameters(names)
+    finally:
+        node.destroy_node()
+    assert {'outputs', 'realtime_priority'} <= set(names)  # the listing works
+    runtime = {name for name, d in zip(names, descriptors) if not d.read_only}
+    read_only = {name for name, d in zip(names, descriptors) if d.read_only}
+    listed_runtime, listed_read_only = readme_parameter_table()[node_module]
+    assert runtime == listed_runtime & set(names)
+    assert read_only == listed_read_only & set(names)
+
+
 def test_the_controllers_rechoice_settings_are_runtime_parameters(ros_node):
     """``rechoose_change`` and ``rechoose_interval`` reach the core controller at start-up
     and when set later; a value out of range is refused and the old one kept."""
