@@ -99,7 +99,7 @@ def test_chosen_solvents_that_are_not_a_complete_set_count_as_ill_conditioned(ro
                                                                                 monkeypatch):
     controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2))
     good = controller.redesign(robot_model)
-    monkeypatch.setattr('blockroots_ros.core.block_root_controller.choose_solvents',
+    monkeypatch.setattr('blockroots_ros.core.solvent_rechoice.choose_solvents',
                         _repeated_choice)
     assert controller.choose_solvents(robot_model)
     assert controller.redesign(robot_model) is None
@@ -111,7 +111,7 @@ def test_chosen_solvents_that_are_not_a_complete_set_count_as_ill_conditioned(ro
 def test_a_failed_choice_is_counted_and_tried_again_after_rechoose_interval(robot_model,
                                                                             monkeypatch):
     """The loop then closes on the solvents it has (the unit-vector ones at start-up)."""
-    monkeypatch.setattr('blockroots_ros.core.block_root_controller.choose_solvents',
+    monkeypatch.setattr('blockroots_ros.core.solvent_rechoice.choose_solvents',
                         _failing_choice)
     controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2),
                                      rechoose_interval=10)
@@ -204,7 +204,7 @@ def test_a_failed_choice_on_a_grown_gain_is_tried_again_after_rechoose_interval(
     controller = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2),
                                      rechoose_interval=10, seed=3)
     _step(controller, robot_model)
-    monkeypatch.setattr('blockroots_ros.core.block_root_controller.choose_solvents',
+    monkeypatch.setattr('blockroots_ros.core.solvent_rechoice.choose_solvents',
                         _failing_choice)
     weaker = _weaker_second_output(robot_model)
     _step(controller, weaker)  # step 1: tried at once, and fails

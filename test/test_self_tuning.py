@@ -342,7 +342,7 @@ def test_a_choice_refines_or_searches_again_by_the_gain_and_the_certainty(monkey
     last search, a full search runs; a choice with no xi_hat never counts as more
     certain. (Where real local searches stop on a rough model moves with the rounding of
     the CPU, so the rule is tested apart from them.)"""
-    from blockroots_ros.core import block_root_controller as design_module
+    from blockroots_ros.core import solvent_rechoice as design_module
     from blockroots_ros.core.plants import jet
     from blockroots_ros.core.self_tuning import RESEARCH_CERTAINTY, BlockRootController
     from blockroots_ros.core.solvent_design import SolventChoice

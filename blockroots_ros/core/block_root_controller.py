@@ -30,8 +30,9 @@ solvents until the estimate is ready to close the loop, then chooses the
 latent vectors on the model it has (the freedom Section 4.2 describes): by
 default from the robust eigenstructure (:func:`robust_solvents`), or for the
 smallest gain (``solvent_objective='gain'`` or ``'balanced'``). It chooses
-again when ``|K_FB|`` on the current estimate is over three times what it was
-at the last choice, or the model has moved by more than ``rechoose_change``
+again when ``|K_FB|`` on the current estimate is over three times
+(``GAIN_GROWTH``, :mod:`~blockroots_ros.core.solvent_rechoice`) what it was at the
+last choice, or the model has moved by more than ``rechoose_change``
 (10 %) of ``|theta|``, at most every ``rechoose_interval`` steps; for a tripled
 gain at once if the estimate is certain enough to close the loop on (the
 second condition of the start-up rule) and the last choice did not fail. A
@@ -49,7 +50,7 @@ stays on that branch.
 import concurrent.futures
 import functools
 from dataclasses import dataclass, field
-from typing import Dict, Literal, NamedTuple, Optional, Tuple
+from typing import Dict, Literal, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -72,24 +73,22 @@ from .placement import _controllable_gain, _feedforward_gain, feedback_gain, pol
 from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes,
                          scale_into_limits)
 from .signals import prbs
-from .solvent_design import SolventChoice, choose_solvents, minimum_gain_solvents
+from .solvent_rechoice import ChoiceRecord, ChoiceRequest, SolventProposal, propose_solvents
 from .solvents import solvent_eigenvalues
 from .validation import (as_real_array, check_amplitudes, check_choice, check_integer,
                          check_limits, check_number)
 
 __all__ = ['BlockRootController', 'Design', 'REJECTION_REASONS', 'DESIGN_METHODS',
-           'SOLVENT_OBJECTIVES', 'RESEARCH_CERTAINTY', 'check_max_gain_norm']
+           'SOLVENT_OBJECTIVES', 'check_max_gain_norm']
 
 
 #: The reasons a design is rejected, as counted in ``rejected_designs``.
 REJECTION_REASONS = ('not_block_controllable', 'ill_conditioned', 'design_failed')
 #: ``design_method`` values: eq. 45 on the controllable form, or literally.
 DESIGN_METHODS = ('controllable', 'paper')
-#: ``solvent_objective`` values (see :func:`choose_solvents`).
+#: ``solvent_objective`` values (see :func:`~blockroots_ros.core.solvent_design.
+#: choose_solvents`).
 SOLVENT_OBJECTIVES = ('robust', 'balanced', 'gain')
-#: A smallest-gain choice searches afresh, instead of refining the solvents in use,
-#: once the estimator's ``xi_hat`` is this many times smaller than at the last search.
-RESEARCH_CERTAINTY = 2.0
 
 
 @dataclass
@@ -119,39 +118,6 @@ class Design:
         """The unstable modes of :attr:`model` (``None`` if none), computed when first asked."""
         form = self.model.innovations_form()
         return UnstableModes.of(form.A_o, form.B_o)
-
-
-class _ChoiceRequest(NamedTuple):
-    """What a solvent choice needs, taken on the control thread when it is asked for.
-
-    A choice on ``solvent_executor`` then reads nothing of the controller, which the
-    control thread goes on changing meanwhile.
-    """
-
-    generation: int
-    objective: str
-    eigenvalues: NDArray
-    in_use: NDArray  # the solvents in use: a start of the search
-    refine_within: Optional[float]  # refine only, if that needs at most this |K_FB|
-    seed: int
-    model: ArmaxModel
-    xi_estimate: float  # the estimator's xi_hat for model
-
-
-class _SolventProposal(NamedTuple):
-    """A solvent choice, as made on a worker or in line.
-
-    Made on ``theta`` for ``objective`` and the desired roots of ``generation``;
-    ``choice`` is ``None`` when it failed (``error`` says why).
-    """
-
-    choice: Optional[SolventChoice]
-    searched: bool  # a full search, not a refinement
-    error: Optional[str]
-    generation: int
-    objective: str
-    theta: NDArray
-    xi_estimate: float  # the estimator's xi_hat when it was made
 
 
 @dataclass
@@ -313,12 +279,8 @@ class BlockRootController:
             self._set_solvents(value.solvents)
         elif not keep_in_use:
             self._set_solvents(value.unit_solvents())
-        self._chosen_norm = np.inf
-        self._chosen_at = -10 ** 9
-        self._chosen_theta = np.zeros(0)
-        self._last_choice_failed = False
+        self._record = ChoiceRecord()  # of the last choice for these roots
         self._needs_choice = value.solvents is None
-        self._searched = None  # (objective, |K_FB|, xi_hat) of the last full search
         self._generation += 1  # a choice still running for the old roots is dropped
         self._pending_choice = None
         self._redesign_now = True
@@ -404,49 +366,27 @@ class BlockRootController:
         bool
             Whether solvents were chosen (a failure is counted as a rejected design).
         """
-        return self._take_choice(_propose_solvents(self._choice_request(model, xi_estimate)))
+        return self._take_choice(propose_solvents(self._choice_request(model, xi_estimate)))
 
-    def _last_search(self, objective: str) -> Optional[Tuple[float, float]]:
-        """``(|K_FB|, xi_hat)`` of the last full search if it was for ``objective``, or None.
-
-        None too for the robust objective, which is never refined.
-        """
-        searched = self._searched
-        if objective == 'robust' or searched is None or searched[0] != objective:
-            return None
-        return searched[1], searched[2]
-
-    def _research_due(self, xi_estimate: float, objective: str) -> bool:
-        """Whether the estimate has become so much more certain that a full search is due."""
-        last = self._last_search(objective)
-        return (last is not None and bool(np.isfinite(xi_estimate))
-                and xi_estimate * RESEARCH_CERTAINTY <= last[1])
-
-    def _choice_request(self, model: ArmaxModel, xi_estimate: float) -> _ChoiceRequest:
-        """The inputs of a choice on ``model`` (see :func:`_propose_solvents`)."""
+    def _choice_request(self, model: ArmaxModel, xi_estimate: float) -> ChoiceRequest:
+        """The inputs of a choice on ``model`` (see :func:`propose_solvents`)."""
         objective = self.solvent_objective
-        last = self._last_search(objective)
-        refine = last is not None and not self._research_due(xi_estimate, objective)
-        return _ChoiceRequest(self._generation, objective, self._desired.eigenvalues,
-                              self._solvents.copy(), 3 * last[0] if refine else None,
-                              self.seed, model, float(xi_estimate))
+        return ChoiceRequest(self._generation, objective, self._desired.eigenvalues,
+                             self._solvents.copy(),
+                             self._record.refine_within(xi_estimate, objective), self.seed,
+                             model, float(xi_estimate))
 
-    def _take_choice(self, proposal: _SolventProposal) -> bool:
-        """Put a proposal of :func:`_propose_solvents` in force; ``False`` if it failed."""
+    def _take_choice(self, proposal: SolventProposal) -> bool:
+        """Put a proposal of :func:`propose_solvents` in force; ``False`` if it failed."""
         if proposal.generation != self._generation:
             return False  # made for desired roots since replaced
         choice = proposal.choice
         if choice is None:
             self._reject('design_failed', f'choosing solvents: {proposal.error}')
             return False
-        if proposal.searched:
-            self._searched = (proposal.objective, choice.gain_norm, proposal.xi_estimate)
-            self.counters.solvent_searches += 1
+        self._record.taken(proposal, self.k)
+        self.counters.solvent_searches += int(proposal.searched)
         self._set_solvents(choice.solvents)
-        self._chosen_norm = choice.gain_norm
-        self._chosen_at = self.k
-        self._chosen_theta = proposal.theta
-        self._last_choice_failed = False
         self.counters.solvent_choices += 1
         return True
 
@@ -456,7 +396,7 @@ class BlockRootController:
             return self.choose_solvents(model, xi_estimate)
         if self._pending_choice is None:
             self._pending_choice = self.solvent_executor.submit(
-                _propose_solvents, self._choice_request(model, xi_estimate))
+                propose_solvents, self._choice_request(model, xi_estimate))
         return None
 
     def _choose_and_redesign(self, model: ArmaxModel, form: InnovationsForm,
@@ -469,12 +409,7 @@ class BlockRootController:
         if chosen:
             self.redesign(model, form)
         elif chosen is not None:
-            self._choice_failed()
-
-    def _choice_failed(self) -> None:
-        """Try a failed choice again ``rechoose_interval`` steps later, not every step."""
-        self._chosen_at = self.k
-        self._last_choice_failed = True
+            self._record.failed_at(self.k)
 
     def _collect_choice(self, model: ArmaxModel, form: InnovationsForm) -> None:
         """Take a background choice that is done (see ``solvent_executor``)."""
@@ -486,7 +421,7 @@ class BlockRootController:
         if self._take_choice(proposal):
             self.redesign(model, form)
         elif proposal.generation == self._generation:
-            self._choice_failed()
+            self._record.failed_at(self.k)  # tried again rechoose_interval steps later
 
     def redesign(self, model: ArmaxModel, form: Optional[InnovationsForm] = None
                  ) -> Optional[Design]:
@@ -545,24 +480,17 @@ class BlockRootController:
         self.counters.last_rejection = f'step {self.k}: {reason}: {message}'
         return None
 
-    def _gain_grown(self) -> bool:
-        """Whether ``|K_FB|`` in force is over three times that of the last choice."""
-        return self.design is not None and np.linalg.norm(self.design.K) > 3 * self._chosen_norm
-
     def _rechoice_due(self, model: ArmaxModel, status: EstimatorStatus) -> bool:
         """Whether the closed loop should choose its solvents again (module notes)."""
-        waited = self.k - self._chosen_at >= self.rechoose_interval
+        record = self._record
+        waited = record.waited(self.k, self.rechoose_interval)
+        grown = self.design is not None and record.gain_grown(np.linalg.norm(self.design.K))
         # at once on an estimate certain enough to close the loop on
-        certain = self._estimate_certain(status)
-        if self._gain_grown() and (waited or (certain and not self._last_choice_failed)):
+        if grown and (waited or (self._estimate_certain(status) and not record.failed)):
             return True  # the solvents in use no longer fit the model
-        if not waited:
-            return False
-        theta = model.theta
-        change = np.linalg.norm(theta - self._chosen_theta) if self._chosen_theta.size else np.inf
         # the model moved far from the one they fit, or is now known far better
-        return bool(change > self.rechoose_change * np.linalg.norm(theta)
-                    or self._research_due(status.xi_estimate, self.solvent_objective))
+        return waited and (record.moved(model.theta, self.rechoose_change)
+                           or record.research_due(status.xi_estimate, self.solvent_objective))
 
     def _estimate_ready(self, status: EstimatorStatus) -> bool:
         """The start-up rule's conditions on the data and the estimate (module notes)."""
@@ -584,7 +512,7 @@ class BlockRootController:
         every ``rechoose_interval`` steps while no design passes): the unit-vector
         solvents used before can need far more gain than the chosen ones.
         """
-        if self._needs_choice and self.k - self._chosen_at >= self.rechoose_interval:
+        if self._needs_choice and self._record.waited(self.k, self.rechoose_interval):
             self._choose_and_redesign(model, form, xi_estimate)
         if self._pending_choice is not None:
             return  # the choice runs on solvent_executor: close on its solvents once it is in
@@ -714,33 +642,6 @@ class BlockRootController:
         signals = self._checked_signals(x, r, innovation)  # before adapt() changes anything
         self.adapt(model, status, form)
         return self._finish(*signals)
-
-
-def _propose_solvents(request: _ChoiceRequest) -> _SolventProposal:
-    """A solvent choice from ``request`` alone, so that it may run on a worker.
-
-    A refinement of the solvents in use (one local search) if the request allows one
-    and it needs at most ``refine_within``; a full search otherwise.
-    """
-    form = request.model.innovations_form()
-    facts = (request.generation, request.objective, request.model.theta, request.xi_estimate)
-    if request.refine_within is not None:
-        try:
-            choice = minimum_gain_solvents(form.A_o, form.B_o, request.eigenvalues,
-                                           objective=request.objective, initial=request.in_use,
-                                           refine_only=True)
-        except (NotBlockControllableError, DesignError, ValueError):
-            choice = None
-        if choice is not None and choice.gain_norm <= request.refine_within:
-            return _SolventProposal(choice, False, None, *facts)
-        # else the minimum the search found has moved away: search again
-    try:
-        choice = choose_solvents(form.A_o, form.B_o, request.eigenvalues,
-                                 objective=request.objective, seed=request.seed,
-                                 initial=request.in_use)
-    except (NotBlockControllableError, DesignError, ValueError) as error:
-        return _SolventProposal(None, True, str(error), *facts)
-    return _SolventProposal(choice, True, None, *facts)
 
 
 def check_max_gain_norm(value: float) -> float:

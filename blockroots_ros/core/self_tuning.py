@@ -30,13 +30,14 @@ from numpy.typing import ArrayLike, NDArray
 from .anfis_identifier import AnfisArmax
 from .armax import ArmaxModel, check_model_dimensions
 from .block_observer import AdaptiveBlockObserver
-from .block_root_controller import (DESIGN_METHODS, REJECTION_REASONS, RESEARCH_CERTAINTY,
-                                    SOLVENT_OBJECTIVES, BlockRootController, Design)
+from .block_root_controller import (DESIGN_METHODS, REJECTION_REASONS, SOLVENT_OBJECTIVES,
+                                    BlockRootController, Design)
 from .desired_roots import DesiredRoots
 from .estimator_status import UNSTABLE_EVIDENCE, EstimatorStatus, check_unstable_evidence
 from .exceptions import ParameterError
 from .recursive_armax import BATCH_CHECK_LEVEL, RecursiveArmax
 from .saturation import SATURATION_MODES
+from .solvent_rechoice import RESEARCH_CERTAINTY
 from .validation import as_real_array, check_bool, check_choice, is_integer
 
 __all__ = ['DesiredRoots', 'Design', 'EstimatorStatus', 'AdaptiveBlockObserver',
