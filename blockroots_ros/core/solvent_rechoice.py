@@ -98,39 +98,118 @@ class ChoiceRecord:
         """``(|K_FB|, xi_hat)`` of the last full search if it was for ``objective``, or None.
 
         None too for the robust objective, which is never refined.
+
+        Parameters
+        ----------
+        objective : str
+            A ``solvent_objective``: ``'robust'``, ``'balanced'`` or ``'gain'``.
+
+        Returns
+        -------
+        tuple of (float, float) or None
         """
         if objective == 'robust' or self.searched is None or self.searched[0] != objective:
             return None
         return self.searched[1], self.searched[2]
 
     def research_due(self, xi_estimate: float, objective: str) -> bool:
-        """Whether the estimate has become so much more certain that a full search is due."""
+        """Whether the estimate has become so much more certain that a full search is due.
+
+        Parameters
+        ----------
+        xi_estimate : float
+            The estimator's ``xi_hat`` now; ``inf`` when unknown (never due).
+        objective : str
+            The objective of the coming choice.
+
+        Returns
+        -------
+        bool
+            ``xi_estimate`` is at most ``1 / RESEARCH_CERTAINTY`` of the last search's.
+        """
         last = self.last_search(objective)
         return (last is not None and bool(np.isfinite(xi_estimate))
                 and xi_estimate * RESEARCH_CERTAINTY <= last[1])
 
     def refine_within(self, xi_estimate: float, objective: str) -> Optional[float]:
-        """The ``|K_FB|`` a refinement may need to be taken, or None for a full search."""
+        """The ``|K_FB|`` a refinement may need to be taken, or None for a full search.
+
+        Parameters
+        ----------
+        xi_estimate : float
+            The estimator's ``xi_hat`` now.
+        objective : str
+            The objective of the coming choice.
+
+        Returns
+        -------
+        float or None
+            ``GAIN_GROWTH`` times the last search's gain, if there was one for
+            ``objective`` and no new search is due (:meth:`research_due`).
+        """
         last = self.last_search(objective)
         if last is None or self.research_due(xi_estimate, objective):
             return None
         return GAIN_GROWTH * last[0]
 
     def waited(self, step: int, interval: int) -> bool:
-        """Whether ``interval`` steps have passed at ``step`` since the last choice or try."""
+        """Whether ``interval`` steps have passed at ``step`` since the last choice or try.
+
+        Parameters
+        ----------
+        step : int
+            The controller's step now.
+        interval : int
+            ``rechoose_interval``.
+
+        Returns
+        -------
+        bool
+        """
         return step - self.step >= interval
 
     def gain_grown(self, gain_norm: float) -> bool:
-        """Whether ``gain_norm`` is over :data:`GAIN_GROWTH` times that of the last choice."""
+        """Whether ``gain_norm`` is over :data:`GAIN_GROWTH` times that of the last choice.
+
+        Parameters
+        ----------
+        gain_norm : float
+            ``|K_FB|_F`` in force now.
+
+        Returns
+        -------
+        bool
+            Never before the first choice.
+        """
         return gain_norm > GAIN_GROWTH * self.gain_norm
 
     def moved(self, theta: NDArray, fraction: float) -> bool:
-        """Whether ``theta`` is over ``fraction |theta|`` from the model of the last choice."""
+        """Whether ``theta`` is over ``fraction |theta|`` from the model of the last choice.
+
+        Parameters
+        ----------
+        theta : (N,) ndarray
+            The current estimate.
+        fraction : float
+            ``rechoose_change``; ``inf`` never counts a move.
+
+        Returns
+        -------
+        bool
+            Always before the first choice (a finite ``fraction``).
+        """
         change = np.linalg.norm(theta - self.theta) if self.theta.size else np.inf
         return bool(change > fraction * np.linalg.norm(theta))
 
     def taken(self, proposal: SolventProposal, step: int) -> None:
-        """Record a proposal whose choice was put in force at ``step``."""
+        """Record a proposal whose choice was put in force at ``step``.
+
+        Parameters
+        ----------
+        proposal : SolventProposal
+            One that holds a choice.
+        step : int
+        """
         if proposal.searched:
             self.searched = (proposal.objective, proposal.choice.gain_norm,
                              proposal.xi_estimate)
@@ -140,7 +219,12 @@ class ChoiceRecord:
         self.failed = False
 
     def failed_at(self, step: int) -> None:
-        """Record a failed try at ``step``: the next one waits for the interval."""
+        """Record a failed try at ``step``: the next one waits for the interval.
+
+        Parameters
+        ----------
+        step : int
+        """
         self.step = step
         self.failed = True
 
@@ -150,6 +234,15 @@ def propose_solvents(request: ChoiceRequest) -> SolventProposal:
 
     A refinement of the solvents in use (one local search) if the request allows one
     and it needs at most ``refine_within``; a full search otherwise.
+
+    Parameters
+    ----------
+    request : ChoiceRequest
+
+    Returns
+    -------
+    SolventProposal
+        With ``choice`` ``None`` and the reason in ``error`` if the search failed.
     """
     form = request.model.innovations_form()
     facts = (request.generation, request.objective, request.model.theta, request.xi_estimate)
