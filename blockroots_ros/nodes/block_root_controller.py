@@ -46,6 +46,10 @@ __all__ = ['BlockRootControllerNode', 'main']
 
 DESIGN_PARAMETERS = ('desired_poles_real', 'desired_poles_imag', 'desired_solvents',
                      'solvent_choice')
+#: Runtime parameters that are the core controller's settings of the same name.
+CONTROLLER_SETTINGS = ('design_method', 'saturation', 'dither', 'excitation',
+                       'excitation_hold', 'close_loop_xi', 'max_gain_norm', 'rechoose_change',
+                       'rechoose_interval')
 
 
 class BlockRootControllerNode(Node):
@@ -155,9 +159,6 @@ class BlockRootControllerNode(Node):
                       dither=lambda values: check_amplitudes('dither', values['dither'], self.m),
                       excitation=lambda values: check_amplitudes('excitation',
                                                                  values['excitation'], self.m),
-                      excitation_hold=lambda v: None,
-                      close_loop_xi=lambda v: None, rechoose_change=lambda v: None,
-                      rechoose_interval=lambda v: None,
                       max_gain_norm=lambda values: check_max_gain_norm(values['max_gain_norm']))
         ParameterGuard(self, checks, self._apply)
 
@@ -170,21 +171,7 @@ class BlockRootControllerNode(Node):
                     self.controller.design is not None and self._solvent_worker is None:
                 # in real time the next step starts the choice on the worker instead
                 self.controller.choose_solvents(self.controller.design.model)
-        if 'design_method' in changed:
-            self.controller.design_method = changed['design_method']
-        if 'saturation' in changed:
-            self.controller.saturation = changed['saturation']
-        if 'dither' in changed:
-            self.controller.dither = changed['dither']
-        if 'excitation' in changed:
-            self.controller.excitation = changed['excitation']
-        if 'excitation_hold' in changed:
-            self.controller.excitation_hold = changed['excitation_hold']
-        if 'close_loop_xi' in changed:
-            self.controller.close_loop_xi = changed['close_loop_xi']
-        if 'max_gain_norm' in changed:
-            self.controller.max_gain_norm = changed['max_gain_norm']
-        for name in ('rechoose_change', 'rechoose_interval'):
+        for name in CONTROLLER_SETTINGS:
             if name in changed:
                 setattr(self.controller, name, changed[name])
 
