@@ -137,11 +137,14 @@ class SelfTuningController:
     rechoose_change : float
         Chosen solvents are chosen again when the model has moved by more than
         this fraction, ``|theta - theta_chosen| > rechoose_change |theta|``, or
-        when ``|K_FB|`` has grown past three times its value at the choice.
+        when ``|K_FB|`` has grown past three times its value at the choice
+        (``inf``: only then).
     rechoose_interval : int
         At most one such new choice every this many steps, except for a tripled
         ``|K_FB|`` on an estimate whose ``xi_hat`` is at most ``close_loop_xi``:
-        that one is made at once (unless the last choice failed).
+        that one is made at once (unless the last choice failed). This and
+        ``rechoose_change`` may change at run time, on ``.controller`` (the
+        :class:`BlockRootController`).
     anfis : bool
         Correct the measurement by an online ANFIS before the identifier and the
         observer see it (:class:`AnfisArmax`).
