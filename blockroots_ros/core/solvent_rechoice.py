@@ -71,8 +71,8 @@ class SolventProposal(NamedTuple):
 class ChoiceRecord:
     """The last solvent choice for the desired roots in force, and the last full search.
 
-    A new record (the defaults) stands for no choice yet: any gain counts as grown,
-    any model as moved, and the interval as passed.
+    A new record (the defaults) stands for no choice yet: the interval has passed,
+    any model counts as moved, and no gain as grown (there is none to compare with).
 
     Attributes
     ----------
