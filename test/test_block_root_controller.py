@@ -46,6 +46,18 @@ def _step(controller, model, steps=1, status=READY):
     return [controller.control(np.zeros(4), model, np.zeros(2), status) for _ in range(steps)]
 
 
+def _with_B(model, B):
+    """``model`` with its ``B`` coefficients replaced by ``B``."""
+    return ArmaxModel(model.A, B, model.D, model.noise_cov)
+
+
+def _assert_places(controller, model, poles=POLES):
+    """The gains in force place ``poles`` on ``model``: ``eig(A_o - B_o K_FB)``."""
+    form = model.innovations_form()
+    placed = np.linalg.eigvals(form.A_o - form.B_o @ controller.design.K)
+    np.testing.assert_allclose(np.sort(placed.real), sorted(poles), atol=1e-8)
+
+
 @pytest.mark.parametrize('objective', ['robust', 'gain'])
 def test_the_loop_stays_open_until_a_choice_on_the_executor_is_in(robot_model, objective):
     """The unit-vector solvents' design passes every check on the robot (|K_FB| 1281
@@ -77,7 +89,7 @@ def test_a_model_without_dc_gain_fails_the_feedforward_and_keeps_the_last_gains(
     assert good is not None
     B = robot_model.B.copy()
     B[1] = -B[0]
-    no_dc_gain = ArmaxModel(robot_model.A, B, robot_model.D, robot_model.noise_cov)
+    no_dc_gain = _with_B(robot_model, B)
     assert controller.redesign(no_dc_gain) is None
     assert controller.rejected_designs == {'not_block_controllable': 0, 'ill_conditioned': 0,
                                            'design_failed': 1}
@@ -129,9 +141,7 @@ def test_a_failed_choice_is_counted_and_tried_again_after_rechoose_interval(robo
     _step(controller, robot_model)  # step 10
     assert controller.counters.solvent_choices == 1
     assert not np.allclose(controller.solvents, unit)
-    placed = np.linalg.eigvals(robot_model.innovations_form().A_o
-                               - robot_model.innovations_form().B_o @ controller.design.K)
-    np.testing.assert_allclose(np.sort(placed.real), sorted(POLES), atol=1e-8)
+    _assert_places(controller, robot_model)
 
 
 def test_a_closed_loop_keeps_its_solvents_until_the_choice_for_new_roots_is_in(robot_model):
@@ -159,9 +169,7 @@ def test_a_closed_loop_keeps_its_solvents_until_the_choice_for_new_roots_is_in(r
     executor.finish()
     _step(controller, robot_model)
     assert controller.counters.solvent_choices == 2
-    form = robot_model.innovations_form()
-    placed = np.linalg.eigvals(form.A_o - form.B_o @ controller.design.K)
-    np.testing.assert_allclose(np.sort(placed.real), sorted(new_poles), atol=1e-8)
+    _assert_places(controller, robot_model, new_poles)
 
 
 def _weaker_second_output(model):
@@ -169,7 +177,7 @@ def _weaker_second_output(model):
     on ``model`` need 3.8 times the gain on it (robust), or 67 times (smallest gain)."""
     B = model.B.copy()
     B[:, 1] /= 4.0
-    return ArmaxModel(model.A, B, model.D, model.noise_cov)
+    return _with_B(model, B)
 
 
 @pytest.mark.parametrize('objective', ['robust', 'gain'])
@@ -190,9 +198,7 @@ def test_a_closed_loop_chooses_again_at_once_when_its_gain_has_tripled(robot_mod
     _step(controller, weaker)  # step 1
     assert controller.counters.solvent_choices == 2
     assert np.linalg.norm(controller.design.K) < kept_gain / 3
-    form = weaker.innovations_form()
-    placed = np.linalg.eigvals(form.A_o - form.B_o @ controller.design.K)
-    np.testing.assert_allclose(np.sort(placed.real), sorted(POLES), atol=1e-8)
+    _assert_places(controller, weaker)
     _step(controller, weaker, 20)
     assert controller.counters.solvent_choices == 2  # the new gain is the one to compare with
 
@@ -239,8 +245,7 @@ def test_rechoose_change_and_rechoose_interval_set_when_a_moved_model_is_chosen_
                                      rechoose_change=float('inf'), rechoose_interval=10,
                                      seed=3)
     _step(controller, robot_model)  # step 0: the first choice
-    stronger = ArmaxModel(robot_model.A, 4.0 * robot_model.B, robot_model.D,
-                          robot_model.noise_cov)  # needs a quarter of the gain
+    stronger = _with_B(robot_model, 4.0 * robot_model.B)  # needs a quarter of the gain
     move = np.linalg.norm(stronger.theta - robot_model.theta) / np.linalg.norm(stronger.theta)
     assert 0.1 < move < 1.0
     _step(controller, stronger, 20)  # steps 1-20: the gain does not grow
@@ -249,15 +254,12 @@ def test_rechoose_change_and_rechoose_interval_set_when_a_moved_model_is_chosen_
     _step(controller, stronger)  # step 21
     assert controller.counters.solvent_choices == 2
     controller.rechoose_interval = 5
-    strongest = ArmaxModel(robot_model.A, 8.0 * robot_model.B, robot_model.D,
-                           robot_model.noise_cov)  # moved on again, half the gain
+    strongest = _with_B(robot_model, 8.0 * robot_model.B)  # moved on again, half the gain
     _step(controller, strongest, 4)  # steps 22-25
     assert controller.counters.solvent_choices == 2
     _step(controller, strongest)  # step 26, five after the last choice
     assert controller.counters.solvent_choices == 3
-    form = strongest.innovations_form()
-    placed = np.linalg.eigvals(form.A_o - form.B_o @ controller.design.K)
-    np.testing.assert_allclose(np.sort(placed.real), sorted(POLES), atol=1e-8)
+    _assert_places(controller, strongest)
 
 
 @pytest.mark.parametrize('name, value, message', [
