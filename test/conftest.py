@@ -56,3 +56,21 @@ def random_roots(rng, count, complex_pairs=0, radius=0.9):
         if gaps.min() > separation:
             return roots
     raise RuntimeError('could not draw separated roots')
+
+
+def write_counting_log(path, samples, flush_every=None, spacing_ns=1):
+    """A file of ``samples`` JointState messages on ``y``, position ``k`` at sample ``k``,
+    logged ``spacing_ns`` apart."""
+    from rclpy.serialization import serialize_message
+
+    from blockroots_ros.mcap_io import McapLog
+    from blockroots_ros.nodes.common import vector_message
+    log = McapLog(str(path), flush_interval=0.01, chunk_size=2000)
+    log.add_channel('y', 'sensor_msgs/msg/JointState')
+    for k in range(samples):
+        log_time = k * spacing_ns
+        log.write('y', serialize_message(vector_message(k, 0.05, ['a'], [float(k)])), log_time,
+                  log_time)
+        if flush_every and k % flush_every == 0:
+            log.flush()
+    log.close()

@@ -20,6 +20,8 @@ from blockroots_ros.mcap_io import (  # noqa: E402
     summary,
 )
 
+from conftest import write_counting_log  # noqa: E402
+
 LOOP = ('y', 'u', 'u_applied', 'r', 'state', 'innovation', 'parameters', 'gains', 'observer_gain')
 
 
@@ -207,20 +209,6 @@ def test_a_file_from_another_writer_is_read_or_refused_clearly(tmp_path):
     assert values == [0.0, 1.0, 2.0, 3.0, 4.0]
     with pytest.raises(McapFileError, match='custom_pkg/msg/Weird is not installed'):
         list(read_messages(str(path), ['weird']))
-
-
-def write_counting_log(path, samples, flush_every=None):
-    """A file of ``samples`` JointState messages on ``y``, position ``k`` at sample ``k``."""
-    from rclpy.serialization import serialize_message
-
-    from blockroots_ros.nodes.common import vector_message
-    log = McapLog(str(path), flush_interval=0.01, chunk_size=2000)
-    log.add_channel('y', 'sensor_msgs/msg/JointState')
-    for k in range(samples):
-        log.write('y', serialize_message(vector_message(k, 0.05, ['a'], [float(k)])), k, k)
-        if flush_every and k % flush_every == 0:
-            log.flush()
-    log.close()
 
 
 def test_truncated_and_corrupt_files_give_clear_errors(tmp_path):
@@ -427,3 +415,93 @@ def test_replay_plays_each_message_once_and_refuses_an_offset_past_the_end(tmp_p
         rclpy.try_shutdown()
     assert replay.finished and replay.published == 50
     assert received == [float(k) for k in range(50)]
+
+
+@pytest.mark.parametrize('rate', [0.5, 2.0])
+def test_playback_clock_goes_on_from_where_it_is_after_a_change_or_a_pause(rate):
+    from blockroots_ros.nodes.mcap_replay import PlaybackClock
+    clock = PlaybackClock(rate)
+    clock.restart(10.0)
+    np.testing.assert_allclose(clock.position(12.0), 2 * rate, rtol=1e-12)
+    clock.change(12.0, reached=0.0, rate=3.0, paused=False)  # faster from 2 rate on
+    np.testing.assert_allclose(clock.position(13.0), 2 * rate + 3.0, rtol=1e-12)
+    clock.change(13.0, reached=0.0, rate=3.0, paused=True)
+    assert clock.position(13.0) == clock.position(500.0) == pytest.approx(2 * rate + 3.0)
+    clock.change(500.0, reached=0.0, rate=3.0, paused=False)  # the pause took no log time
+    np.testing.assert_allclose(clock.position(501.0), 2 * rate + 6.0, rtol=1e-12)
+    clock.restart(600.0)  # a new loop
+    np.testing.assert_allclose(clock.position(601.0), 3.0, rtol=1e-12)
+
+
+def test_playback_clock_at_rate_0_plays_everything_and_is_slowed_from_the_last_message():
+    from blockroots_ros.nodes.mcap_replay import PlaybackClock
+    clock = PlaybackClock(0.0)
+    clock.restart(5.0)
+    assert clock.position(5.0) == np.inf
+    clock.change(6.0, reached=7.5, rate=1.0, paused=False)  # 7.5 s into the log played
+    np.testing.assert_allclose(clock.position(8.0), 9.5, rtol=1e-12)
+    clock.change(8.0, reached=9.0, rate=0.0, paused=True)  # paused at rate 0 stands still
+    assert clock.position(100.0) == pytest.approx(9.5)
+    clock.change(100.0, reached=9.0, rate=0.0, paused=False)
+    assert clock.position(100.0) == np.inf
+    started_paused = PlaybackClock(1.0, paused=True)
+    started_paused.restart(0.0)
+    assert started_paused.position(50.0) == 0.0
+
+
+def test_replay_rate_and_pause_change_at_run_time_and_nothing_is_lost_or_repeated(tmp_path):
+    """What ``ros2 param set /mcap_replay paused true`` or ``rate 1000`` does mid-play."""
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.nodes.common import LOOP_QOS, make_executor
+    from blockroots_ros.nodes.mcap_replay import McapReplayNode
+    path = tmp_path / 'slow.mcap'
+    write_counting_log(path, 50, spacing_ns=10 ** 10)  # one message every 10 s of log time
+    namespace = '/q' + uuid.uuid4().hex[:6]
+    rclpy.init()
+    try:
+        replay = McapReplayNode(namespace=namespace, parameter_overrides=[
+            Parameter('path', value=str(path)), Parameter('paused', value=True)])
+        reader = rclpy.create_node('replay_reader', namespace=namespace)
+        received = []
+        reader.create_subscription(JointState, 'y', lambda m: received.append(m.position[0]),
+                                   LOOP_QOS)
+        executor = make_executor('single')
+        executor.add_node(replay)
+        executor.add_node(reader)
+
+        def spin(seconds, until=lambda: False):
+            deadline = time.monotonic() + seconds
+            while not until() and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.02)
+
+        def set_parameters(**values):
+            results = replay.set_parameters([Parameter(name, value=value)
+                                             for name, value in values.items()])
+            return [result.successful for result in results]
+
+        try:
+            spin(1.0)
+            started_paused = list(received)  # reader matched, nothing played
+            assert set_parameters(paused=False) == [True]
+            spin(10.0, lambda: received)
+            spin(0.3)
+            first = list(received)  # at rate 1 the next is 10 s away
+            assert set_parameters(paused=True, rate=1000.0) == [True, True]
+            spin(0.6)
+            while_paused = list(received)  # 0.6 s at rate 1000 would be 600 s of log
+            refused = set_parameters(rate=-1.0)
+            assert set_parameters(paused=False) == [True]
+            spin(20.0, lambda: replay.finished)
+            spin(0.2)
+        finally:
+            executor.shutdown()
+            replay.destroy_node()
+            reader.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    assert started_paused == []
+    assert first == [0.0] and while_paused == [0.0]
+    assert refused == [False] and replay.playback.rate == 1000.0
+    assert received == [float(k) for k in range(50)] and replay.published == 50
