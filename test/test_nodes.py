@@ -857,18 +857,31 @@ def readme_parameter_table():
     return table
 
 
-@pytest.mark.parametrize('node_module, node_class', [
-    ('plant_simulator', 'PlantSimulatorNode'), ('ml_identifier', 'MlIdentifierNode'),
-    ('block_observer', 'BlockObserverNode'),
-    ('block_root_controller', 'BlockRootControllerNode'),
+@pytest.mark.parametrize('node_module, node_class, one_of_its_names', [
+    ('plant_simulator', 'PlantSimulatorNode', 'outputs'),
+    ('ml_identifier', 'MlIdentifierNode', 'outputs'),
+    ('block_observer', 'BlockObserverNode', 'outputs'),
+    ('block_root_controller', 'BlockRootControllerNode', 'outputs'),
+    ('mcap_logger', 'McapLoggerNode', 'flush_interval'),
+    ('mcap_replay', 'McapReplayNode', 'paused'),
 ])
-def test_the_readme_lists_each_nodes_parameters_in_the_right_column(ros_node, node_module,
-                                                                     node_class):
+def test_the_readme_lists_each_nodes_parameters_in_the_right_column(ros_node, tmp_path,
+                                                                     node_module, node_class,
+                                                                     one_of_its_names):
     """What ``ros2 param describe`` would say of each parameter, against the README."""
     import importlib
+
+    from rclpy.parameter import Parameter
     node_type = getattr(importlib.import_module(f'blockroots_ros.nodes.{node_module}'),
                         node_class)
-    node = node_type(namespace=unique_namespace())
+    overrides = []
+    if node_module.startswith('mcap_'):  # the logger writes a file, the replay reads one
+        from conftest import write_counting_log
+        path = tmp_path / 'parameters.mcap'
+        if node_module == 'mcap_replay':
+            write_counting_log(path, 3)
+        overrides = [Parameter('path', value=str(path))]
+    node = node_type(namespace=unique_namespace(), parameter_overrides=overrides)
     try:
         names = [name for name in node.list_parameters([], 0).names  # 0: every depth
                  if name not in ('use_sim_time', 'start_type_description_service')
@@ -876,7 +889,7 @@ def test_the_readme_lists_each_nodes_parameters_in_the_right_column(ros_node, no
         descriptors = node.describe_parameters(names)
     finally:
         node.destroy_node()
-    assert {'outputs', 'realtime_priority'} <= set(names)  # the listing works
+    assert one_of_its_names in names  # the listing works
     runtime = {name for name, d in zip(names, descriptors) if not d.read_only}
     read_only = {name for name, d in zip(names, descriptors) if d.read_only}
     listed_runtime, listed_read_only = readme_parameter_table()[node_module]
