@@ -379,11 +379,32 @@ def test_the_logger_refuses_a_topic_list_that_names_nothing(tmp_path):
     assert not path.exists()  # refused before the file was made
 
 
-def test_replay_plays_each_message_once_and_refuses_an_offset_past_the_end(tmp_path):
+def replay_to_a_reader(namespace, path, **parameters):
+    """A replay node of ``path`` and a reader of its ``y`` on one executor.
+
+    Returns ``replay, reader, executor, received``, the last the positions read.
+    """
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
     from blockroots_ros.nodes.common import LOOP_QOS, make_executor
+    from blockroots_ros.nodes.mcap_replay import McapReplayNode
+    replay = McapReplayNode(namespace=namespace, parameter_overrides=[
+        Parameter('path', value=str(path))] + [Parameter(name, value=value)
+                                               for name, value in parameters.items()])
+    reader = rclpy.create_node('replay_reader', namespace=namespace)
+    received = []
+    reader.create_subscription(JointState, 'y', lambda m: received.append(m.position[0]),
+                               LOOP_QOS)
+    executor = make_executor('single')
+    executor.add_node(replay)
+    executor.add_node(reader)
+    return replay, reader, executor, received
+
+
+def test_replay_plays_each_message_once_and_refuses_an_offset_past_the_end(tmp_path):
+    from rclpy.parameter import Parameter
+
     from blockroots_ros.nodes.mcap_replay import McapReplayNode
     path = tmp_path / 'counting.mcap'
     write_counting_log(path, 50)  # log times 0..49 ns
@@ -394,15 +415,7 @@ def test_replay_plays_each_message_once_and_refuses_an_offset_past_the_end(tmp_p
                                                 r'.*counting.mcap, 4.9e-08 s after its first'):
             McapReplayNode(namespace=namespace, parameter_overrides=[
                 Parameter('path', value=str(path)), Parameter('start_offset', value=1.0)])
-        replay = McapReplayNode(namespace=namespace, parameter_overrides=[
-            Parameter('path', value=str(path)), Parameter('rate', value=0.0)])
-        reader = rclpy.create_node('replay_reader', namespace=namespace)
-        received = []
-        reader.create_subscription(JointState, 'y', lambda m: received.append(m.position[0]),
-                                   LOOP_QOS)
-        executor = make_executor('single')
-        executor.add_node(replay)
-        executor.add_node(reader)
+        replay, reader, executor, received = replay_to_a_reader(namespace, path, rate=0.0)
         deadline = time.monotonic() + 20
         while not (replay.finished and len(received) == 50) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
@@ -452,24 +465,13 @@ def test_playback_clock_at_rate_0_plays_everything_and_is_slowed_from_the_last_m
 def test_replay_rate_and_pause_change_at_run_time_and_nothing_is_lost_or_repeated(tmp_path):
     """What ``ros2 param set /mcap_replay paused true`` or ``rate 1000`` does mid-play."""
     from rclpy.parameter import Parameter
-    from sensor_msgs.msg import JointState
 
-    from blockroots_ros.nodes.common import LOOP_QOS, make_executor
-    from blockroots_ros.nodes.mcap_replay import McapReplayNode
     path = tmp_path / 'slow.mcap'
     write_counting_log(path, 50, spacing_ns=10 ** 10)  # one message every 10 s of log time
     namespace = '/q' + uuid.uuid4().hex[:6]
     rclpy.init()
     try:
-        replay = McapReplayNode(namespace=namespace, parameter_overrides=[
-            Parameter('path', value=str(path)), Parameter('paused', value=True)])
-        reader = rclpy.create_node('replay_reader', namespace=namespace)
-        received = []
-        reader.create_subscription(JointState, 'y', lambda m: received.append(m.position[0]),
-                                   LOOP_QOS)
-        executor = make_executor('single')
-        executor.add_node(replay)
-        executor.add_node(reader)
+        replay, reader, executor, received = replay_to_a_reader(namespace, path, paused=True)
 
         def spin(seconds, until=lambda: False):
             deadline = time.monotonic() + seconds
