@@ -76,7 +76,7 @@ DEFAULTS: Dict[str, Any] = {
 #: parameter file may set them beside the loop's :data:`DEFAULTS`.
 NODE_PARAMETERS = frozenset({
     'diagnostics_period', 'discovery_period', 'flush_interval', 'input_timeout',
-    'lockstep_timeout', 'loop', 'mode', 'nice', 'overwrite', 'path', 'publish_clock',
+    'lockstep_timeout', 'loop', 'mode', 'nice', 'overwrite', 'path', 'paused', 'publish_clock',
     'publish_reference', 'rate', 'realtime_priority', 'start_offset', 'startup_timeout',
     'steps', 'topics', 'wait_for_subscribers', 'warmup',
     'use_sim_time', 'start_type_description_service',
