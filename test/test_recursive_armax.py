@@ -556,13 +556,13 @@ def test_a_warm_start_fit_on_a_worker_leaves_other_threads_warnings_alone():
     import time
     import warnings
 
-    from blockroots_ros.core.recursive_armax import _warm_start_fit
+    from blockroots_ros.core.armax_warm_start import warm_start_fit
     data = example2_data(np.random.default_rng(4), samples=1500)
     started, fitted = threading.Event(), []
 
     def fit():
         started.set()
-        fitted.append(_warm_start_fit(data.y, data.u, 2, 1.0))
+        fitted.append(warm_start_fit(data.y, data.u, 2, 1.0))
 
     filters = list(warnings.filters)
     with warnings.catch_warnings(record=True) as caught:

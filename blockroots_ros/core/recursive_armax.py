@@ -35,9 +35,10 @@ import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, check_model_dimensions, theta_size
-from .armax_fit import ArmaxFitResult, _jacobian, _split, _stabilise, armax_loss
-from .armax_fit import fit_armax
-from .exceptions import InsufficientDataError, ParameterError
+from .armax_fit import _jacobian, _split
+from .armax_warm_start import (BATCH_CHECK_LEVEL, check_fit, check_rejects, check_statistic,
+                               default_warmup, judge_warm_start, warm_start_fit, with_d_inside)
+from .exceptions import ParameterError
 from .plant_change import ChangeDetector, check_change_threshold, refit_after_change
 from .polynomial_filter import spectral_radius
 from .validation import (as_real_array, check_choice, check_integer, check_number,
@@ -46,21 +47,8 @@ from .validation import (as_real_array, check_choice, check_integer, check_numbe
 __all__ = ['BATCH_CHECK_LEVEL', 'RecursiveArmax']
 
 _MINIMUM_PHASE_RADIUS = 0.995
-#: A warm-start fit is retried with more data while its D has a root beyond this radius
-#: (the optimum on the stability boundary means the data do not determine the model yet),
-#: up to this many times the warm-up length.
-_WARMUP_MAX_D_RADIUS = 0.98
-#: ... and meanwhile the recursion goes on from it with the roots of D scaled into this.
-_PROVISIONAL_D_RADIUS = 0.97
-#: A warm-start fit that ran out of iterations is taken only if its own error bars are
-#: this tight, trace(covariance) / |theta|^2; otherwise it is retried with more data.
-_WARMUP_CREEP_XI = 0.01
+#: A warm start put off for more data is taken at the latest at this many times warmup.
 _WARMUP_TRIES = 10
-#: Random restarts of the warm-start fit (see fit_armax), against local minima.
-_WARMUP_RESTARTS = 8
-#: A batch check replaces the estimate when the likelihood-ratio statistic is beyond this
-#: quantile of chi^2 with d degrees of freedom (the default of batch_check_level).
-BATCH_CHECK_LEVEL = 0.999
 
 
 class RecursiveArmax:
@@ -87,28 +75,21 @@ class RecursiveArmax:
         ``theta(0)``; zeros by default.
     warmup : int, optional
         If positive, after this many samples re-initialise once from the
-        batch ML fit (:func:`fit_armax`) of the samples seen so far; if those
-        do not excite the system enough, try again after as many more. That
-        update takes a batch fit's time (tens of ms), the others do not. A fit
-        whose ``D`` has a root of modulus 0.98 or more is not taken either; it
-        is tried again after ``warmup`` more samples, up to ten times the
-        warm-up length. Meanwhile the recursion goes on from that fit, with the
-        roots of its ``D`` scaled into 0.97 (``provisional``; ``warm_started``
-        stays false, so a self-tuner keeps its loop open): its ``A, B`` can be
-        close though ``D`` is not yet determined (the jet of Example 1, whose
-        true ``D`` has its roots at 0.94 and below). Not after a restart, where
-        the re-fits of ``refit_samples`` carry the estimate until the new warm
-        start. A fit that has not converged is tried again the same way, unless
-        its own error bars are tight (``trace(covariance) / |theta|^2`` at most
-        1 %): then it is still creeping along a flat valley of the likelihood,
-        far closer than the recursion, which starts from it with the fit's
-        covariance (the jet of Example 1 at 60 dB: xi 1.3 % after 480 samples
-        against the recursion's 72 %). The robot, seed 3, shows why the test is
-        needed: its first fit, of 240 samples, stops short with error bars of
-        15 % at xi 62 %. The fit uses eight random restarts against local
-        minima of the likelihood.
-        ``None`` (default) picks ``20 d / p`` samples (240 for Example 2),
-        at least what :func:`fit_armax` needs; ``0`` disables the warm start.
+        batch ML fit (:func:`fit_armax`, eight random restarts) of the samples
+        seen so far, which takes a batch fit's time (tens of ms). A fit is put
+        off, and tried again after ``warmup`` more samples up to ten times the
+        warm-up length, if the samples are too few, if its ``D`` has a root of
+        modulus 0.98 or more, or if it has not converged and its own error bars
+        ``trace(covariance) / |theta|^2`` exceed 1 % (a fit within them is
+        creeping along a flat valley of the likelihood and is taken). While a
+        fit is put off for its ``D`` alone, the recursion goes on from it with
+        the roots of ``D`` scaled into 0.97 (``provisional``; not after a
+        restart, where the re-fits carry the estimate), and ``warm_started``
+        stays false, so a self-tuner keeps its loop open. The rules and the
+        figures behind them are in the README's *Warm start*
+        (:mod:`~blockroots_ros.core.armax_warm_start` has the fits). ``None``
+        (default) picks ``20 d / p`` samples (240 for Example 2), at least
+        what :func:`fit_armax` needs; ``0`` disables the warm start.
     dt : float
         Sample time passed to the returned models.
     change_threshold : float, optional
@@ -128,24 +109,16 @@ class RecursiveArmax:
         After a restart, re-fit ``A`` and ``B`` by least squares on the samples
         since the change once there are this many, and again every
         ``ceil(refit_samples / 2)`` samples after that, until the new warm start
-        takes over. The recursion from
-        ``P = restart_covariance I`` has to travel far when the change moves
-        ``theta`` a lot (the robot's real pole 0.876 moving to 1.02 changes
-        ``A`` by 98 % of ``|theta|``), and a loop on an unstable plant cannot
-        wait for it. The fit treats the model as ARX on those samples (the noise
-        is small beside the transient a change sets off) and keeps the Kalman
+        takes over (:func:`refit_after_change`): the recursion from ``P =
+        restart_covariance I`` has far to travel when the change moves
+        ``theta`` a lot, and a loop on an unstable plant cannot wait for it.
+        The fit treats the model as ARX on those samples and keeps the Kalman
         gain ``L_o = D - A`` (eq. 39) of the estimate before the change, so
         ``D = A_new + L_o``; if that ``D`` is not minimum phase, ``D`` is kept.
-        ``P`` becomes the fit's covariance for ``A`` and ``B`` (``D`` moving
-        with ``A``). ``None`` (default) picks ``2.5 l (p + m)`` samples, 20 for
-        the robot (two and a half times the coefficients per output); ``0``
-        turns the re-fit off. Between re-fits the recursion goes on from the last
-        one, and on the robot's jump to an unstable plant it carried the
-        estimate off again while the loop was still saturated (seed 0 with
-        re-fits each time the samples doubled: xi 0.36 % just after the re-fit
-        on 80 samples, 7.1 % thirty samples later). Re-fitting that way, the
-        loop tracked again on 57 of seeds 0-89 with 20 N m, against 73 with a
-        re-fit every 10 samples (``benchmarks/plant_jumps.py``, docs/known_limits.md).
+        ``P`` becomes the fit's covariance for ``A`` and ``B``. ``None``
+        (default) picks ``2.5 l (p + m)`` samples, 20 for the robot; ``0``
+        turns the re-fit off. docs/known_limits.md, *Plant jumps*, has the
+        figures for the schedule.
     fit_executor : concurrent.futures.Executor, optional
         Run the warm-start fits there (they take up to seconds, which a
         real-time loop cannot wait for). Until a fit is in, the recursion goes
@@ -160,23 +133,15 @@ class RecursiveArmax:
         After the warm start, check the estimate this many times against the
         batch ML fit (:func:`fit_armax`, started from the estimate) of all the
         samples since the start: at twice the warm start's samples, then at each
-        doubling. (Not after a restart: on Example 2 after a jump, whose record
-        begins mid-stream, the statistic grew to 30-113 by 1920 samples, and
-        the fit, though likelier, had the larger xi.) The fit replaces the
-        estimate only if the data reject the estimate: if the likelihood-ratio
-        statistic ``(N - l) log(det Lambda_estimate / det Lambda_fit)``
-        exceeds the ``batch_check_level`` point of chi-square with ``d``
-        degrees of freedom (99.9 % by default: 51.2 for the robot's
-        ``d = 24``). A warm-start fit can converge in a wrong basin of the
-        likelihood, and the recursion started there stays in it: on the robot
-        at 30 dB (seeds 15, 16 and 19 of 0-39) the warm start of 240
-        samples converged to xi 2 to 3, the loop never closed, and the check
-        at 480 samples gave statistics of 129 to 287 and xi of 0.03 % to 0.2 %
-        at sample 1000; on the other seeds it stayed between 2 and 36 but one
-        (seed 38: 93, where the fit's xi is 1.1 % against the estimate's
-        0.13 %, while the plant's own model scores 12: the estimate is close in
-        ``|theta|`` but off in well-determined directions). The samples are
-        kept until the last check. ``0`` turns the checks off.
+        doubling (not after a restart). The fit replaces the estimate only if
+        the data reject the estimate: if the likelihood-ratio statistic ``(N -
+        l) log(det Lambda_estimate / det Lambda_fit)`` exceeds the
+        ``batch_check_level`` point of chi-square with ``d`` degrees of freedom
+        (51.2 for the robot's ``d = 24``) and the fit's ``D`` has its roots
+        inside 0.98. This takes a recursion out of a wrong basin of the
+        likelihood that its warm start converged in (the README's *Batch
+        checks*). The samples are kept until the last check. ``0`` turns the
+        checks off.
     batch_check_level : float
         The chi-square quantile in ``[0, 1)`` the checks' statistic must exceed
         for the fit to replace the estimate (``BATCH_CHECK_LEVEL``, 0.999); the
@@ -243,8 +208,7 @@ class RecursiveArmax:
             check_model_dimensions('initial', initial, self.p, self.m, self.order)
         self._initial_theta = np.zeros(self.dimension) if initial is None else initial.theta
         if warmup is None:
-            minimum = 10 * self.order * (2 * self.p + self.m) + self.order
-            warmup = max(minimum, -(-20 * self.dimension // self.p))
+            warmup = default_warmup(self.p, self.m, self.order)
         self.warmup = check_integer('warmup', warmup, 'a non-negative integer', 0)
         self.dt = check_sample_time(dt)
         self.change_threshold = change_threshold
@@ -567,7 +531,7 @@ class RecursiveArmax:
     def _warm_start(self) -> None:
         """Replace the state by the batch ML fit of the recorded samples (see ``warmup``)."""
         y, u = self._recorded()
-        self._fit(y, u, self._take_warm_start, (_warm_start_fit, y, u, self.order, self.dt))
+        self._fit(y, u, self._take_warm_start, (warm_start_fit, y, u, self.order, self.dt))
 
     def _batch_check(self) -> None:
         """Check the estimate against the batch fit of the record (see ``batch_checks``)."""
@@ -578,7 +542,7 @@ class RecursiveArmax:
         else:  # the last check: the record is no longer needed
             self._check_due = 0
             self._record_y, self._record_u = [], []
-        self._fit(y, u, self._take_check, (_check_fit, y, u, self.order, self.dt, self.model))
+        self._fit(y, u, self._take_check, (check_fit, y, u, self.order, self.dt, self.model))
 
     def _fit(self, y: NDArray, u: NDArray, take: Callable[[NDArray, NDArray, Any], None],
              call: tuple) -> None:
@@ -603,13 +567,8 @@ class RecursiveArmax:
         """Take the check's fit if the data reject the estimate (see ``batch_checks``)."""
         if result is None:
             return
-        with np.errstate(all='ignore'):
-            current = armax_loss(self.model, y, u)
-            # the likelihood-ratio statistic of the estimate against the fit
-            statistic = (y.shape[0] - self.order) * np.log(current / result.loss)
-        self.last_check_statistic = float(statistic) if np.isfinite(current) else float('inf')
-        if not self.last_check_statistic > self._check_threshold or \
-                spectral_radius(result.model.D) >= _WARMUP_MAX_D_RADIUS:
+        self.last_check_statistic = check_statistic(self.model, result, y, u)
+        if not check_rejects(self.last_check_statistic, self._check_threshold, result):
             return
         self._take_fit(y, u, result)
         self.batch_replacements += 1
@@ -619,17 +578,13 @@ class RecursiveArmax:
         if result is None:  # too few samples for fit_armax
             self._warmup_due += self.warmup
             return
-        last_try = self._warmup_due >= _WARMUP_TRIES * self.warmup
-        boundary = spectral_radius(result.model.D) >= _WARMUP_MAX_D_RADIUS
-        theta = result.model.theta
-        loose = not result.converged and \
-            np.trace(result.covariance) > _WARMUP_CREEP_XI * (theta @ theta)
-        if (boundary or loose) and not last_try:
+        verdict = judge_warm_start(result, self._warmup_due >= _WARMUP_TRIES * self.warmup)
+        if verdict != 'take':
             # too few samples to pin the model down: try again with more data
             self._warmup_due += self.warmup
             self.warmup_retries += 1
-            if boundary and not loose and not self.restarts:  # go on from its A, B meanwhile
-                self._take_fit(y, u, _with_d_inside(result, y, u), provisional=True)
+            if verdict == 'provisional' and not self.restarts:  # go on from its A, B meanwhile
+                self._take_fit(y, u, with_d_inside(result, y, u), provisional=True)
             return
         self._take_fit(y, u, result)
         if self._checks_left:  # keep the record for the checks (none after a restart)
@@ -716,29 +671,3 @@ class _PendingFit(NamedTuple):
     u: NDArray
     samples: List[Tuple[NDArray, NDArray]]  # (y, u_prev) of the updates since
     take: Callable[[NDArray, NDArray, Any], None]  # _take_warm_start or _take_check
-
-
-def _check_fit(y: NDArray, u: NDArray, order: int, dt: float, initial: ArmaxModel):
-    """The batch ML fit of a check, from the estimate ``initial``; ``None`` if it fails."""
-    try:
-        with np.errstate(all='ignore'):  # per thread, unlike a warnings filter
-            return fit_armax(y, u, order, dt=dt, initial=initial, warn=False)
-    except (InsufficientDataError, np.linalg.LinAlgError, ValueError):
-        return None
-
-
-def _with_d_inside(result: ArmaxFitResult, y: NDArray, u: NDArray) -> ArmaxFitResult:
-    """``result`` with the roots of its ``D`` scaled into ``_PROVISIONAL_D_RADIUS``."""
-    fit = result.model
-    model = ArmaxModel(fit.A, fit.B, _stabilise(fit.D, _PROVISIONAL_D_RADIUS),
-                       noise_cov=fit.noise_cov, dt=fit.dt)
-    return result._replace(model=model, residuals=model.residuals(y, u))
-
-
-def _warm_start_fit(y: NDArray, u: NDArray, order: int, dt: float):
-    """The batch ML fit of a warm start (:func:`fit_armax`), or ``None`` if too few samples."""
-    try:
-        with np.errstate(all='ignore'):
-            return fit_armax(y, u, order, dt=dt, restarts=_WARMUP_RESTARTS, warn=False)
-    except InsufficientDataError:
-        return None
