@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from blockroots_ros.core import (ChangeDetector, ParameterError, example2_model,
-                                 refit_after_change, spectral_radius)
+                                 false_alarm_probability, refit_after_change, spectral_radius)
 
 
 @pytest.mark.parametrize('outputs, window', [(1, 5), (2, 20), (3, 7)])
@@ -37,6 +37,31 @@ def test_white_innovations_give_mean_p_and_spread_sqrt_of_p_over_ten(rng):
     statistics = np.array(statistics[window - 1::window])  # disjoint windows
     assert statistics.mean() == pytest.approx(outputs, abs=0.05)
     assert statistics.std() == pytest.approx(np.sqrt(outputs / 10), rel=0.05)
+
+
+@pytest.mark.parametrize('outputs, window, threshold', [(2, 20, 2.8), (1, 5, 3.0),
+                                                       (3, 10, 4.5)])
+def test_the_false_alarm_probability_is_how_often_white_innovations_pass(rng, outputs, window,
+                                                                          threshold):
+    """Against the detector itself, on disjoint windows of white innovations."""
+    detector = ChangeDetector(window)
+    signals = []
+    for k, error in enumerate(rng.normal(size=(20000 * window, outputs))):
+        signalled = detector.add(error, np.eye(outputs), threshold)
+        if (k + 1) % window == 0:
+            signals.append(signalled)
+            detector.clear()
+    expected = false_alarm_probability(threshold, outputs, window)
+    assert 0.005 < expected < 0.1  # a rate 20000 windows measure to a few per cent
+    spread = np.sqrt(expected * (1 - expected) / len(signals))
+    assert np.mean(signals) == pytest.approx(expected, abs=4 * spread)
+
+
+def test_the_configs_threshold_is_safe_for_two_outputs_and_not_for_six():
+    assert false_alarm_probability(8.0, 2, 20) < 1e-15
+    assert false_alarm_probability(8.0, 4, 20) < 1e-6
+    assert false_alarm_probability(8.0, 6, 20) > 1e-3
+    assert false_alarm_probability(6 + 13 * np.sqrt(12 / 20), 6, 20) < 1e-15
 
 
 def test_only_a_full_window_above_the_threshold_signals():

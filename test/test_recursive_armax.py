@@ -6,6 +6,7 @@ import scipy.stats
 
 from blockroots_ros.core import (
     ArmaxModel,
+    FalseAlarmWarning,
     ParameterError,
     ShapeError,
     RecursiveArmax,
@@ -542,11 +543,33 @@ def test_a_change_threshold_must_exceed_the_number_of_outputs(outputs):
     # the detector's statistic averages p while the model fits
     with pytest.raises(ValueError, match=f'must exceed the number of outputs p = {outputs}'):
         RecursiveArmax(outputs, 2, 2, change_threshold=float(outputs))
-    estimator = RecursiveArmax(outputs, 2, 2, change_threshold=outputs + 0.5)
+    with pytest.warns(FalseAlarmWarning, match='passes it with probability'):
+        estimator = RecursiveArmax(outputs, 2, 2, change_threshold=outputs + 0.5)
     with pytest.raises(ValueError, match='must exceed the number of outputs'):
         estimator.change_threshold = outputs - 0.5
     assert estimator.change_threshold == outputs + 0.5  # the refused value changed nothing
     assert check_change_threshold(None, outputs) is None
+
+
+@pytest.mark.parametrize('outputs, warned', [(2, False), (4, False), (5, True), (6, True)])
+def test_a_change_threshold_a_fitting_model_would_pass_draws_a_warning(outputs, warned):
+    """The configs' 8 is 13 standard deviations of the window mean above p = 2; with five
+    outputs it is under 4, and white innovations would pass it now and then."""
+    import warnings
+    suggested = outputs + 13 * np.sqrt(2 * outputs / 20)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        estimator = RecursiveArmax(outputs, 1, 1, change_threshold=8.0)
+        estimator.change_threshold = 8.0  # at run time too
+    messages = [str(w.message) for w in caught if issubclass(w.category, FalseAlarmWarning)]
+    assert len(messages) == (2 if warned else 0)
+    if warned:
+        assert f'p = {outputs} outputs and a 20-sample window' in messages[0]
+        assert f'take about {suggested:.3g}' in messages[0]
+        assert [w.filename for w in caught] == [__file__] * 2  # the lines that set it
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        estimator.change_threshold = suggested  # the suggestion does not warn
 
 
 def test_a_warm_start_fit_on_a_worker_leaves_other_threads_warnings_alone():

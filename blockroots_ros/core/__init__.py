@@ -22,6 +22,7 @@ from .exceptions import (
     ConjugatePairError,
     ConvergenceWarning,
     DesignError,
+    FalseAlarmWarning,
     IllConditionedWarning,
     InsufficientDataError,
     NonFiniteError,
@@ -45,7 +46,8 @@ from .polynomial_filter import (
     spectral_radius,
 )
 from .recursive_armax import RecursiveArmax
-from .plant_change import ChangeDetector, check_change_threshold, refit_after_change
+from .plant_change import (ChangeDetector, check_change_threshold, false_alarm_probability,
+                           refit_after_change)
 from .signals import noise_scale_for_snr, prbs
 from .whiteness import WhitenessResult, whiteness_test
 from .matrix_polynomial import (
@@ -104,6 +106,7 @@ __all__ = [
     'spectral_radius',
     'RecursiveArmax',
     'check_change_threshold',
+    'false_alarm_probability',
     'ChangeDetector',
     'refit_after_change',
     'check_max_gain_norm',
@@ -121,6 +124,7 @@ __all__ = [
     'ConjugatePairError',
     'ConvergenceWarning',
     'DesignError',
+    'FalseAlarmWarning',
     'IllConditionedWarning',
     'InsufficientDataError',
     'NonFiniteError',

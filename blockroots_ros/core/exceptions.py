@@ -109,3 +109,7 @@ class ConvergenceWarning(UserWarning):
 
 class IllConditionedWarning(UserWarning):
     """A result was computed from an ill-conditioned matrix and may be inaccurate."""
+
+
+class FalseAlarmWarning(UserWarning):
+    """A change-detector threshold that the errors of a model which fits would pass."""

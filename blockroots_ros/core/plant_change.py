@@ -11,6 +11,7 @@ import collections
 from typing import NamedTuple, Optional
 
 import numpy as np
+import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
 from .armax_fit import _lags
@@ -18,7 +19,12 @@ from .exceptions import ParameterError
 from .polynomial_filter import spectral_radius
 from .validation import as_real_array, check_integer, check_number, is_positive_finite
 
-__all__ = ['ChangeDetector', 'check_change_threshold', 'ChangeRefit', 'refit_after_change']
+__all__ = ['ChangeDetector', 'check_change_threshold', 'false_alarm_probability',
+           'FALSE_ALARM_LEVEL', 'ChangeRefit', 'refit_after_change']
+
+#: A threshold that the window mean of a model which fits passes with more than this
+#: probability (per window; :func:`false_alarm_probability`) draws a FalseAlarmWarning.
+FALSE_ALARM_LEVEL = 1e-6
 
 
 def check_change_threshold(value: Optional[float], outputs: int) -> Optional[float]:
@@ -53,6 +59,34 @@ def check_change_threshold(value: Optional[float], outputs: int) -> Optional[flo
                              'fits, so the detector would restart the estimator on almost every '
                              'window')
     return value
+
+
+def false_alarm_probability(threshold: float, outputs: int, window: int) -> float:
+    """How often a model that fits passes the change detector's threshold.
+
+    For white Gaussian innovations with a known covariance the window's sum of
+    ``e' Lambda^-1 e`` is chi-square with ``p * window`` degrees of freedom, so
+    the window mean passes ``threshold`` with probability
+    ``chi2.sf(threshold * window, p * window)``. Estimated models and
+    covariances make the tail heavier, so this is a lower bound: the robot's
+    window means reached 5.30 (``p = 2``; README, *Parameters*), which has a
+    chi-square probability of 7e-8.
+
+    Parameters
+    ----------
+    threshold : float
+    outputs : int
+        ``p``.
+    window : int
+        Samples in the mean.
+
+    Returns
+    -------
+    float
+        The probability per window: for the configs' 8 and 20 samples, 3e-16
+        with ``p = 2``, 3e-7 with ``p = 4`` and 9e-3 with ``p = 6``.
+    """
+    return float(scipy.stats.chi2.sf(threshold * window, outputs * window))
 
 
 class ChangeDetector:

@@ -28,6 +28,7 @@ in, so the estimates are the same as with the fit in line, only later.
 
 import concurrent.futures
 import copy
+import warnings
 from typing import Any, Callable, Dict, List, Literal, NamedTuple, Optional, Tuple
 
 import numpy as np
@@ -38,8 +39,9 @@ from .armax import ArmaxModel, check_model_dimensions, theta_size
 from .armax_fit import _jacobian, _split
 from .armax_warm_start import (BATCH_CHECK_LEVEL, check_fit, check_rejects, check_statistic,
                                default_warmup, judge_warm_start, warm_start_fit, with_d_inside)
-from .exceptions import ParameterError
-from .plant_change import ChangeDetector, check_change_threshold, refit_after_change
+from .exceptions import FalseAlarmWarning, ParameterError
+from .plant_change import (FALSE_ALARM_LEVEL, ChangeDetector, check_change_threshold,
+                           false_alarm_probability, refit_after_change)
 from .polynomial_filter import spectral_radius
 from .validation import (as_real_array, check_choice, check_integer, check_number,
                          check_sample_time, is_integer, is_positive_finite)
@@ -100,7 +102,11 @@ class RecursiveArmax:
         restart_covariance I``, a new innovation covariance, the re-fits of
         ``refit_samples`` and a new warm start on the samples after the change.
         It must exceed ``p`` (see :func:`check_change_threshold`); the robot's,
-        the jet's and the tank's configs use 8. ``None`` (default) never restarts.
+        the jet's and the tank's configs use 8. A threshold that a model which
+        fits passes with a chi-square probability above ``FALSE_ALARM_LEVEL``
+        (1e-6) per window draws a :class:`FalseAlarmWarning` naming a better one
+        (:func:`false_alarm_probability`; 8 does with five outputs or more).
+        ``None`` (default) never restarts.
     change_window : int
         Samples in that mean.
     restart_covariance : float
@@ -211,8 +217,8 @@ class RecursiveArmax:
             warmup = default_warmup(self.p, self.m, self.order)
         self.warmup = check_integer('warmup', warmup, 'a non-negative integer', 0)
         self.dt = check_sample_time(dt)
-        self.change_threshold = change_threshold
         self._change_detector = ChangeDetector(change_window)  # validates the window
+        self._take_change_threshold(change_threshold)
         self.restart_covariance = check_number('restart_covariance', restart_covariance,
                                                'positive', is_positive_finite)
         if refit_samples is None:
@@ -273,7 +279,28 @@ class RecursiveArmax:
 
     @change_threshold.setter
     def change_threshold(self, value: Optional[float]) -> None:
-        self._set('_change_threshold', check_change_threshold(value, self.p))
+        self._take_change_threshold(value)
+
+    def _take_change_threshold(self, value: Optional[float]) -> None:
+        """Check and set ``change_threshold``; warn if a model that fits would pass it.
+
+        Called straight from ``__init__`` and from the setter, so that the
+        warning's ``stacklevel`` names the caller's line in both.
+        """
+        threshold = check_change_threshold(value, self.p)
+        if threshold is not None:
+            window = self.change_window
+            probability = false_alarm_probability(threshold, self.p, window)
+            if probability > FALSE_ALARM_LEVEL:
+                # p + 13 standard deviations of the window mean, the configs' margin for p = 2
+                suggested = self.p + 13 * np.sqrt(2 * self.p / window)
+                warnings.warn(f"change_threshold {threshold:g}: with p = {self.p} outputs and "
+                              f"a {window}-sample window, the mean of e' Lambda^-1 e of a "
+                              f"model that fits passes it with probability {probability:.1g} "
+                              f"per window, so the estimator would now and then restart with "
+                              f"no change of the plant; take about {suggested:.3g} "
+                              f"(p + 13 sqrt(2 p / window))", FalseAlarmWarning, stacklevel=3)
+        self._set('_change_threshold', threshold)
 
     @property
     def forgetting_rate(self) -> Optional[float]:
