@@ -533,6 +533,27 @@ def test_a_start_up_argument_rclpy_refuses_is_an_error_not_a_traceback(name, arg
     assert 'Traceback' not in result.stderr
 
 
+def test_the_identifier_logs_a_change_threshold_a_fitting_model_would_pass(ros_node, capfd):
+    """The core's FalseAlarmWarning reaches the node's log, at start-up and at run time."""
+    from rclpy.parameter import Parameter
+
+    from blockroots_ros.nodes.ml_identifier import MlIdentifierNode
+    node = MlIdentifierNode(namespace=unique_namespace(), parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('change_threshold', value=2.5)])
+    try:
+        started = capfd.readouterr().err
+        results = node.set_parameters([Parameter('change_threshold', value=3.0),
+                                       Parameter('change_threshold', value=8.0)])
+        set_later = capfd.readouterr().err
+    finally:
+        node.destroy_node()
+    assert all(result.successful for result in results)
+    assert node.estimator.change_threshold == 8.0
+    assert '[WARN]' in started and 'change_threshold 2.5: with p = 2 outputs' in started
+    assert 'change_threshold 3: with p = 2 outputs' in set_later  # the 8 draws none
+    assert 'change_threshold 8' not in set_later
+
+
 def test_identifier_refuses_a_change_threshold_at_or_below_p_at_start_up():
     """The detector's statistic averages p = 2 while the model fits: 2.0 would restart always."""
     from blockroots_ros.demo import executable

@@ -7,13 +7,15 @@ exactly ``k * T`` (integer nanoseconds), so the step is recovered exactly.
 """
 
 import concurrent.futures
+import contextlib
 import gc
 import math
 import os
 import signal
 import sys
 import threading
-from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
+import warnings
+from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -45,7 +47,7 @@ __all__ = [
     'run_nodes', 'make_executor', 'EXECUTORS', 'LoopPublisher', 'loop_subscription',
     'sample_step', 'take_vector', 'valid_message', 'DaemonExecutor',
     'declare_realtime_priority', 'set_realtime_priority', 'process_threads',
-    'warn_unknown_parameters',
+    'warn_unknown_parameters', 'warnings_to_log',
 ]
 
 #: The loop topics: reliable, deep enough that lockstep never drops a sample, and
@@ -156,6 +158,26 @@ def warn_unknown_parameters(node: Node) -> Dict[str, Optional[str]]:
         node.get_logger().warning(f'parameter {name!r} is read by no node of blockroots_ros '
                                   f'and is ignored{hint}')
     return unknown
+
+
+@contextlib.contextmanager
+def warnings_to_log(node: Node, category: type = UserWarning) -> Iterator[None]:
+    """Log the warnings of ``category`` raised in the block on ``node``'s logger.
+
+    The core warns through :mod:`warnings` (a threshold a fitting model would
+    pass, say), which a node would print to stderr once per line of code; a ROS
+    user reads ``/rosout``. Each warning is logged every time; other warnings
+    pass on unchanged.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always', category)
+        yield
+    for warning in caught:
+        if issubclass(warning.category, category):
+            node.get_logger().warning(str(warning.message))
+        else:
+            warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                   warning.lineno)
 
 
 class ParameterGuard:

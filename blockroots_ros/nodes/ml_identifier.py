@@ -30,6 +30,7 @@ from rclpy.node import Node
 
 from ..config import DEFAULTS
 from ..core.anfis_identifier import AnfisArmax
+from ..core.exceptions import FalseAlarmWarning
 from ..core.plant_change import check_change_threshold
 from ..core.recursive_armax import RecursiveArmax
 from ..core.estimator_status import EstimatorStatus, check_unstable_evidence
@@ -47,6 +48,7 @@ from .common import (
     take_vector,
     theta_names,
     valid_message,
+    warnings_to_log,
 )
 from .joint_state_wire import WireSample
 
@@ -116,18 +118,19 @@ class MlIdentifierNode(Node):
                 'unit circle', False, 1e-3, 1e3)
         warmup = self.get_parameter('warmup').value
         refit_samples = self.get_parameter('refit_samples').value
-        self.estimator = RecursiveArmax(
-            self.p, self.m, self.order, method=self.get_parameter('identifier_method').value,
-            forgetting=self.get_parameter('forgetting').value,
-            warmup=None if warmup < 0 else warmup, dt=self.dt,
-            change_threshold=self.get_parameter('change_threshold').value or None,
-            restart_covariance=self.get_parameter('restart_covariance').value,
-            refit_samples=None if refit_samples < 0 else refit_samples,
-            batch_checks=self.get_parameter('batch_checks').value,
-            batch_check_level=self.get_parameter('batch_check_level').value,
-            # real time: the warm-start fits (up to seconds) run off the loop
-            fit_executor=None if self.get_parameter('use_sim_time').value else
-            DaemonExecutor('warm_start_fit'))
+        with warnings_to_log(self, FalseAlarmWarning):
+            self.estimator = RecursiveArmax(
+                self.p, self.m, self.order, method=self.get_parameter('identifier_method').value,
+                forgetting=self.get_parameter('forgetting').value,
+                warmup=None if warmup < 0 else warmup, dt=self.dt,
+                change_threshold=self.get_parameter('change_threshold').value or None,
+                restart_covariance=self.get_parameter('restart_covariance').value,
+                refit_samples=None if refit_samples < 0 else refit_samples,
+                batch_checks=self.get_parameter('batch_checks').value,
+                batch_check_level=self.get_parameter('batch_check_level').value,
+                # real time: the warm-start fits (up to seconds) run off the loop
+                fit_executor=None if self.get_parameter('use_sim_time').value else
+                DaemonExecutor('warm_start_fit'))
         self.unstable_evidence = self.get_parameter('unstable_evidence').value
         self._restarts_reported = 0
         self._replacements_reported = 0
@@ -160,7 +163,8 @@ class MlIdentifierNode(Node):
             if 'forgetting' in changed:
                 self.estimator.forgetting = changed['forgetting']
             if 'change_threshold' in changed:
-                self.estimator.change_threshold = changed['change_threshold'] or None
+                with warnings_to_log(self, FalseAlarmWarning):
+                    self.estimator.change_threshold = changed['change_threshold'] or None
             if 'anfis' in changed:
                 self.identifier.enabled = bool(changed['anfis'])
             if 'batch_check_level' in changed:
