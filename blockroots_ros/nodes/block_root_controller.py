@@ -21,8 +21,8 @@ from rclpy.node import Node
 
 from ..config import DEFAULTS, desired_roots
 from ..core.armax import ArmaxModel
+from ..core.armax_warm_start import default_warmup
 from ..core.block_root_controller import check_max_gain_norm
-from ..core.recursive_armax import RecursiveArmax
 from ..core.self_tuning import (DESIGN_METHODS, REJECTION_REASONS, SATURATION_MODES,
                                  SOLVENT_OBJECTIVES, BlockRootController, EstimatorStatus)
 from ..core.validation import check_amplitudes, check_choice
@@ -104,8 +104,8 @@ class BlockRootControllerNode(Node):
         values = {name: self.get_parameter(name).value for name in DESIGN_PARAMETERS}
         desired = desired_roots(values, self.m, self.order)  # ConfigError stops main()
         warmup = self.get_parameter('warmup').value
-        minimum = RecursiveArmax(self.p, self.m, self.order,
-                                 warmup=None if warmup < 0 else warmup).warmup
+        # the identifier's warm-up (its parameter's range keeps it an integer >= -1)
+        minimum = default_warmup(self.p, self.m, self.order) if warmup < 0 else warmup
         choice = self.get_parameter('solvent_choice').value
         self._solvent_worker = None if self.get_parameter('use_sim_time').value else \
             DaemonExecutor('solvent_choice')
