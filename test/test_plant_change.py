@@ -5,6 +5,7 @@ import pytest
 
 from blockroots_ros.core import (ChangeDetector, ParameterError, example2_model,
                                  false_alarm_probability, refit_after_change, spectral_radius)
+from blockroots_ros.core.plant_change import false_alarm_warning
 
 
 @pytest.mark.parametrize('outputs, window', [(1, 5), (2, 20), (3, 7)])
@@ -62,6 +63,10 @@ def test_the_configs_threshold_is_safe_for_two_outputs_and_not_for_six():
     assert false_alarm_probability(8.0, 4, 20) < 1e-6
     assert false_alarm_probability(8.0, 6, 20) > 1e-3
     assert false_alarm_probability(6 + 13 * np.sqrt(12 / 20), 6, 20) < 1e-15
+    assert false_alarm_warning(8.0, 2, 20) == ''
+    message = false_alarm_warning(8.0, 6, 20)
+    assert 'with p = 6 outputs and a 20-sample window' in message
+    assert 'probability 0.009 per window' in message and 'take about 16.1' in message
 
 
 def test_only_a_full_window_above_the_threshold_signals():

@@ -20,7 +20,7 @@ from .polynomial_filter import spectral_radius
 from .validation import as_real_array, check_integer, check_number, is_positive_finite
 
 __all__ = ['ChangeDetector', 'check_change_threshold', 'false_alarm_probability',
-           'FALSE_ALARM_LEVEL', 'ChangeRefit', 'refit_after_change']
+           'false_alarm_warning', 'FALSE_ALARM_LEVEL', 'ChangeRefit', 'refit_after_change']
 
 #: A threshold that the window mean of a model which fits passes with more than this
 #: probability (per window; :func:`false_alarm_probability`) draws a FalseAlarmWarning.
@@ -87,6 +87,35 @@ def false_alarm_probability(threshold: float, outputs: int, window: int) -> floa
         with ``p = 2``, 3e-7 with ``p = 4`` and 9e-3 with ``p = 6``.
     """
     return float(scipy.stats.chi2.sf(threshold * window, outputs * window))
+
+
+def false_alarm_warning(threshold: float, outputs: int, window: int) -> str:
+    """What to warn of a threshold a fitting model passes too often; ``''`` if none.
+
+    A threshold whose :func:`false_alarm_probability` exceeds ``FALSE_ALARM_LEVEL``
+    gets a message naming ``p + 13 sqrt(2 p / window)``: 13 standard deviations of
+    the window mean above its mean, the configs' margin for ``p = 2``.
+
+    Parameters
+    ----------
+    threshold : float
+    outputs : int
+        ``p``.
+    window : int
+
+    Returns
+    -------
+    str
+    """
+    probability = false_alarm_probability(threshold, outputs, window)
+    if probability <= FALSE_ALARM_LEVEL:
+        return ''
+    suggested = outputs + 13 * np.sqrt(2 * outputs / window)
+    return (f"change_threshold {threshold:g}: with p = {outputs} outputs and a {window}-sample "
+            f"window, the mean of e' Lambda^-1 e of a model that fits passes it with "
+            f"probability {probability:.1g} per window, so the estimator would now and then "
+            f"restart with no change of the plant; take about {suggested:.3g} "
+            f"(p + 13 sqrt(2 p / window))")
 
 
 class ChangeDetector:

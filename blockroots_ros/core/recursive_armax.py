@@ -40,8 +40,8 @@ from .armax_fit import _jacobian, _split
 from .armax_warm_start import (BATCH_CHECK_LEVEL, check_fit, check_rejects, check_statistic,
                                default_warmup, judge_warm_start, warm_start_fit, with_d_inside)
 from .exceptions import FalseAlarmWarning, ParameterError
-from .plant_change import (FALSE_ALARM_LEVEL, ChangeDetector, check_change_threshold,
-                           false_alarm_probability, refit_after_change)
+from .plant_change import (ChangeDetector, check_change_threshold, false_alarm_warning,
+                           refit_after_change)
 from .polynomial_filter import spectral_radius
 from .validation import (as_real_array, check_choice, check_integer, check_number,
                          check_sample_time, is_integer, is_positive_finite)
@@ -289,17 +289,9 @@ class RecursiveArmax:
         """
         threshold = check_change_threshold(value, self.p)
         if threshold is not None:
-            window = self.change_window
-            probability = false_alarm_probability(threshold, self.p, window)
-            if probability > FALSE_ALARM_LEVEL:
-                # p + 13 standard deviations of the window mean, the configs' margin for p = 2
-                suggested = self.p + 13 * np.sqrt(2 * self.p / window)
-                warnings.warn(f"change_threshold {threshold:g}: with p = {self.p} outputs and "
-                              f"a {window}-sample window, the mean of e' Lambda^-1 e of a "
-                              f"model that fits passes it with probability {probability:.1g} "
-                              f"per window, so the estimator would now and then restart with "
-                              f"no change of the plant; take about {suggested:.3g} "
-                              f"(p + 13 sqrt(2 p / window))", FalseAlarmWarning, stacklevel=3)
+            warning = false_alarm_warning(threshold, self.p, self.change_window)
+            if warning:
+                warnings.warn(warning, FalseAlarmWarning, stacklevel=3)
         self._set('_change_threshold', threshold)
 
     @property
