@@ -113,7 +113,8 @@ class McapReplayNode(Node):
         self._index = 0
         self._started = False  # every topic has had a reader
         self.create_timer(0.001, self._tick)
-        # rate's range is checked by its descriptor; the guard applies both together
+        # the guard hands _apply the values of the names it knows (both, whichever changed);
+        # rate's range is its descriptor's
         ParameterGuard(self, {'rate': lambda values: None, 'paused': lambda values: None},
                        self._apply)
         self.get_logger().info(f'replaying {len(self.messages)} messages on '
