@@ -289,11 +289,17 @@ def finite_numbers(name: str, value: object, count: Optional[int] = None) -> np.
     if values is None:
         raise ConfigError(f'{name} must be a list of numbers, got {value!r}')
     values = values.ravel()
-    if count is not None and values.size != count:
-        raise ConfigError(f'{name} must hold {count} numbers, got {values.size}')
+    if count is not None:
+        _check_count(name, values, count)
     if not np.all(np.isfinite(values)):
         raise ConfigError(f'{name} holds NaN or Inf')
     return values
+
+
+def _check_count(name: str, values: np.ndarray, count: int) -> None:
+    """Raise :class:`ConfigError` unless the flat ``values`` hold ``count`` entries."""
+    if values.size != count:
+        raise ConfigError(f'{name} must hold {count} numbers, got {values.size}')
 
 
 def _numbers(parameters: Mapping, key: str, count: Optional[int] = None) -> np.ndarray:
@@ -307,9 +313,7 @@ def desired_roots(parameters: Mapping, inputs: int, order: int) -> DesiredRoots:
         given = finite_numbers('desired_solvents', parameters.get('desired_solvents', []))
         # [] or [0.0] mean "none" (ROS parameters cannot be empty arrays)
         if given.size > 1 or (given.size == 1 and given[0] != 0.0):
-            if given.size != order * inputs * inputs:
-                raise ConfigError(f'desired_solvents must hold {order * inputs * inputs} '
-                                  f'numbers, got {given.size}')
+            _check_count('desired_solvents', given, order * inputs * inputs)
             return DesiredRoots.from_solvents(given.reshape(order, inputs, inputs))
         real = _numbers(parameters, 'desired_poles_real')
         imag = _numbers(parameters, 'desired_poles_imag')
