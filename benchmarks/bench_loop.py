@@ -206,17 +206,17 @@ def realtime(seconds: float, nice: int = 0, solvent_choice: str = 'robust',
     from blockroots_ros.config import config_path
     from blockroots_ros.demo import start_nodes
     namespace = '/rt' + uuid.uuid4().hex[:6]
-    extra = {'plant_simulator': ['-p', 'mode:=realtime', '-p', 'sample_time:=0.01', '-p',
-                                 f'nice:={nice}', '-p', f'realtime_priority:={priority}']}
-    extra.update({name: ['-p', 'sample_time:=0.01', '-p', 'use_sim_time:=false', '-p',
-                         f'realtime_priority:={loop_priority}']
+    extra = {'plant_simulator': ['-p', 'sample_time:=0.01', '-p', f'nice:={nice}', '-p',
+                                 f'realtime_priority:={priority}']}
+    extra.update({name: ['-p', 'sample_time:=0.01', '-p', f'realtime_priority:={loop_priority}']
                   for name in ('ml_identifier', 'block_observer', 'block_root_controller')})
     # the config's smallest-gain solvents take seconds of CPU per choice (on a worker
     # thread), on one of the two cores the plant needs: by default this times the loop
     # with the fast robust choice
     extra['block_root_controller'] += ['-p', f'solvent_choice:={solvent_choice}']
     return plant_diagnostics(namespace, lambda: start_nodes(
-        config_path('jet'), namespace, int(seconds * 100), extra, y_subscribers=2),
+        config_path('jet'), namespace, int(seconds * 100), extra, y_subscribers=2,
+        mode='realtime'),
         seconds + 30)
 
 

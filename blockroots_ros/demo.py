@@ -18,6 +18,8 @@ from typing import TYPE_CHECKING, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from .launch_plan import LOOP_EXECUTABLES, loop_plan, ros_arguments
+
 if TYPE_CHECKING:
     from rclpy.executors import Executor
 
@@ -25,8 +27,6 @@ if TYPE_CHECKING:
     from .nodes.mcap_logger import McapLoggerNode
 
 __all__ = ['executable', 'LoopMonitor', 'start_nodes', 'stop_processes', 'main']
-
-NODE_EXECUTABLES = ('plant_simulator', 'ml_identifier', 'block_observer', 'block_root_controller')
 
 
 def executable(name: str) -> str:
@@ -40,25 +40,25 @@ def executable(name: str) -> str:
 
 def start_nodes(params_file: str, namespace: str, steps: int,
                 extra: Optional[Dict[str, List[str]]] = None,
-                names: Sequence[str] = NODE_EXECUTABLES, log_dir: Optional[str] = None,
-                y_subscribers: int = 3) -> List[subprocess.Popen]:
-    """Start the node executables as separate processes; return them.
+                names: Sequence[str] = LOOP_EXECUTABLES, log_dir: Optional[str] = None,
+                y_subscribers: Optional[int] = 3, mode: str = 'lockstep',
+                record: str = '') -> List[subprocess.Popen]:
+    """Start the nodes of :func:`~blockroots_ros.launch_plan.loop_plan` as processes.
 
+    Each gets the parameters the launch file would give it, then ``extra[name]``.
     The plant starts stepping once ``y`` has ``y_subscribers`` subscribers (by
-    default the identifier, the observer and the demo's monitor).
+    default the identifier, the observer and the demo's monitor; ``None``: the
+    plan's own readers, as the launch file has it). With ``record`` the last
+    process is an ``mcap_logger`` writing to that file.
     """
     processes = []
-    for name in names:
-        arguments = [executable(name), '--ros-args', '--params-file', params_file,
-                     '-r', f'__ns:={namespace}']
-        if name == 'plant_simulator':
-            arguments += ['-p', f'steps:={steps}', '-p', f'wait_for_subscribers:={y_subscribers}']
-        else:
-            arguments += ['-p', 'use_sim_time:=true']
-        arguments += (extra or {}).get(name, [])
+    for node in loop_plan(params_file, mode, steps, record, y_subscribers, names):
+        arguments = [executable(node.executable)] + ros_arguments(node, namespace)
+        arguments += (extra or {}).get(node.executable, [])
         output = subprocess.DEVNULL
         if log_dir is not None:
-            output = open(os.path.join(log_dir, f'{name}.log'), 'w', encoding='utf-8')
+            output = open(os.path.join(log_dir, f'{node.executable}.log'), 'w',
+                          encoding='utf-8')
         processes.append(subprocess.Popen(arguments, stdout=output, stderr=subprocess.STDOUT))
     return processes
 
@@ -332,7 +332,7 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     extra = {}
     if seed is not None:
         parameters['seed'] = seed
-        extra = {name: ['-p', f'seed:={seed}'] for name in NODE_EXECUTABLES}
+        extra = {name: ['-p', f'seed:={seed}'] for name in LOOP_EXECUTABLES}
     plant = build_plant(parameters)  # the monitor reads the loop as the nodes do
     check_loop_parameters(parameters, plant)
     os.makedirs(out, exist_ok=True)
@@ -356,7 +356,7 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     executor.add_node(node)
     executor.add_node(recorder)
     processes = start_nodes(params_file, namespace, steps, extra, log_dir=out, y_subscribers=4)
-    print(f'started {", ".join(NODE_EXECUTABLES)} as separate processes in {namespace} '
+    print(f'started {", ".join(LOOP_EXECUTABLES)} as separate processes in {namespace} '
           f'(ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}); {steps} lockstep steps',
           flush=True)
     deadline = time.monotonic() + timeout

@@ -3,8 +3,12 @@
     ros2 launch blockroots_ros self_tuning_launch.py plant:=two_link_robot steps:=3000
 
 Arguments: ``plant`` (picks ``config/<plant>.yaml``), ``params_file`` (overrides
-it), ``namespace``, ``steps`` (0 runs forever) and ``mode`` (lockstep or
-realtime). In lockstep the plant publishes /clock and the other nodes use it.
+it), ``namespace``, ``steps`` (0 runs forever), ``mode`` (lockstep or
+realtime) and ``record`` (an MCAP file: ``mcap_logger`` records every topic to it,
+and the plant waits for the logger before its first sample). In lockstep the
+plant publishes /clock and the other nodes use it. The nodes and their parameters
+come from ``blockroots_ros.launch_plan.loop_plan``, which the tests start as
+processes (``launch`` cannot be installed on the CI machine).
 The nodes run with one OpenBLAS thread unless ``OPENBLAS_NUM_THREADS`` is set: their
 matrices are small, and BLAS threads would only compete with the executors' for the
 cores.
@@ -18,6 +22,8 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironment
 from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import Node
 
+from blockroots_ros.launch_plan import loop_plan
+
 
 def _nodes(context):
     share = get_package_share_directory('blockroots_ros')
@@ -25,21 +31,13 @@ def _nodes(context):
     params_file = LaunchConfiguration('params_file').perform(context) or os.path.join(
         share, 'config', f'{plant}.yaml')
     namespace = LaunchConfiguration('namespace').perform(context)
-    mode = LaunchConfiguration('mode').perform(context)
-    sim_time = mode == 'lockstep'
-    common = dict(package='blockroots_ros', namespace=namespace, output='screen')
-    return [
-        Node(executable='plant_simulator', name='plant_simulator',
-             parameters=[params_file, {'mode': mode,
-                                       'steps': int(LaunchConfiguration('steps').perform(
-                                           context))}], **common),
-        Node(executable='ml_identifier', name='ml_identifier',
-             parameters=[params_file, {'use_sim_time': sim_time}], **common),
-        Node(executable='block_observer', name='block_observer',
-             parameters=[params_file, {'use_sim_time': sim_time}], **common),
-        Node(executable='block_root_controller', name='block_root_controller',
-             parameters=[params_file, {'use_sim_time': sim_time}], **common),
-    ]
+    # the same plan the tests start as processes: which nodes, and their parameters
+    plan = loop_plan(params_file, mode=LaunchConfiguration('mode').perform(context),
+                     steps=int(LaunchConfiguration('steps').perform(context)),
+                     record=LaunchConfiguration('record').perform(context))
+    return [Node(package='blockroots_ros', executable=node.executable, name=node.executable,
+                 namespace=namespace, output='screen',
+                 parameters=[node.params_file, node.overrides]) for node in plan]
 
 
 def generate_launch_description():
@@ -55,6 +53,9 @@ def generate_launch_description():
                               description='samples to run; 0 runs forever'),
         DeclareLaunchArgument('mode', default_value='lockstep',
                               description='lockstep (simulated time) or realtime'),
+        DeclareLaunchArgument('record', default_value='',
+                              description='an MCAP file to record every topic to from the '
+                                          'first sample (refused if it exists); empty: none'),
         SetEnvironmentVariable('OPENBLAS_NUM_THREADS',
                                EnvironmentVariable('OPENBLAS_NUM_THREADS', default_value='1')),
         OpaqueFunction(function=_nodes),

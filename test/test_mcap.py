@@ -50,6 +50,63 @@ def test_every_published_message_is_in_the_file(demo_run):
     assert result['message_counts']['u'] == 400
 
 
+def test_the_launch_files_recording_begins_with_the_first_sample(tmp_path):
+    """``record:=FILE``: the launch plan's nodes as processes, as ``ros2 launch`` starts them.
+
+    The plant waits for the logger (one more reader of ``y``): without it, nothing
+    is published; once it runs, the file holds every sample from 0, more than the
+    1000 that the writers' transient-local history would let a late logger catch up on.
+    """
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import executable, stop_processes
+    from blockroots_ros.launch_plan import loop_plan, ros_arguments
+    from blockroots_ros.nodes.common import LOOP_QOS, stamp_step
+    namespace = '/r' + uuid.uuid4().hex[:6]
+    record, steps = tmp_path / 'run.mcap', 1200
+    plan = loop_plan(config_path('two_link_robot'), steps=steps, record=str(record))
+    assert plan[-1].executable == 'mcap_logger'
+
+    def start(node):
+        log = open(tmp_path / f'{node.executable}.log', 'w', encoding='utf-8')
+        return subprocess.Popen([executable(node.executable)] + ros_arguments(node, namespace),
+                                stdout=log, stderr=subprocess.STDOUT)
+
+    rclpy.init()
+    watcher = rclpy.create_node('launch_watcher')  # reads u only: not one of y's readers
+    inputs = []
+    watcher.create_subscription(JointState, f'{namespace}/u', lambda message: inputs.append(
+        stamp_step(message.header.stamp, 0.05)), LOOP_QOS)
+    processes = [start(node) for node in plan[:-1]]
+    try:
+        deadline = time.monotonic() + 30
+        while watcher.count_publishers(f'{namespace}/u') == 0 and time.monotonic() < deadline:
+            rclpy.spin_once(watcher, timeout_sec=0.1)
+        assert watcher.count_publishers(f'{namespace}/u') == 1, 'the controller did not start'
+        waited_until = time.monotonic() + 3.0
+        while time.monotonic() < waited_until:
+            rclpy.spin_once(watcher, timeout_sec=0.1)
+        assert inputs == [], 'the loop started without its logger'
+        processes.append(start(plan[-1]))
+        deadline = time.monotonic() + 120
+        while len(inputs) < steps and time.monotonic() < deadline:
+            rclpy.spin_once(watcher, timeout_sec=0.1)
+    finally:
+        codes = stop_processes(processes)  # the logger last
+        watcher.destroy_node()
+        rclpy.try_shutdown()
+    assert inputs == list(range(steps))
+    assert codes == [0] * len(plan)
+    facts = summary(str(record))
+    for topic in ('y', 'u', 'u_applied', 'r', 'state', 'innovation', 'parameters',
+                  'observer_gain'):
+        assert facts[f'{namespace}/{topic}']['count'] == steps, topic
+    assert facts['/clock']['count'] == steps
+    recorded = [stamp_step(m.message.header.stamp, 0.05)
+                for m in read_messages(str(record), [f'{namespace}/y'])]
+    assert recorded == list(range(steps))
+
+
 def test_decoded_values_equal_the_published_ones(demo_run):
     out, namespace, _ = demo_run
     signals = np.load(out / 'signals.npz')

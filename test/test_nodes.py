@@ -66,8 +66,8 @@ def test_launch_file_is_installed_and_parses():
     functions = {node.name for node in ast.walk(tree) if isinstance(node, ast.FunctionDef)}
     assert 'generate_launch_description' in functions
     text = path.read_text()
-    for name in EXECUTABLES[:4]:
-        assert f"executable='{name}'" in text
+    # the nodes come from launch_plan.loop_plan (test_launch_plan.py runs the file)
+    assert 'from blockroots_ros.launch_plan import loop_plan' in text
     assert "SetEnvironmentVariable('OPENBLAS_NUM_THREADS'" in text  # README, Two commands
     for plant in ('two_link_robot', 'jet', 'armax_example', 'two_link_arm', 'quadruple_tank'):
         assert (path.parent.parent / 'config' / f'{plant}.yaml').is_file()
@@ -708,16 +708,13 @@ def test_real_time_loop_closes_on_the_chosen_solvents(ros_node, tmp_path):
     bound = np.sqrt(unit_norm * chosen_norm)
 
     namespace = unique_namespace()
-    extra = {'plant_simulator': ['-p', 'mode:=realtime']}
-    extra.update({name: ['-p', 'use_sim_time:=false']
-                  for name in ('ml_identifier', 'block_observer', 'block_root_controller')})
     gains, outputs = {}, {}
     ros_node.create_subscription(JointState, f'{namespace}/gains', lambda m: gains.__setitem__(
         stamp_step(m.header.stamp, 0.05), named_values(m)), LOOP_QOS)
     ros_node.create_subscription(JointState, f'{namespace}/y', lambda m: outputs.__setitem__(
         stamp_step(m.header.stamp, 0.05), np.array(m.position)), LOOP_QOS)
-    processes = start_nodes(config_path('two_link_robot'), namespace, 100000, extra,
-                            log_dir=str(tmp_path), y_subscribers=3)
+    processes = start_nodes(config_path('two_link_robot'), namespace, 100000,
+                            log_dir=str(tmp_path), y_subscribers=3, mode='realtime')
     closed_at = []
 
     def closed_and_run_on():
