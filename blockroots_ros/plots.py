@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 if TYPE_CHECKING:
     from .core.simulation import SimulationRecord
 
-__all__ = ['report_figure', 'write_run', 'make_out_folder']
+__all__ = ['report_figure', 'write_run', 'make_out_folder', 'json_ready']
 
 
 def make_out_folder(parser: argparse.ArgumentParser, out: str) -> None:
@@ -96,11 +96,29 @@ def report_figure(time: ArrayLike, y: ArrayLike, r: ArrayLike, u: ArrayLike, xi:
     plt.close(figure)
 
 
+def json_ready(value: object) -> object:
+    """``value`` with every NaN or infinite float (also in lists and dicts) as ``None``.
+
+    JSON has no NaN or Infinity; :func:`json.dump` would write them anyway, and most
+    readers refuse such a file.
+    """
+    if isinstance(value, float):
+        return value if np.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: json_ready(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(item) for item in value]
+    return value
+
+
 def write_run(record: 'SimulationRecord', summary: dict, out: str, title: str) -> None:
-    """Write ``out/summary.json`` and ``out/report.png`` for a :class:`SimulationRecord`."""
+    """Write ``out/summary.json`` and ``out/report.png`` for a :class:`SimulationRecord`.
+
+    The summary is strict JSON: a value that is not finite is written as ``null``.
+    """
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, 'summary.json'), 'w', encoding='utf-8') as stream:
-        json.dump(summary, stream, indent=2)
+        json.dump(json_ready(summary), stream, indent=2, allow_nan=False)
     dt = record.dt
     report_figure(np.arange(record.y.shape[0]) * dt, record.y, record.r, record.u, record.xi,
                   record.pole_steps * dt, record.achieved_poles, record.desired_poles,

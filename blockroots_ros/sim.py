@@ -37,7 +37,8 @@ def run(parameters: Mapping, steps: int, out: Optional[str] = None, quiet: bool 
                                         f'{parameters["seed"]}')
     if not quiet:
         keys = ('xi_1000', 'xi_final', 'tracking_rms', 'steady_state_error', 'overshoot',
-                'pole_error', 'stable', 'gain_updates', 'rejected_designs', 'closed_at')
+                'pole_error', 'stable', 'diverged_at', 'gain_updates', 'rejected_designs',
+                'closed_at')
         for key in keys:
             print(f'{key:>20}: {summary[key]}')
     return summary

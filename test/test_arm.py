@@ -65,3 +65,17 @@ def test_self_tuning_on_the_arm(anfis):
     assert summary['stable']
     assert summary['xi_final'] < 0.05
     assert len(summary['prediction_error_rms']) == 2
+
+
+def test_an_arm_that_would_overflow_raises_a_diverged_error_and_does_not_step():
+    from blockroots_ros.core import DivergedError
+    from blockroots_ros.core.arm import two_link_arm
+    arm = two_link_arm(seed=0)
+    arm.physical[2:] = 1e300  # joint speeds, rad/s
+    before = arm.physical.copy()
+    with pytest.raises(DivergedError, match='two_link_arm: the arm simulation overflowed at '
+                       'step 0') as error:
+        arm.step([0.0, 0.0])
+    assert isinstance(error.value, FloatingPointError)  # what it raised before
+    np.testing.assert_array_equal(arm.physical, before)
+    assert arm.k == 0

@@ -396,6 +396,30 @@ def test_shutdown_on_sigint_is_clean_and_quick(name, ros_node):
     assert 'Traceback' not in output
 
 
+@pytest.mark.parametrize('executor_kind', ['events', 'single'])
+def test_a_node_whose_loop_diverged_stops_with_status_1_and_says_why(capfd, executor_kind):
+    """A callback's DivergedError (a plant or an estimate that overflowed) ends the spin:
+    the node logs the reason, shuts down in the safe order and the process exits 1."""
+    from blockroots_ros.core.exceptions import DivergedError
+    from blockroots_ros.nodes.common import run_nodes
+    rclpy.init()
+    node = rclpy.create_node('diverging_' + uuid.uuid4().hex[:6])
+    ticks = []
+
+    def overflow():
+        ticks.append(time.monotonic())
+        if len(ticks) == 3:
+            raise DivergedError('plant: the state overflowed at step 7: the loop diverged')
+
+    node.create_timer(0.01, overflow)
+    assert run_nodes([node], executor_kind) == 1
+    assert len(ticks) == 3  # it stopped at the error
+    assert not rclpy.ok()  # and shut down
+    err = capfd.readouterr().err
+    assert 'plant: the state overflowed at step 7: the loop diverged; stopping' in err
+    assert 'Traceback' not in err
+
+
 def test_a_parameter_no_node_reads_is_named_in_a_warning(ros_node):
     """ROS 2 ignores an undeclared parameter; a misspelt one would go unnoticed."""
     from blockroots_ros.demo import executable

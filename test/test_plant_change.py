@@ -129,3 +129,15 @@ def test_too_few_samples_for_every_lag_give_no_refit(rng):
     y, u_prev = arx_record(rng, model, 8)  # 6 equations for 8 coefficients per output
     assert refit_after_change(y, u_prev, model.order, model.D - model.A,
                               model.theta, 0.995) is None
+
+
+def test_a_record_whose_products_overflow_gives_no_refit(rng):
+    """A diverged loop's samples: the normal equations overflow, and no refit is made."""
+    model = example2_model()
+    y, u_prev = arx_record(rng, model, 60)
+    assert refit_after_change(y, u_prev, model.order, model.D - model.A, model.theta,
+                              0.995) is not None
+    y[30:] *= 1e160
+    with np.errstate(all='raise'):  # and without a RuntimeWarning on the way
+        assert refit_after_change(y, u_prev, model.order, model.D - model.A, model.theta,
+                                  0.995) is None

@@ -258,3 +258,16 @@ def test_a_noise_scale_that_is_not_positive_is_refused(factor):
     with pytest.raises(ParameterError, match='factor must be positive'):
         plant.set_noise_scale(factor)
     np.testing.assert_array_equal(plant.H, H)
+
+
+def test_a_state_that_would_overflow_raises_and_the_plant_does_not_step():
+    from blockroots_ros.core import DivergedError
+    plant = two_link_robot(seed=0)  # its A has rows of |A| summing past 1: A x overflows
+    plant.x = np.full(plant.n, 1e308)
+    before, output = plant.x.copy(), plant.output()
+    with pytest.raises(DivergedError, match=rf'{plant.name}: the state overflowed at step 0 '
+                       r'\(\|x\| was 1e\+308\): the loop diverged'):
+        plant.step(np.zeros(plant.m))
+    np.testing.assert_array_equal(plant.x, before)
+    np.testing.assert_array_equal(plant.output(), output)
+    assert plant.k == 0

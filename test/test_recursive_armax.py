@@ -327,6 +327,30 @@ def test_non_finite_samples_are_skipped_and_counted(rng):
     assert np.all(np.isfinite(estimator.theta))
 
 
+@pytest.mark.parametrize('method', ['rml', 'rels'])
+@pytest.mark.parametrize('size', [1e160, 1e200, 1e300])
+def test_an_update_that_overflows_raises_and_leaves_the_estimator_as_it_was(rng, method, size):
+    """Outputs of a diverged loop: the update's squares overflow. It says so, and the
+    estimator goes on as if the sample had never come (tested against a copy)."""
+    import copy
+
+    from blockroots_ros.core import DivergedError
+    data = example2_data(rng, samples=300)
+    estimator = RecursiveArmax(2, 2, 2, method=method, warmup=0)
+    estimator.run(data.y[:100], data.u[:100])
+    untouched = copy.deepcopy(estimator)
+    with pytest.raises(DivergedError, match=r"the identifier's update overflowed \(\|y\(k\)\| = "
+                       r'1e\+(160|200|300), \|u\(k-1\)\| = .*the estimate is left as it was'):
+        estimator.update([size, 1.0], data.u[99])
+    for name in ('theta', 'P', 'innovation_covariance'):
+        np.testing.assert_array_equal(getattr(estimator, name), getattr(untouched, name), name)
+    assert estimator.samples == untouched.samples
+    for k in range(100, 120):
+        estimator.update(data.y[k], data.u[k - 1])
+        untouched.update(data.y[k], data.u[k - 1])
+    np.testing.assert_array_equal(estimator.theta, untouched.theta)
+
+
 def test_forgetting_schedule():
     estimator = RecursiveArmax(1, 1, 1, forgetting=0.95, forgetting_rate=0.99, warmup=0)
     expected = 0.95

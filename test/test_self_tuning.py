@@ -879,6 +879,57 @@ def test_cli_writes_report_and_summary(tmp_path):
     assert (out / 'report.png').stat().st_size > 10000
 
 
+def test_a_loop_that_diverges_stops_where_it_overflows_and_keeps_what_came_before(tmp_path):
+    """At step 600 the robot's A is scaled by 4 (eigenvalues up to about 3.6), which 20 N m
+    cannot hold: the run stops with a warning where the numbers overflow, and the record,
+    the summary (strict JSON) and the report keep the samples before."""
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate, summarize
+    from blockroots_ros.core.state_space_plant import PlantSwitch
+    from blockroots_ros.plots import write_run
+    parameters = load_parameters(ROBOT)
+    plant = two_link_robot(seed=0, schedule=[PlantSwitch(600, A=4.0 * two_link_robot().A,
+                                                          label='fast')])
+    controller = build_controller(parameters, plant)
+    reference = build_reference(parameters, 1500, plant.p)
+    with np.errstate(all='ignore'), pytest.warns(UserWarning, match=r'the loop diverged: .*'
+                                                 r'overflowed.*; the run stops at step \d+ of '
+                                                 r'1500') as caught:
+        record = simulate(plant, controller, reference)
+    stopped = record.diverged_at
+    print(f'stopped at {stopped}: {[str(w.message) for w in caught][-1]}')
+    assert 600 < stopped < 1500
+    assert record.y.shape == (stopped, 2) and record.u.shape == (stopped, 2)
+    assert record.r.shape == (stopped, 2) and record.xi.shape == (stopped,)
+    assert np.isfinite(record.y).all() and np.abs(record.y[-1]).max() > 1e100
+    np.testing.assert_array_equal(record.r, reference[:stopped])
+    summary = summarize(record)
+    assert summary['steps'] == stopped and summary['diverged_at'] == stopped
+    assert summary['stable'] is False
+    write_run(record, summary, str(tmp_path), 'diverged')
+
+    def refuse(constant):
+        raise ValueError(f'{constant} in summary.json')
+
+    written = json.loads((tmp_path / 'summary.json').read_text(), parse_constant=refuse)
+    assert written['diverged_at'] == stopped
+    assert (tmp_path / 'report.png').stat().st_size > 10000
+
+
+def test_a_run_to_the_end_has_no_divergence(robot_runs):
+    assert all(summary['diverged_at'] is None for summary in robot_runs)
+
+
+def test_json_ready_writes_what_json_cannot_carry_as_null():
+    from blockroots_ros.plots import json_ready
+    value = {'a': [1.0, float('nan'), np.float64(np.inf)], 'b': (-np.inf, 2), 'c': 'x',
+             'd': {'e': float('-inf'), 'f': None, 'g': True}}
+    ready = json_ready(value)
+    assert ready == {'a': [1.0, None, None], 'b': [None, 2], 'c': 'x',
+                     'd': {'e': None, 'f': None, 'g': True}}
+    assert json.loads(json.dumps(ready, allow_nan=False)) == ready
+
+
 def test_cli_reports_a_bad_configuration(tmp_path):
     result = subprocess.run([sys.executable, '-m', 'blockroots_ros.sim', '--plant', 'nope'],
                             capture_output=True, text=True, timeout=120)

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel
-from .exceptions import ParameterError
+from .exceptions import DivergedError, ParameterError
 from .state_space_plant import StateSpacePlant, innovations_armax, noise_for_snr, zero_order_hold
 from .validation import as_real_array
 
@@ -198,13 +198,21 @@ class TwoLinkArm(StateSpacePlant):
         ----------
         u : (2,) array_like
             Finite torque deviations about the holding torques, N m.
+
+        Raises
+        ------
+        DivergedError
+            If the integration overflows (a loop that diverged); the arm does not step.
         """
         control = as_real_array('u', u, (2,))
         disturbance = self._sigma_w * self._noise[:2]
         torque = hold_torque(self.params) + control + disturbance
-        self.physical = _step(self.physical, torque, self.params)
-        if not np.all(np.isfinite(self.physical)):
-            raise FloatingPointError('the arm simulation diverged')
+        with np.errstate(over='ignore', invalid='ignore'):
+            physical = _step(self.physical, torque, self.params)
+        if not np.all(np.isfinite(physical)):
+            raise DivergedError(f'{self.name}: the arm simulation overflowed at step {self.k} '
+                                f'(joint speeds were {self.physical[2:]}): the loop diverged')
+        self.physical = physical
         self.x = np.concatenate([self.physical[:2] - self.params.q0, self.physical[2:]])
         self._noise = self._rng.standard_normal(self.G.shape[1])
         self.k += 1

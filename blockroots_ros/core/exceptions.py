@@ -20,8 +20,10 @@ __all__ = [
     'ConfigError',
     'McapFileError',
     'StepOrderError',
+    'DivergedError',
     'ConvergenceWarning',
     'IllConditionedWarning',
+    'FalseAlarmWarning',
 ]
 
 
@@ -101,6 +103,16 @@ class McapFileError(ValueError):
 
 class StepOrderError(ValueError):
     """A stepping object's methods were called out of order for the current sample."""
+
+
+class DivergedError(ValueError, FloatingPointError):
+    """A plant's state or an estimate has left the range of floating point.
+
+    A loop that diverges grows geometrically until its numbers overflow; past that
+    point nothing computed from them means anything. The object that raises it is
+    left as it was before the step. It is also a :class:`FloatingPointError`, which
+    the nonlinear arm raised before.
+    """
 
 
 class ConvergenceWarning(UserWarning):

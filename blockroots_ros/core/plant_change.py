@@ -229,7 +229,8 @@ def refit_after_change(y: NDArray, u_prev: NDArray, order: int, gain_before_chan
     Returns
     -------
     ChangeRefit or None
-        ``None`` if the samples do not excite every lag yet (or the solve fails).
+        ``None`` if the samples do not excite every lag yet (or the solve fails, or
+        overflows on the data of a loop that diverged).
     """
     y = as_real_array('y', y, (None, None))
     u_prev = as_real_array('u_prev', u_prev, (y.shape[0], None))
@@ -242,10 +243,13 @@ def refit_after_change(y: NDArray, u_prev: NDArray, order: int, gain_before_chan
                                 axis=1)[order:]
     targets = y[order:]
     try:
-        coefficients, _, rank, _ = np.linalg.lstsq(regressors, targets, rcond=None)
-        unscaled = np.linalg.pinv(regressors.T @ regressors)
+        with np.errstate(over='ignore', invalid='ignore'):  # checked below
+            coefficients, _, rank, _ = np.linalg.lstsq(regressors, targets, rcond=None)
+            unscaled = np.linalg.pinv(regressors.T @ regressors)
     except np.linalg.LinAlgError:
         return None
+    if not (np.isfinite(coefficients).all() and np.isfinite(unscaled).all()):
+        return None  # the products overflowed: the data of a loop that diverged
     if rank < regressors.shape[1]:
         return None  # the samples do not excite every lag yet: wait for more
     residuals = targets - regressors @ coefficients

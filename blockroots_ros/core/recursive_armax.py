@@ -39,7 +39,7 @@ from .armax import ArmaxModel, check_model_dimensions, theta_size
 from .armax_fit import _jacobian, _split
 from .armax_warm_start import (BATCH_CHECK_LEVEL, check_fit, check_rejects, check_statistic,
                                default_warmup, judge_warm_start, warm_start_fit, with_d_inside)
-from .exceptions import FalseAlarmWarning, ParameterError
+from .exceptions import DivergedError, FalseAlarmWarning, ParameterError
 from .plant_change import (ChangeDetector, check_change_threshold, false_alarm_warning,
                            refit_after_change)
 from .polynomial_filter import spectral_radius
@@ -440,6 +440,12 @@ class RecursiveArmax:
         ----------
         y : (p,) array_like
         u_prev : (m,) array_like
+
+        Raises
+        ------
+        DivergedError
+            If the update overflows, as it does on the data of a loop that diverged
+            (outputs of some 1e150); the estimator is left as it was before the sample.
         """
         # NaN or Inf marks a lost sample, which is counted and skipped below
         output = as_real_array('y', y, (self.p,), finite=False)
@@ -452,6 +458,7 @@ class RecursiveArmax:
         finite = bool(np.isfinite(output).all() and np.isfinite(control).all())
         if not np.isfinite(control).all():
             control = self._u_history[0].copy()
+        dropped_u = self._u_history[-1].copy()  # put back if the update overflows
         self._u_history[1:] = self._u_history[:-1]
         self._u_history[0] = control
         lags = np.concatenate([-self._y_history.ravel(), self._u_history.ravel(),
@@ -483,10 +490,29 @@ class RecursiveArmax:
         else:
             psi = regressor
         forgetting = self._forgetting
-        P_psi = self.P @ psi.T
-        weight = forgetting * self.innovation_covariance + psi @ P_psi
-        gain = np.linalg.solve(weight, P_psi.T).T
-        step = gain @ error
+        rate = max(1.0 / (self.samples + 1), 1.0 - forgetting, 0.01)
+        with np.errstate(over='ignore', invalid='ignore'):  # a diverged loop's data: below
+            P_psi = self.P @ psi.T
+            weight = forgetting * self.innovation_covariance + psi @ P_psi
+            try:
+                gain = np.linalg.solve(weight, P_psi.T).T
+            except np.linalg.LinAlgError:
+                if np.isfinite(weight).all():
+                    raise
+                gain = np.full_like(P_psi, np.nan)
+            step = gain @ error
+            covariance = (self.P - gain @ P_psi.T) / forgetting
+            innovation_covariance = self.innovation_covariance + rate * (
+                np.outer(error, error) - self.innovation_covariance)
+        if not (np.isfinite(step).all() and np.isfinite(covariance).all()
+                and np.isfinite(innovation_covariance).all()):
+            self._u_history[:-1] = self._u_history[1:]
+            self._u_history[-1] = dropped_u
+            raise DivergedError(
+                f"the identifier's update overflowed (|y(k)| = "
+                f'{np.abs(output).max():.3g}, |u(k-1)| = {np.abs(control).max():.3g}): the '
+                'data have left the range of floating point, as those of a loop that '
+                'diverged do; the estimate is left as it was')
         theta = self.theta + step
         for _ in range(10):
             if self._d_radius(theta) < _MINIMUM_PHASE_RADIUS:
@@ -497,11 +523,9 @@ class RecursiveArmax:
         else:
             theta = self.theta
         self.theta = theta
-        covariance = (self.P - gain @ P_psi.T) / forgetting
         self.P = 0.5 * (covariance + covariance.T)
         self.samples += 1
-        rate = max(1.0 / self.samples, 1.0 - forgetting, 0.01)
-        self.innovation_covariance += rate * (np.outer(error, error) - self.innovation_covariance)
+        self.innovation_covariance = innovation_covariance
         if self._forgetting_rate is not None:
             self._forgetting = self._forgetting_rate * forgetting + (1.0 - self._forgetting_rate)
         self.last_prediction_error = error

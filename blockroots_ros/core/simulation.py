@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel, InnovationsForm, relative_parameter_error
 from .placement import pole_distance
-from .exceptions import DesignError, ParameterError, ShapeError
+from .exceptions import DesignError, DivergedError, ParameterError, ShapeError
 from .plants import StateSpacePlant
 from .self_tuning import SelfTuningController
 from .validation import as_real_array, check_instance, check_integer, is_integer
@@ -70,6 +70,9 @@ class SimulationRecord:
     achieved_poles : (M, n) complex ndarray
         ``eig(A_o - B_o K)`` of the true plant (its block observable form) with the
         gains in use at that step; NaN while the loop is open.
+    diverged_at : int or None
+        The step at which the plant or the controller overflowed (the loop
+        diverged); the record stops before it. ``None`` for a run to the end.
     """
 
     plant: str
@@ -89,6 +92,7 @@ class SimulationRecord:
     switch_steps: List[int] = field(default_factory=list)
     final: Dict[str, Any] = field(default_factory=dict)
     prediction_error: Optional[NDArray] = None
+    diverged_at: Optional[int] = None
 
 
 def loop_matrix(A: NDArray, B: NDArray, C: NDArray, form: InnovationsForm,
@@ -245,7 +249,10 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
     Warns
     -----
     UserWarning
-        If the plant's schedule switches after the last sample of the run.
+        If the plant's schedule switches after the last sample of the run, or if
+        the loop diverges until the plant or the controller overflows
+        (:class:`~blockroots_ros.core.exceptions.DivergedError`): the run stops
+        there, and the record holds the samples before it (``diverged_at``).
     """
     check_instance('plant', plant, StateSpacePlant)
     check_instance('controller', controller, SelfTuningController)
@@ -266,12 +273,19 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
     closed = np.zeros(steps, dtype=bool)
     pole_steps: List[int] = []
     poles: List[NDArray] = []
+    diverged_at = None
     for k in range(steps):
         y[k] = plant.output()
-        u[k] = controller.step(y[k], reference[k])
+        try:
+            u[k] = controller.step(y[k], reference[k])
+            plant.step(u[k])
+        except DivergedError as error:
+            diverged_at = k
+            warnings.warn(f'the loop diverged: {error}; the run stops at step {k} of {steps}',
+                          UserWarning, stacklevel=2)
+            break
         if controller.method != 'fixed':
             prediction_error[k] = controller.estimator.last_prediction_error
-        plant.step(u[k])
         closed[k] = controller.closed_loop
         xi[k] = relative_parameter_error(plant.innovations_model(k).theta, controller.model.theta)
         if k % pole_interval == 0 or k == steps - 1:
@@ -281,13 +295,17 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
             else:
                 poles.append(state_feedback_poles(plant.innovations_model(k),
                                                   controller.design.K))
+    done = steps if diverged_at is None else diverged_at
     record = SimulationRecord(
-        plant=plant.name, dt=plant.dt, desired_poles=controller.desired.eigenvalues, y=y, u=u,
-        r=reference[:steps], xi=xi, closed=closed, pole_steps=np.array(pole_steps),
-        achieved_poles=np.array(poles), gain_updates=controller.counters.gain_updates,
+        plant=plant.name, dt=plant.dt, desired_poles=controller.desired.eigenvalues,
+        y=y[:done], u=u[:done], r=reference[:done], xi=xi[:done], closed=closed[:done],
+        pole_steps=np.array(pole_steps, dtype=int),
+        achieved_poles=np.array(poles).reshape(len(poles), controller.n),
+        gain_updates=controller.counters.gain_updates,
         rejected_designs=controller.rejected_designs,
         last_rejection=controller.counters.last_rejection, closed_at=controller.closed_at,
-        switch_steps=plant.switch_steps(), prediction_error=prediction_error)
+        switch_steps=plant.switch_steps(), prediction_error=prediction_error[:done],
+        diverged_at=diverged_at)
     if controller.design is not None:
         full = closed_loop_matrix(plant, controller)
         radius = float(np.abs(np.linalg.eigvals(full)).max())
@@ -378,8 +396,10 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     steady-state error of the true loop with the final gains over the reference
     levels of the last third, as a fraction of the step size; :func:`static_error`;
     ``None`` while the loop is open or unstable), ``desired_poles, achieved_poles``
-    (true plant with the final gains), ``pole_error``, ``stable``,
-    ``gain_updates, rejected_designs, closed_at, switch_steps``, ``identifier_restarts``
+    (true plant with the final gains), ``pole_error``, ``stable`` (that loop's, and
+    the run did not diverge), ``diverged_at`` (the step at which the run stopped
+    because the loop diverged, or ``None``), ``gain_updates, rejected_designs,
+    closed_at, switch_steps``, ``identifier_restarts``
     (the change detector's), ``saturated_steps``, ``protected_steps`` (the saturated
     steps on which ``saturation='protect_unstable'`` took the input that holds the
     unstable modes back), ``solvent_choices`` and ``solvent_searches`` (the full
@@ -395,12 +415,15 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     Returns
     -------
     dict
-        JSON-ready: floats, lists and ``None``, no arrays.
+        JSON-ready: floats, lists and ``None``, no arrays; a value that overflowed
+        (the tracking error of a loop that diverged) is ``None``.
     """
     check_instance('record', record, SimulationRecord)
     steps = record.y.shape[0]
     third = steps - steps // 3
     error = record.y[third:] - record.r[third:]
+    with np.errstate(over='ignore'):  # a diverged run's: None below
+        tracking_rms = np.sqrt(np.mean(error ** 2, axis=0))
     steady, overshoot = step_metrics(record.y, record.r, third)
     achieved = record.achieved_poles[-1]
     summary = {
@@ -409,7 +432,7 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'dt': record.dt,
         'xi_final': float(record.xi[-1]),
         'xi_1000': float(record.xi[999]) if steps >= 1000 else None,  # no k = 1000 yet
-        'tracking_rms': [float(value) for value in np.sqrt(np.mean(error ** 2, axis=0))],
+        'tracking_rms': _floats(tracking_rms),
         'steady_state_error': _floats(steady),
         'static_error': (None if 'reference_dc_gain' not in record.final else
                          _floats(static_error(record.final['reference_dc_gain'],
@@ -419,7 +442,9 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'achieved_poles': _complex_list(achieved),
         'pole_error': (float(pole_distance(achieved, record.desired_poles))
                        if np.all(np.isfinite(achieved)) else None),
-        'stable': bool(record.final.get('loop_spectral_radius', np.inf) < 1.0),
+        'stable': bool(record.final.get('loop_spectral_radius', np.inf) < 1.0
+                       and record.diverged_at is None),
+        'diverged_at': record.diverged_at,
         'loop_spectral_radius': record.final.get('loop_spectral_radius'),
         'gain_norm': record.final.get('gain_norm'),
         'gain_updates': int(record.gain_updates),
@@ -435,8 +460,7 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     }
     if record.prediction_error is not None and np.any(np.isfinite(record.prediction_error)):
         tail = record.prediction_error[third:]
-        summary['prediction_error_rms'] = [float(value) for value in
-                                           np.sqrt(np.nanmean(tail ** 2, axis=0))]
+        summary['prediction_error_rms'] = _floats(np.sqrt(np.nanmean(tail ** 2, axis=0)))
     if extra:
         summary.update(extra)
     return summary

@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .armax import ArmaxModel
 from .canonical_forms import block_observable_form, observable_form_coefficients
-from .exceptions import ParameterError, ShapeError
+from .exceptions import DivergedError, ParameterError, ShapeError
 from .kalman import kalman_gain
 from .validation import (as_real_array, as_square_matrix, check_integer, check_number,
                          check_sample_time, check_snr)
@@ -180,10 +180,17 @@ class StateSpacePlant:
         ------
         ShapeError, NonFiniteError
             For another shape or NaN/Inf; the plant does not step.
+        DivergedError
+            If the new state overflows (a loop that diverged); the plant does not step.
         """
         control = as_real_array('u', u, (self.m,))
         regime = self.regime
-        self.x = regime.A @ self.x + regime.B @ control + regime.G @ self._noise
+        with np.errstate(over='ignore', invalid='ignore'):
+            state = regime.A @ self.x + regime.B @ control + regime.G @ self._noise
+        if not np.all(np.isfinite(state)):
+            raise DivergedError(f'{self.name}: the state overflowed at step {self.k} '
+                                f'(|x| was {np.abs(self.x).max():.3g}): the loop diverged')
+        self.x = state
         self._noise = self._rng.standard_normal(self.G.shape[1])
         self.k += 1
 

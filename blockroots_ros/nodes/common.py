@@ -20,6 +20,7 @@ from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequ
 import numpy as np
 import rclpy
 import rclpy.executors
+import rclpy.logging
 import rclpy.signals
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import (
@@ -38,7 +39,7 @@ from sensor_msgs.msg import JointState
 
 from ..config import finite_numbers  # noqa: F401  (re-exported for the nodes)
 from ..config import unknown_parameters
-from ..core.exceptions import ConfigError
+from ..core.exceptions import ConfigError, DivergedError
 from .joint_state_wire import JointStateWire, WireSample
 
 __all__ = [
@@ -328,7 +329,7 @@ def make_executor(kind: Optional[str] = None) -> rclpy.executors.Executor:
     raise ConfigError(f"BLOCKROOTS_EXECUTOR must be one of {', '.join(EXECUTORS)}, got {kind!r}")
 
 
-def run_nodes(nodes: Sequence[Node], executor_kind: Optional[str] = None) -> None:
+def run_nodes(nodes: Sequence[Node], executor_kind: Optional[str] = None) -> int:
     """Spin nodes on one executor until SIGINT/SIGTERM; shut down in the safe order.
 
     ``executor_kind`` is passed to :func:`make_executor`.
@@ -336,6 +337,14 @@ def run_nodes(nodes: Sequence[Node], executor_kind: Optional[str] = None) -> Non
     The order is executor shutdown, node destruction, then ``rclpy.shutdown()``:
     letting a signal shut the context down first can crash rclpy at exit. So the
     signal only sets a flag, which the spin loop checks every 100 ms.
+
+    Returns
+    -------
+    status : int
+        0, or 1 if a node's loop diverged until its numbers overflowed
+        (:class:`~blockroots_ros.core.exceptions.DivergedError` from a callback):
+        nothing it would compute next means anything, so the process stops, and
+        logs why, with no traceback.
     """
     stop = threading.Event()
     for number in (signal.SIGINT, signal.SIGTERM):
@@ -343,16 +352,23 @@ def run_nodes(nodes: Sequence[Node], executor_kind: Optional[str] = None) -> Non
     executor = make_executor(executor_kind)
     for node in nodes:
         executor.add_node(node)
+    status = 0
     try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except DivergedError as error:
+        logger = nodes[0].get_logger() if len(nodes) == 1 else \
+            rclpy.logging.get_logger('blockroots_ros')
+        logger.error(f'{error}; stopping')
+        status = 1
     finally:
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+    return status
 
 
 def run(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = None) -> int:
@@ -380,8 +396,7 @@ def run(factories: Sequence[Callable[[], Node]], args: Optional[List[str]] = Non
     # everything built so far lives as long as the process: keep it out of the young
     # generations, so that the collector's pauses in the loop stay short
     gc.freeze()
-    run_nodes(nodes)
-    return 0
+    return run_nodes(nodes)
 
 
 def process_threads() -> List[int]:
