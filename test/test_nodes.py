@@ -412,7 +412,12 @@ def test_a_node_whose_loop_diverged_stops_with_status_1_and_says_why(capfd, exec
             raise DivergedError('plant: the state overflowed at step 7: the loop diverged')
 
     node.create_timer(0.01, overflow)
-    assert run_nodes([node], executor_kind) == 1
+    handlers = {number: signal.getsignal(number) for number in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        assert run_nodes([node], executor_kind) == 1
+    finally:  # run_nodes took SIGINT and SIGTERM over for its spin
+        for number, handler in handlers.items():
+            signal.signal(number, handler)
     assert len(ticks) == 3  # it stopped at the error
     assert not rclpy.ok()  # and shut down
     err = capfd.readouterr().err
