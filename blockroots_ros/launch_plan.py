@@ -70,8 +70,9 @@ def loop_plan(params_file: str, mode: str = 'lockstep', steps: int = 0,
         node of the plan, so stopped last); ``''`` records nothing.
     y_readers : int, optional
         How many readers of ``y`` the plant waits for before its first sample. By
-        default the file's ``wait_for_subscribers``, or else the plan's readers of
-        ``y`` (:data:`Y_READERS`) other than the logger; plus one when recording.
+        default the plan's readers of ``y`` (:data:`Y_READERS`, the logger among
+        them), or the file's ``wait_for_subscribers`` if it sets one, plus one
+        when recording.
     executables : sequence of str
         The loop's nodes to start (a subset of :data:`LOOP_EXECUTABLES`).
 
@@ -104,9 +105,8 @@ def loop_plan(params_file: str, mode: str = 'lockstep', steps: int = 0,
     names = list(executables) + (['mcap_logger'] if record else [])
     given = load_parameters(params_file).get('wait_for_subscribers')  # refuses a bad file
     if y_readers is None:
-        y_readers = int(given) if given is not None else sum(
-            name in Y_READERS for name in executables)
-        y_readers += bool(record)
+        y_readers = sum(name in Y_READERS for name in names) if given is None else \
+            int(given) + bool(record)
     lockstep = mode == 'lockstep'
     overrides = {'plant_simulator': {'mode': mode, 'steps': int(steps),
                                      'wait_for_subscribers': int(y_readers)},
