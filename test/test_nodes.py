@@ -810,6 +810,48 @@ def test_the_plant_reports_the_input_it_applied_when_one_came_late(ros_node):
     assert sum(value == k for k, value in enumerate(sequence)) >= 20
 
 
+def test_a_plant_simulator_whose_plant_overflows_exits_1_and_says_why(ros_node, tmp_path):
+    """A plant file that switches at step 3 to eigenvalues of 50: with u = 0 its state
+    passes the range of floating point by step 190, and the node stops there, with no
+    traceback."""
+    from sensor_msgs.msg import JointState
+
+    from blockroots_ros.demo import executable, stop_processes
+    from blockroots_ros.nodes.common import LOOP_QOS, stamp_step, vector_message
+    plant_file = tmp_path / 'runaway.yaml'
+    plant_file.write_text(
+        'name: runaway\ntype: state_space\ncontinuous: false\ndt: 5.0\n'
+        'A: [[0.5, 0, 1, 0], [0, 0.5, 0, 1], [0, 0, 0.5, 0], [0, 0, 0, 0.5]]\n'
+        'B: [[1, 0], [0, 1], [1, 0], [0, 1]]\nC: [[1, 0, 0, 0], [0, 1, 0, 0]]\nsnr_db: 30\n'
+        'schedule:\n  - step: 3\n    label: runaway\n'
+        '    A: [[50, 0, 1, 0], [0, 50, 0, 1], [0, 0, 50, 0], [0, 0, 0, 50]]\n')
+    namespace = unique_namespace()
+    log = tmp_path / 'plant_simulator.log'
+    with open(log, 'w', encoding='utf-8') as output:
+        process = subprocess.Popen([executable('plant_simulator'), '--ros-args', '--params-file',
+                                    config_path('quadruple_tank'), '-r', f'__ns:={namespace}',
+                                    '-p', f'plant:={plant_file}', '-p', 'wait_for_subscribers:=1'],
+                                   stdout=output, stderr=subprocess.STDOUT)
+    publisher = ros_node.create_publisher(JointState, f'{namespace}/u', LOOP_QOS)
+    steps = []
+
+    def on_output(message):
+        steps.append(stamp_step(message.header.stamp, 5.0))
+        publisher.publish(vector_message(steps[-1], 5.0, ['u1', 'u2'], [0.0, 0.0], 'effort'))
+
+    ros_node.create_subscription(JointState, f'{namespace}/y', on_output, LOOP_QOS)
+    try:
+        assert spin_until(ros_node, lambda: process.poll() is not None, 60), 'still running'
+    finally:
+        stop_processes([process])
+    text = log.read_text()
+    print(f'last y at step {steps[-1]}:', text.strip().splitlines()[-1])
+    assert process.returncode == 1
+    assert 100 < steps[-1] < 200 and steps == list(range(len(steps)))
+    assert f'runaway: the state overflowed at step {steps[-1]}' in text
+    assert 'the loop diverged; stopping' in text and 'Traceback' not in text
+
+
 def test_executor_choice_is_checked():
     from blockroots_ros.core.exceptions import ConfigError
     from blockroots_ros.nodes.common import make_executor

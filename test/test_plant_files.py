@@ -174,3 +174,36 @@ def test_a_plant_files_own_snr_is_not_overridden_silently():
     with pytest.warns(UserWarning, match="sized for snr_db 20 as asked, not the file's 40"):
         louder = plant_from_config(config, snr_db=20.0)
     np.testing.assert_allclose(louder.H, 10 * quiet.H, rtol=1e-12)  # 20 dB more noise
+
+
+#: Two outputs of four states: observable through the coupling of states 3 and 4.
+COUPLED = {'type': 'state_space', 'A': [[0.5, 0, 1, 0], [0, 0.5, 0, 1], [0, 0, 0.5, 0],
+                                        [0, 0, 0, 0.5]],
+           'B': [[1, 0], [0, 1], [1, 0], [0, 1]], 'C': [[1, 0, 0, 0], [0, 1, 0, 0]]}
+
+
+@pytest.mark.parametrize('schedule, message', [
+    ([], None),
+    ([{'step': 7, 'A': np.diag([0.5, 0.5, 0.4, 0.4]).tolist()}],
+     r'plant: the switch at step 7: \(A, C\) is not block observable with l = 2: Omega_o has '
+     'rank 2 of 4'),
+    ([{'step': 3, 'C': [[1, 0, 0, 0], [1, 0, 0, 0]]}],
+     'plant: the switch at step 3: .*not block observable'),
+])
+def test_a_switch_to_matrices_without_an_innovations_model_is_refused_at_load(schedule,
+                                                                             message):
+    """Every regime's innovations ARMAX (the identifier's target) is made as the file is
+    read: a switch that has none would otherwise end the run when it comes."""
+    config = dict(COUPLED, schedule=schedule)
+    if message is None:
+        assert plant_from_config(config).innovations_model(10).order == 2
+        return
+    with pytest.raises(ValueError, match=message):
+        plant_from_config(config)
+
+
+def test_an_unobservable_nominal_plant_is_refused_at_load():
+    config = dict(COUPLED, A=np.diag([0.5, 0.5, 0.4, 0.4]).tolist())
+    with pytest.raises(ValueError, match=r'plant: the nominal matrices: \(A, C\) is not block '
+                       'observable'):
+        plant_from_config(config)

@@ -130,8 +130,10 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
                               f"the file's {file_snr:g}", stacklevel=2)
             G, H = noise_for_snr(A, B, C, snr, config.get('process_fraction', 0.5))
             switches = [schedule_switch(item, A, B, C) for item in schedule]
-            return StateSpacePlant(A, B, C, G, H, dt=dt, seed=seed, schedule=switches,
-                                   name=name)
+            plant = StateSpacePlant(A, B, C, G, H, dt=dt, seed=seed, schedule=switches,
+                                    name=name)
+            _check_regimes(plant, where)
+            return plant
         if kind == 'armax':
             model = ArmaxModel(*(_matrix(config, key, where) for key in 'ABD'), dt=dt)
             covariance = _matrix(config, 'noise_cov', where)
@@ -149,6 +151,20 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
             raise
         raise ParameterError(f'{where}: {error}') from error
     raise ParameterError(f"{where}: type must be 'state_space' or 'armax', got {kind!r}")
+
+
+def _check_regimes(plant: StateSpacePlant, where: str) -> None:
+    """Each regime's innovations ARMAX (xi's reference) exists, the switches' too.
+
+    Made now, not when a run reaches the switch: a switch to matrices that are not
+    block observable would otherwise end a run in mid-course.
+    """
+    for step in [0] + plant.switch_steps():
+        try:
+            plant.innovations_model(step)
+        except ValueError as error:
+            regime = 'the nominal matrices' if step == 0 else f'the switch at step {step}'
+            raise ParameterError(f'{where}: {regime}: {error}') from error
 
 
 def load_plant_file(path: str, seed: int = 0, snr_db: Optional[float] = None) -> StateSpacePlant:
