@@ -142,8 +142,10 @@ def plant_from_config(config: Mapping, seed: int = 0, snr_db: Optional[float] = 
                 raise ParameterError(f'{where}: noise_cov must be a positive definite '
                                      f'{model.outputs}x{model.outputs} matrix')
             _check_minimum_phase(model, where)
-            return armax_plant(model, covariance, seed, name,
+            plant = armax_plant(model, covariance, seed, name,
                                 _armax_schedule(schedule, model, covariance))
+            _check_regimes(plant, where)
+            return plant
     except (ShapeError, NotRealError, np.linalg.LinAlgError) as error:
         raise ParameterError(f'{where}: {error}') from error
     except ValueError as error:
