@@ -916,6 +916,28 @@ def test_a_loop_that_diverges_stops_where_it_overflows_and_keeps_what_came_befor
     assert (tmp_path / 'report.png').stat().st_size > 10000
 
 
+@pytest.mark.parametrize('steps', [0, 1, 100])
+def test_the_summary_of_a_short_run_is_strict_json_itself(tmp_path, steps):
+    """No samples, or a loop still open at the end (no poles placed): the values that do
+    not exist are null, and summarize's dict is JSON as it is."""
+    from blockroots_ros.config import build_reference
+    from blockroots_ros.core.simulation import simulate, summarize
+    from blockroots_ros.plots import write_run
+    parameters = load_parameters(ROBOT)
+    plant = build_plant(parameters)
+    record = simulate(plant, build_controller(parameters, plant),
+                      build_reference(parameters, steps, plant.p))
+    summary = summarize(record)
+    text = json.dumps(summary, allow_nan=False)
+    assert summary['steps'] == steps and summary['diverged_at'] is None
+    assert summary['achieved_poles'] == [[None, None]] * 4  # the loop is open
+    assert summary['pole_error'] is None and summary['closed_at'] is None
+    assert (summary['xi_final'] is None) == (steps == 0)
+    assert (summary['tracking_rms'] == [None, None]) == (steps == 0)  # 1: its last sample
+    write_run(record, summary, str(tmp_path), 'short')
+    assert json.loads((tmp_path / 'summary.json').read_text()) == json.loads(text)
+
+
 def test_a_run_to_the_end_has_no_divergence(robot_runs):
     assert all(summary['diverged_at'] is None for summary in robot_runs)
 

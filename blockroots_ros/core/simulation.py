@@ -388,8 +388,9 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
               ) -> Dict[str, Any]:
     """The ``summary.json`` of a run.
 
-    Keys: ``plant, steps, dt, xi_final, xi_1000`` (``None`` for a run of fewer than
-    1000 samples), ``tracking_rms`` (per output, last third),
+    Keys: ``plant, steps, dt, xi_final`` (``None`` for a run of no samples),
+    ``xi_1000`` (``None`` for a run of fewer than 1000 samples), ``tracking_rms``
+    (per output, last third),
     ``steady_state_error`` and ``overshoot`` (per output, worst step of the last
     third, as fractions of the step size; the mean of the last quarter of each step,
     so noise and dither enter it), ``static_error`` (per output, the noise-free
@@ -420,17 +421,20 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     """
     check_instance('record', record, SimulationRecord)
     steps = record.y.shape[0]
-    third = steps - steps // 3
+    third = steps - max(steps // 3, 1) if steps else 0  # the last third, at least 1 sample
     error = record.y[third:] - record.r[third:]
-    with np.errstate(over='ignore'):  # a diverged run's: None below
-        tracking_rms = np.sqrt(np.mean(error ** 2, axis=0))
+    tracking_rms = np.full(record.y.shape[1], np.nan)  # no samples, no error
+    if steps:
+        with np.errstate(over='ignore'):  # a diverged run's: None below
+            tracking_rms = np.sqrt(np.mean(error ** 2, axis=0))
     steady, overshoot = step_metrics(record.y, record.r, third)
-    achieved = record.achieved_poles[-1]
+    achieved = (record.achieved_poles[-1] if len(record.achieved_poles) else
+                np.full(len(record.desired_poles), np.nan + 0j))
     summary = {
         'plant': record.plant,
         'steps': int(steps),
         'dt': record.dt,
-        'xi_final': float(record.xi[-1]),
+        'xi_final': float(record.xi[-1]) if steps else None,
         'xi_1000': float(record.xi[999]) if steps >= 1000 else None,  # no k = 1000 yet
         'tracking_rms': _floats(tracking_rms),
         'steady_state_error': _floats(steady),
@@ -470,6 +474,10 @@ def _floats(values: Sequence[float]) -> List[Optional[float]]:
     return [None if not np.isfinite(value) else float(value) for value in values]
 
 
-def _complex_list(values: NDArray) -> List[List[float]]:
-    """Complex numbers as ``[re, im]`` pairs (JSON has no complex type)."""
-    return [[float(np.real(value)), float(np.imag(value))] for value in values]
+def _complex_list(values: NDArray) -> List[List[Optional[float]]]:
+    """Complex numbers as ``[re, im]`` pairs (JSON has no complex type).
+
+    A value that is not finite (a pole not placed: NaN + 0j) is ``[None, None]``.
+    """
+    return [[float(np.real(value)), float(np.imag(value))] if np.isfinite(value) else
+            [None, None] for value in values]
