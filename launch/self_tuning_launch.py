@@ -8,7 +8,9 @@ realtime) and ``record`` (an MCAP file: ``mcap_logger`` records every topic to i
 and the plant waits for the logger before its first sample). In lockstep the
 plant publishes /clock and the other nodes use it. The nodes and their parameters
 come from ``blockroots_ros.launch_plan.loop_plan``, which the tests start as
-processes (``launch`` cannot be installed on the CI machine).
+processes (``launch`` cannot be installed on the CI machine). Every node is required:
+when one exits (a start-up error, or a loop that diverged until its numbers overflowed),
+launch shuts the others down.
 The nodes run with one OpenBLAS thread unless ``OPENBLAS_NUM_THREADS`` is set: their
 matrices are small, and BLAS threads would only compete with the executors' for the
 cores.
@@ -18,7 +20,8 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.actions import (DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable,
+                            Shutdown)
 from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -35,9 +38,13 @@ def _nodes(context):
     plan = loop_plan(params_file, mode=LaunchConfiguration('mode').perform(context),
                      steps=int(LaunchConfiguration('steps').perform(context)),
                      record=LaunchConfiguration('record').perform(context))
+    # each node is required: a loop without one of them is no loop (a node exits on a
+    # start-up error, or with status 1 when its numbers overflowed), so launch ends
     return [Node(package='blockroots_ros', executable=node.executable, name=node.executable,
                  namespace=namespace, output='screen',
-                 parameters=[node.params_file, node.overrides]) for node in plan]
+                 parameters=[node.params_file, node.overrides],
+                 on_exit=Shutdown(reason=f'{node.executable} exited; the loop needs it'))
+            for node in plan]
 
 
 def generate_launch_description():

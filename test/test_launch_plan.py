@@ -145,6 +145,7 @@ def launch_stand_in():
     actions.DeclareLaunchArgument = type('DeclareLaunchArgument', (_Action,), {})
     actions.OpaqueFunction = type('OpaqueFunction', (_Action,), {})
     actions.SetEnvironmentVariable = type('SetEnvironmentVariable', (_Action,), {})
+    actions.Shutdown = type('Shutdown', (_Action,), {})
     substitutions = types.ModuleType('launch.substitutions')
     substitutions.EnvironmentVariable = _Action
     substitutions.LaunchConfiguration = _LaunchConfiguration
@@ -186,6 +187,9 @@ def test_the_launch_file_starts_the_plan_of_its_arguments(launch_file, tmp_path,
     plan = loop_plan(ROBOT, context['mode'], int(context['steps']), context['record'])
     assert len(nodes) == len(plan) == 4 + ('record' in given)
     for node, planned in zip(nodes, plan):
+        on_exit = node.kwargs.pop('on_exit')  # every node is required
+        assert type(on_exit).__name__ == 'Shutdown'
+        assert on_exit.kwargs == {'reason': f'{planned.executable} exited; the loop needs it'}
         assert node.kwargs == dict(package='blockroots_ros', executable=planned.executable,
                                    name=planned.executable, namespace=context['namespace'],
                                    output='screen',
