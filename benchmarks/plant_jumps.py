@@ -32,6 +32,7 @@ below the robot config's threshold of 8 it stays), then for each variant
 
 import argparse
 import functools
+import warnings
 from typing import Optional
 
 import numpy as np
@@ -70,7 +71,9 @@ def _jump_run(variant: str, seed: int, limit: float, overrides: Optional[dict],
 def old_gains_on_new_plant(variant: str, seed: int, overrides: Optional[dict] = None,
                            plant_name: str = 'two_link_robot') -> float:
     parameters, plant, controller = _jump_run(variant, seed, 20.0, overrides, plant_name)
-    simulate(plant, controller, build_reference(parameters, JUMP, plant.p))
+    with warnings.catch_warnings():  # the run stops at the jump on purpose
+        warnings.filterwarnings('ignore', message='plant switches at steps')
+        simulate(plant, controller, build_reference(parameters, JUMP, plant.p))
     new = plant.innovations_model(JUMP).innovations_form()
     loop = loop_matrix(new.A_o, new.B_o, new.C_o, controller.model.innovations_form(),
                        controller.design.K)
