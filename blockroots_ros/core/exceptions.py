@@ -109,8 +109,9 @@ class DivergedError(ValueError, FloatingPointError):
     """A plant's state or an estimate has left the range of floating point.
 
     A loop that diverges grows geometrically until its numbers overflow; past that
-    point nothing computed from them means anything. The object that raises it is
-    left as it was before the step. It is also a :class:`FloatingPointError`, which
+    point nothing computed from them means anything. The object that raises it keeps
+    its state of before the step (what that covers is in each ``Raises`` section).
+    It is also a :class:`FloatingPointError`, which
     the nonlinear arm raised before.
     """
 

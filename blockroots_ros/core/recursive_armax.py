@@ -445,7 +445,10 @@ class RecursiveArmax:
         ------
         DivergedError
             If the update overflows, as it does on the data of a loop that diverged
-            (outputs of some 1e150); the estimator is left as it was before the sample.
+            (outputs of some 1e150). The estimate, its covariance, the innovation
+            covariance and the histories are left as they were before the sample;
+            the change detector's window has counted it, and a fit running on
+            ``fit_executor`` has it queued for its replay.
         """
         # NaN or Inf marks a lost sample, which is counted and skipped below
         output = as_real_array('y', y, (self.p,), finite=False)
