@@ -351,6 +351,44 @@ def test_an_update_that_overflows_raises_and_leaves_the_estimator_as_it_was(rng,
     np.testing.assert_array_equal(estimator.theta, untouched.theta)
 
 
+@pytest.mark.parametrize('method', ['rml', 'rels'])
+@pytest.mark.parametrize('size', [1e160, 1e300])
+def test_an_overflowing_sample_raises_before_the_change_detector_can_restart(rng, method,
+                                                                            size):
+    """With a full window, a diverged loop's sample would pass any change threshold: it
+    raises instead, and neither the detector's window nor the estimator restarts."""
+    import copy
+
+    from blockroots_ros.core import DivergedError
+    data = example2_data(rng, samples=300)
+    estimator = RecursiveArmax(2, 2, 2, method=method, warmup=0, change_threshold=13.6,
+                               change_window=5)
+    estimator.run(data.y[:100], data.u[:100])
+    assert np.isfinite(estimator.change_statistic)  # the window is full
+    untouched = copy.deepcopy(estimator)
+    with pytest.raises(DivergedError, match=r"the identifier's update overflowed"):
+        estimator.update([size, 1.0], data.u[99])
+    assert estimator.restarts == untouched.restarts
+    assert estimator.change_statistic == untouched.change_statistic
+    for name in ('theta', 'P', 'innovation_covariance'):
+        np.testing.assert_array_equal(getattr(estimator, name), getattr(untouched, name), name)
+    for k in range(100, 120):
+        estimator.update(data.y[k], data.u[k - 1])
+        untouched.update(data.y[k], data.u[k - 1])
+    np.testing.assert_array_equal(estimator.theta, untouched.theta)
+    assert estimator.change_statistic == untouched.change_statistic
+
+
+def test_a_large_finite_sample_still_restarts_the_estimator(rng):
+    """The overflow check comes first, but data that do not overflow are a change."""
+    data = example2_data(rng, samples=300)
+    estimator = RecursiveArmax(2, 2, 2, warmup=0, change_threshold=13.6, change_window=5)
+    estimator.run(data.y[:100], data.u[:100])
+    restarts = estimator.restarts
+    estimator.update([1e6, 1.0], data.u[99])
+    assert estimator.restarts == restarts + 1
+
+
 def test_forgetting_schedule():
     estimator = RecursiveArmax(1, 1, 1, forgetting=0.95, forgetting_rate=0.99, warmup=0)
     expected = 0.95

@@ -446,9 +446,10 @@ class RecursiveArmax:
         DivergedError
             If the update overflows, as it does on the data of a loop that diverged
             (outputs of some 1e150). The estimate, its covariance, the innovation
-            covariance and the histories are left as they were before the sample;
-            the change detector's window has counted it, and a fit running on
-            ``fit_executor`` has it queued for its replay.
+            covariance, the histories and the change detector's window are left as
+            they were before the sample (a detector that would have signalled a
+            change does not restart the estimator); a fit running on
+            ``fit_executor`` has the sample queued for its replay.
         """
         # NaN or Inf marks a lost sample, which is counted and skipped below
         output = as_real_array('y', y, (self.p,), finite=False)
@@ -475,17 +476,6 @@ class RecursiveArmax:
             self._push(output, np.zeros(self.p), regressor)
             return self.model
         error = output - prediction
-        if self._change_threshold is not None and (self.warm_started or self.warmup == 0) \
-                and self._detect_change(error):
-            # the plant changed: restart from here; y(k) begins the new history and the
-            # record of the next warm start
-            self._restart()
-            self._u_history[0] = control
-            self._push(output, np.zeros(self.p), np.zeros_like(regressor))
-            if self.warmup:
-                self._record_y.append(output)
-                self._record_u.append(control)
-            return self.model
         D = _split(self.theta, self.p, self.m, self.order)[2]
         if self._method == 'rml':
             # psi(k) = D(q^-1)^-1 Phi(k): the gradient of the prediction
@@ -516,6 +506,19 @@ class RecursiveArmax:
                 f'{np.abs(output).max():.3g}, |u(k-1)| = {np.abs(control).max():.3g}): the '
                 'data have left the range of floating point, as those of a loop that '
                 'diverged do; the estimate is left as it was')
+        # judged after the overflow check, so that a diverged loop's sample raises
+        # rather than restarting the estimator (a restart cannot follow such data)
+        if self._change_threshold is not None and (self.warm_started or self.warmup == 0) \
+                and self._detect_change(error):
+            # the plant changed: restart from here; y(k) begins the new history and the
+            # record of the next warm start
+            self._restart()
+            self._u_history[0] = control
+            self._push(output, np.zeros(self.p), np.zeros_like(regressor))
+            if self.warmup:
+                self._record_y.append(output)
+                self._record_u.append(control)
+            return self.model
         theta = self.theta + step
         for _ in range(10):
             if self._d_radius(theta) < _MINIMUM_PHASE_RADIUS:

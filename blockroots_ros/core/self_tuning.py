@@ -307,6 +307,15 @@ class SelfTuningController:
             ``y(k)``; NaN entries mark a lost sample (counted, not used).
         r : (p,) array_like
             The reference ``r(k)``.
+
+        Raises
+        ------
+        DivergedError
+            From the identifier's update, on the data of a loop that diverged
+            (:meth:`RecursiveArmax.update`; the run cannot go on). With
+            ``estimate_delay`` 0 it comes before anything else has taken ``y(k)``; with
+            1 the observer and the block-root controller have taken it and ``u(k)``
+            is lost.
         """
         output = as_real_array('y', y, (self.p,), finite=False)  # NaN: a lost sample
         corrected = output
