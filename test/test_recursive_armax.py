@@ -329,15 +329,22 @@ def test_non_finite_samples_are_skipped_and_counted(rng):
 
 @pytest.mark.parametrize('method', ['rml', 'rels'])
 @pytest.mark.parametrize('size', [1e160, 1e200, 1e300])
-def test_an_update_that_overflows_raises_and_leaves_the_estimator_as_it_was(rng, method, size):
+@pytest.mark.parametrize('change_threshold', [None, 13.6])
+def test_an_update_that_overflows_raises_and_leaves_the_estimator_as_it_was(
+        rng, method, size, change_threshold):
     """Outputs of a diverged loop: the update's squares overflow. It says so, and the
-    estimator goes on as if the sample had never come (tested against a copy)."""
+    estimator goes on as if the sample had never come (tested against a copy). With the
+    change detector on and its window full, such a sample would pass any threshold: it
+    raises all the same, and neither the window nor the estimator restarts."""
     import copy
 
     from blockroots_ros.core import DivergedError
     data = example2_data(rng, samples=300)
-    estimator = RecursiveArmax(2, 2, 2, method=method, warmup=0)
+    estimator = RecursiveArmax(2, 2, 2, method=method, warmup=0,
+                               change_threshold=change_threshold, change_window=5)
     estimator.run(data.y[:100], data.u[:100])
+    if change_threshold is not None:
+        assert np.isfinite(estimator.change_statistic)  # the window is full
     untouched = copy.deepcopy(estimator)
     with pytest.raises(DivergedError, match=r"the identifier's update overflowed \(\|y\(k\)\| = "
                        r'1e\+(160|200|300), \|u\(k-1\)\| = .*the estimate is left as it was'):
@@ -345,38 +352,13 @@ def test_an_update_that_overflows_raises_and_leaves_the_estimator_as_it_was(rng,
     for name in ('theta', 'P', 'innovation_covariance'):
         np.testing.assert_array_equal(getattr(estimator, name), getattr(untouched, name), name)
     assert estimator.samples == untouched.samples
-    for k in range(100, 120):
-        estimator.update(data.y[k], data.u[k - 1])
-        untouched.update(data.y[k], data.u[k - 1])
-    np.testing.assert_array_equal(estimator.theta, untouched.theta)
-
-
-@pytest.mark.parametrize('method', ['rml', 'rels'])
-@pytest.mark.parametrize('size', [1e160, 1e300])
-def test_an_overflowing_sample_raises_before_the_change_detector_can_restart(rng, method,
-                                                                            size):
-    """With a full window, a diverged loop's sample would pass any change threshold: it
-    raises instead, and neither the detector's window nor the estimator restarts."""
-    import copy
-
-    from blockroots_ros.core import DivergedError
-    data = example2_data(rng, samples=300)
-    estimator = RecursiveArmax(2, 2, 2, method=method, warmup=0, change_threshold=13.6,
-                               change_window=5)
-    estimator.run(data.y[:100], data.u[:100])
-    assert np.isfinite(estimator.change_statistic)  # the window is full
-    untouched = copy.deepcopy(estimator)
-    with pytest.raises(DivergedError, match=r"the identifier's update overflowed"):
-        estimator.update([size, 1.0], data.u[99])
     assert estimator.restarts == untouched.restarts
-    assert estimator.change_statistic == untouched.change_statistic
-    for name in ('theta', 'P', 'innovation_covariance'):
-        np.testing.assert_array_equal(getattr(estimator, name), getattr(untouched, name), name)
+    np.testing.assert_equal(estimator.change_statistic, untouched.change_statistic)
     for k in range(100, 120):
         estimator.update(data.y[k], data.u[k - 1])
         untouched.update(data.y[k], data.u[k - 1])
     np.testing.assert_array_equal(estimator.theta, untouched.theta)
-    assert estimator.change_statistic == untouched.change_statistic
+    np.testing.assert_equal(estimator.change_statistic, untouched.change_statistic)
 
 
 def test_a_large_finite_sample_still_restarts_the_estimator(rng):
