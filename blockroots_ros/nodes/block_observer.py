@@ -9,7 +9,7 @@ ep``; zero for a lost ``y(k)``), ``state`` = ``x_bar(k)`` (names ``x1 .. xn``) a
 ``protect_unstable`` saturation rule.
 """
 
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 from rclpy.node import Node
@@ -158,7 +158,7 @@ class BlockObserverNode(Node):
             self.next_correct = step + 1
 
 
-def main(args=None) -> int:
+def main(args: Optional[List[str]] = None) -> int:
     """Run the observer node."""
     from .common import run
     return run([BlockObserverNode], args)

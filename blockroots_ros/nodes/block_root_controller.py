@@ -14,7 +14,7 @@ solvents, or stays open, until the choice is in. In simulation mode they are
 chosen in line, which keeps a lockstep run identical to the offline engine.
 """
 
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 from rclpy.node import Node
@@ -232,7 +232,7 @@ class BlockRootControllerNode(Node):
         self.gain_publisher.publish(step, values)
 
 
-def main(args=None) -> int:
+def main(args: Optional[List[str]] = None) -> int:
     """Run the controller node."""
     from .common import run
     return run([BlockRootControllerNode], args)

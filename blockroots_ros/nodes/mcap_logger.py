@@ -10,7 +10,7 @@ everything up to the last flush.
 """
 
 import time
-from typing import List, Sequence
+from typing import List, Optional, Sequence
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -110,7 +110,7 @@ class McapLoggerNode(Node):
         super().destroy_node()
 
 
-def main(args=None) -> int:
+def main(args: Optional[List[str]] = None) -> int:
     """Run the logger node."""
     from .common import run
     return run([McapLoggerNode], args)

@@ -11,7 +11,7 @@ namespace).
 
 import math
 import time
-from typing import Dict
+from typing import Dict, List, Optional
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -167,7 +167,7 @@ def _time(nanoseconds: int):
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-def main(args=None) -> int:
+def main(args: Optional[List[str]] = None) -> int:
     """Run the replay node; ``FILE --rate R --loop --paused --start-offset S --topics T``."""
     import argparse
     import sys

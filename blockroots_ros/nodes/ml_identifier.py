@@ -242,7 +242,7 @@ class MlIdentifierNode(Node):
                 del self.inputs[old]
 
 
-def main(args=None) -> int:
+def main(args: Optional[List[str]] = None) -> int:
     """Run the identifier node."""
     from .common import run
     return run([MlIdentifierNode], args)

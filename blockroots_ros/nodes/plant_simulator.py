@@ -421,7 +421,7 @@ def loop_report(message: DiagnosticArray, plant_node: str) -> Optional[Dict[str,
     return None
 
 
-def main(args=None) -> int:
+def main(args: Optional[List[str]] = None) -> int:
     """Run the plant simulator node."""
     from .common import run
     return run([PlantSimulatorNode], args)
