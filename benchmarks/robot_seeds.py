@@ -146,7 +146,8 @@ def one_seed(seed: int, steps: int, snr_db: Optional[float], overrides: Optional
                steady_state_error=_worst(summary['steady_state_error']),
                static_error=_worst(summary['static_error'] or []),
                overshoot=_worst(summary['overshoot']),
-               pole_error=np.nan if summary['pole_error'] is None else summary['pole_error'])
+               pole_error=np.nan if summary['pole_error'] is None else summary['pole_error'],
+               feedforward_updates=summary['feedforward_updates'])
     if own_data_fit:
         row['fit_xi'] = _fit_from_truth(record.y, record.u, truth, controller, plant.dt)['xi']
     return row
@@ -259,7 +260,9 @@ def _report_runs(options, rows, early: bool) -> None:
           f'{sum(row["stable"] for row in rows)} stable; loop closed on {len(closed)}{closing}; '
           f'worst steady-state error {_percent(steady)} (noise-free {_percent(static)}), '
           f'worst overshoot {_percent(overshoot)}; poles within {POLE_TOLERANCE:g} on '
-          f'{int(np.sum(poles <= POLE_TOLERANCE))}; median pole error {median_pole:.2g}')
+          f'{int(np.sum(poles <= POLE_TOLERANCE))}; median pole error {median_pole:.2g}; '
+          f'K_FF computed again for a kept K_FB on '
+          f'{sum(row["feedforward_updates"] > 0 for row in rows)} runs')
     if options.own_data_fit:
         fits = [row['fit_xi'] for row in rows]
         print(f"batch ML fits of the runs' own {options.steps} samples: below 1 % on "

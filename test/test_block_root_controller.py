@@ -95,6 +95,68 @@ def test_a_model_without_dc_gain_fails_the_feedforward_and_keeps_the_last_gains(
                                            'design_failed': 1}
     assert 'design_failed' in controller.counters.last_rejection
     assert controller.design is good
+    assert controller.counters.feedforward_updates == 0  # no K_FF gives unit DC gain
+
+
+def _dc_gain(model, K, F):
+    """``C (I - A + B K)^-1 B F`` of ``model``'s innovations form: ``I`` for eq. 48's F."""
+    form = model.innovations_form()
+    n = form.A_o.shape[0]
+    return form.C_o @ np.linalg.solve(np.eye(n) - form.A_o + form.B_o @ K, form.B_o) @ F
+
+
+def _kept_gains_on(model, new_model, status):
+    """A controller whose design on ``model`` is kept at a rejected step on ``new_model``.
+
+    Its solvents are given, so that closing the loop chooses none.
+    """
+    solvents = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2)).solvents
+    controller = BlockRootController(2, 2, 2, DesiredRoots.from_solvents(solvents))
+    good = controller.redesign(model)
+    K, F = good.K.copy(), good.F.copy()
+    controller.max_gain_norm = 0.5 * np.linalg.norm(K)  # every new design is rejected
+    _step(controller, model, steps=7)
+    _step(controller, new_model, status=status)  # step 7
+    assert controller.closed_loop and controller.closed_at == 0
+    assert controller.rejected_designs['ill_conditioned'] == 8
+    assert controller.design is good and good.step == 0 and good.model is model
+    np.testing.assert_array_equal(good.K, K)
+    return controller, K, F
+
+
+@pytest.mark.parametrize('B_scale', [0.9, 1.15])
+def test_a_rejected_design_keeps_K_FB_and_gives_K_FF_for_it_on_the_new_estimate(robot_model,
+                                                                               B_scale):
+    """eq. 48 for the kept ``K_FB`` on the estimate of the rejected design's step."""
+    moved = _with_B(robot_model, B_scale * robot_model.B)
+    controller, K, F = _kept_gains_on(robot_model, moved, READY)
+    design = controller.design
+    assert design.feedforward_step == 7
+    assert controller.counters.feedforward_updates == 7  # steps 1-6 on the same model too
+    np.testing.assert_allclose(_dc_gain(moved, K, design.F), np.eye(2), atol=1e-9)
+    # the kept K_FF would have missed the new model's DC gain by about the change of B
+    assert np.abs(_dc_gain(moved, K, F) - np.eye(2)).max() > 0.02
+
+
+@pytest.mark.parametrize('case', ['uncertain estimate', 'unstable loop'])
+def test_a_rejected_design_keeps_K_FF_on_an_uncertain_estimate_or_an_unstable_loop(robot_model,
+                                                                                    case):
+    """An estimate not certain enough to close the loop on (a restart's) does not move
+    ``K_FF``; nor does one on which the kept ``K_FB`` is unstable, since that loop has no
+    steady state for eq. 48 to give unit gain to."""
+    if case == 'unstable loop':
+        new_model, status = _with_B(robot_model, -robot_model.B), READY
+        form = new_model.innovations_form()
+        K = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2)).redesign(
+            robot_model).K
+        assert np.abs(np.linalg.eigvals(form.A_o - form.B_o @ K)).max() > 1.0
+    else:
+        new_model = _with_B(robot_model, 1.15 * robot_model.B)
+        status = EstimatorStatus(True, 0.5)  # above close_loop_xi, as after a restart
+    controller, K, F = _kept_gains_on(robot_model, new_model, status)
+    assert controller.design.feedforward_step == 6
+    assert controller.counters.feedforward_updates == 6  # steps 1-6: closed at 0
+    np.testing.assert_allclose(controller.design.F, F, rtol=1e-12)
 
 
 def _repeated_choice(A, B, eigenvalues, **keywords):

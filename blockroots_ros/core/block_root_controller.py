@@ -2,6 +2,14 @@
 
 :class:`BlockRootController` designs ``K_FB`` (eq. 45) and ``K_FF`` (eq. 48) on each
 estimate, keeps the last good gains when a design fails a check, and limits ``u``.
+When a step's re-design in the closed loop is rejected on an estimate certain enough
+to close the loop on (the start-up rule's ``xi_hat`` condition below; closing needs a
+design on a recent estimate anyway), ``K_FF`` is computed again for
+the kept ``K_FB`` on that estimate (eq. 48), if its ``A_o - B_o K_FB`` is stable:
+eq. 48 gives unit gain to the steady state of the feedback in use on the model the
+observer now uses, and a ``K_FF`` kept from an older estimate misses it by as much
+as that estimate missed the plant's DC gain. Otherwise, and on an uncertain estimate
+(the one a restart after a plant change leaves), the kept ``K_FF`` stays.
 
 Start-up rule: the loop stays open, driven by a PRBS of amplitude
 ``excitation`` whose levels are held ``excitation_hold`` samples, until all of
@@ -101,10 +109,16 @@ class Design:
     K : (m, n) ndarray
         ``K_FB``.
     F : (m, m) ndarray
-        ``K_FF``.
+        ``K_FF``; the controller may compute it again while it keeps ``K``
+        (``feedforward_step``).
     placed : (n,) complex ndarray
         ``eig(A_o - B_o K)`` on the estimated model.
     model : ArmaxModel
+        The estimate ``K`` (and ``placed``) were designed on.
+    feedforward_step : int
+        The step ``F`` was computed at: ``step``, or the last later step whose
+        re-design was rejected and which computed ``F`` for this ``K`` on its own
+        estimate (eq. 48; :class:`BlockRootController`'s notes).
     """
 
     step: int
@@ -112,6 +126,7 @@ class Design:
     F: NDArray
     placed: NDArray
     model: ArmaxModel
+    feedforward_step: int
 
     @functools.cached_property
     def unstable_modes(self) -> Optional[UnstableModes]:
@@ -123,6 +138,7 @@ class Design:
 @dataclass
 class _Counters:
     gain_updates: int = 0
+    feedforward_updates: int = 0  # K_FF computed again for a kept K_FB (module notes)
     rejected: Dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECTION_REASONS, 0))
     last_rejection: str = ''
     saturated_steps: int = 0
@@ -471,9 +487,26 @@ class BlockRootController:
             F = _feedforward_gain(form.A_o, form.B_o, form.C_o, K)  # eq. 48
         except DesignError as error:
             return self._reject('design_failed', str(error))
-        self.design = Design(self.k, K, F, placed, model)
+        self.design = Design(self.k, K, F, placed, model, feedforward_step=self.k)
         self.counters.gain_updates += 1
         return self.design
+
+    def _refresh_feedforward(self, form: InnovationsForm) -> None:
+        """Compute ``K_FF`` again for the kept ``K_FB`` on ``form``'s estimate (module notes).
+
+        :attr:`design` is updated in place: its ``F`` and ``feedforward_step``.
+        """
+        K = self.design.K
+        # eq. 48 gives unit gain to a steady state; an unstable loop has none
+        if np.max(np.abs(np.linalg.eigvals(form.A_o - form.B_o @ K))) >= 1.0:
+            return
+        try:
+            F = _feedforward_gain(form.A_o, form.B_o, form.C_o, K)  # eq. 48, the kept K_FB
+        except DesignError:
+            return  # a singular DC gain: the kept K_FF stays
+        self.design.F = F
+        self.design.feedforward_step = self.k
+        self.counters.feedforward_updates += 1
 
     def _reject(self, reason: str, message: str) -> None:
         self.counters.rejected[reason] += 1
@@ -549,6 +582,8 @@ class BlockRootController:
         if self._redesign_now or self.k % self.design_interval == 0:
             if self.redesign(model, form) is not None:
                 self._redesign_now = False
+            elif self.closed_loop and self._estimate_certain(status):
+                self._refresh_feedforward(form)  # the gains are kept: K_FF for this model
         if not self.closed_loop and self._estimate_ready(status):
             self._close_if_designed(model, form, status.xi_estimate)
         elif self.closed_loop and self._needs_choice and self._rechoice_due(model, status):

@@ -317,6 +317,7 @@ def simulate(plant: StateSpacePlant, controller: SelfTuningController, reference
             record.final['reference_dc_gain'] = reference_dc_gain(
                 plant.A, plant.B, plant.C, controller.model.innovations_form(),
                 controller.design.K, controller.design.F)
+    record.final['feedforward_updates'] = controller.counters.feedforward_updates
     record.final['saturated_steps'] = controller.counters.saturated_steps
     record.final['protected_steps'] = controller.counters.protected_steps
     record.final['solvent_choices'] = controller.counters.solvent_choices
@@ -400,11 +401,12 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     (true plant with the final gains), ``pole_error``, ``stable`` (that loop's, and
     the run did not diverge), ``diverged_at`` (the step at which the run stopped
     because the loop diverged, or ``None``), ``gain_updates, rejected_designs,
-    closed_at, switch_steps``, ``identifier_restarts``
+    closed_at, switch_steps``, ``feedforward_updates`` (the rejected re-designs that
+    computed ``K_FF`` again for the kept ``K_FB``), ``identifier_restarts``
     (the change detector's), ``saturated_steps``, ``protected_steps`` (the saturated
     steps on which ``saturation='protect_unstable'`` took the input that holds the
     unstable modes back), ``solvent_choices`` and ``solvent_searches`` (the full
-    searches among the choices); these five are ``None`` when the record does not say
+    searches among the choices); these six are ``None`` when the record does not say
     (the ROS demo's).
 
     Parameters
@@ -453,6 +455,7 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
         'gain_norm': record.final.get('gain_norm'),
         'gain_updates': int(record.gain_updates),
         'rejected_designs': dict(record.rejected_designs),
+        'feedforward_updates': record.final.get('feedforward_updates'),
         'last_rejection': record.last_rejection,
         'closed_at': record.closed_at,
         'switch_steps': list(record.switch_steps),
