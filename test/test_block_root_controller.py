@@ -146,14 +146,13 @@ def test_a_rejected_design_keeps_K_FF_on_an_uncertain_estimate_or_an_unstable_lo
     steady state for eq. 48 to give unit gain to."""
     if case == 'unstable loop':
         new_model, status = _with_B(robot_model, -robot_model.B), READY
-        form = new_model.innovations_form()
-        K = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2)).redesign(
-            robot_model).K
-        assert np.abs(np.linalg.eigvals(form.A_o - form.B_o @ K)).max() > 1.0
     else:
         new_model = _with_B(robot_model, 1.15 * robot_model.B)
         status = EstimatorStatus(True, 0.5)  # above close_loop_xi, as after a restart
     controller, K, F = _kept_gains_on(robot_model, new_model, status)
+    form = new_model.innovations_form()
+    radius = np.abs(np.linalg.eigvals(form.A_o - form.B_o @ K)).max()
+    assert radius > 1.0 if case == 'unstable loop' else radius < 1.0
     assert controller.design.feedforward_step == 6
     assert controller.counters.feedforward_updates == 6  # steps 1-6: closed at 0
     np.testing.assert_allclose(controller.design.F, F, rtol=1e-12)
