@@ -110,7 +110,7 @@ def _kept_gains_on(model, new_model, status):
 
     Its solvents are given, so that closing the loop chooses none.
     """
-    solvents = BlockRootController(2, 2, 2, DesiredRoots.from_eigenvalues(POLES, 2)).solvents
+    solvents = DesiredRoots.from_eigenvalues(POLES, 2).unit_solvents()
     controller = BlockRootController(2, 2, 2, DesiredRoots.from_solvents(solvents))
     good = controller.redesign(model)
     K, F = good.K.copy(), good.F.copy()
