@@ -240,6 +240,8 @@ class LoopMonitor:
             rejected_designs={reason: int(last.get(f'rejected/{reason}', 0))
                               for reason in REJECTION_REASONS},
             closed_at=int(closed_steps[0]) if closed_steps.size else None)
+        if 'status/feedforward_updates' in last:  # the controller's count, as summarize's
+            record.final['feedforward_updates'] = int(last['status/feedforward_updates'])
         if last.get('status/closed_loop') and self.true_theta(self.steps - 1) is not None:
             plant = ArmaxModel.from_theta(self.true_theta(self.steps - 1), self.p, self.m,
                                           self.order).innovations_form()
@@ -248,7 +250,7 @@ class LoopMonitor:
             K = np.array([last[name] for name in k_names]).reshape(self.m, self.n)
             loop = loop_matrix(plant.A_o, plant.B_o, plant.C_o, model, K)
             radius = float(np.abs(np.linalg.eigvals(loop)).max())
-            record.final = {'loop_spectral_radius': radius, 'gain_norm': float(np.linalg.norm(K))}
+            record.final.update(loop_spectral_radius=radius, gain_norm=float(np.linalg.norm(K)))
             if radius < 1.0:
                 F = np.array([last[name] for name in matrix_names('K_FF', self.m, self.p)])
                 record.final['reference_dc_gain'] = reference_dc_gain(

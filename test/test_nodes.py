@@ -23,7 +23,7 @@ rclpy = pytest.importorskip('rclpy')
 
 from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
 from blockroots_ros.config import config_path, load_parameters  # noqa: E402
-from blockroots_ros.core.simulation import simulate  # noqa: E402
+from blockroots_ros.core.simulation import simulate, summarize  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXECUTABLES = ('plant_simulator', 'ml_identifier', 'block_observer', 'block_root_controller',
@@ -106,8 +106,9 @@ def test_colcon_build_into_a_temporary_workspace(tmp_path, ros_node):
 def nodes_against_engine(tmp_path, params_file, steps):
     """Run the four nodes (``run_demo``) and the offline engine on one config.
 
-    Checks that they agree sample for sample (``y``, ``u``, the closing step) and that
-    every node exited cleanly; returns the parameters, the nodes' summary and the
+    Checks that they agree sample for sample (``y``, ``u``, the closing step), that the
+    controller's counters on its ``gains`` topic are the engine's, and that every node
+    exited cleanly; returns the parameters, the nodes' summary and the
     engine's record.
     """
     from blockroots_ros.demo import run_demo
@@ -122,6 +123,8 @@ def nodes_against_engine(tmp_path, params_file, steps):
     np.testing.assert_array_equal(signals['u'], record.u)
     assert summary['closed_at'] == record.closed_at
     assert summary['exit_codes'] == [0, 0, 0, 0]
+    for counter in ('gain_updates', 'feedforward_updates'):  # from the gains topic
+        assert summary[counter] == summarize(record)[counter], counter
     return parameters, summary, record
 
 
@@ -136,7 +139,6 @@ def test_four_processes_reproduce_the_offline_engine(tmp_path, estimate_delay):
     parameters, summary, record = nodes_against_engine(tmp_path, params_file, steps)
     assert parameters['estimate_delay'] == estimate_delay
     assert record.closed_at is not None
-    assert summary['gain_updates'] == record.gain_updates
     for key in ('loop_rate_hz', 'latency_ms_p50', 'latency_ms_p99'):
         assert summary[key] > 0
     # the plant's own final report on /diagnostics
@@ -159,6 +161,26 @@ def test_four_processes_run_plants_of_other_sample_times(tmp_path, config, steps
     parameters, summary, record = nodes_against_engine(tmp_path, config_path(config), steps)
     assert summary['plant'] == record.plant == config
     assert record.closed_at is not None and summary['stable']
+
+
+def test_four_processes_report_the_feedforward_gain_computed_for_a_kept_feedback_gain(
+        tmp_path):
+    """The jet at T = 0.01 s with robust solvents: after the loop closes (step 2150) most
+    re-designs are ill-conditioned, so the controller keeps ``K_FB`` and computes ``K_FF``
+    again (51 times by step 2300); the nodes' count comes from the ``gains`` topic."""
+    text = pathlib.Path(config_path('jet')).read_text()
+    edits = [('sample_time: 0.05', 'sample_time: 0.01'),
+             ('solvent_choice: gain', 'solvent_choice: robust'),
+             ('desired_poles_real: [0.95, 0.9, 0.86, 0.82]',
+              'desired_poles_real: [0.99, 0.9792, 0.9704, 0.9608]'),
+             ('reference_period: 600', 'reference_period: 3000')]
+    for old, new in edits:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    params_file = tmp_path / 'fast_jet.yaml'
+    params_file.write_text(text)
+    _, summary, record = nodes_against_engine(tmp_path, params_file, 2300)
+    assert record.closed_at is not None and summary['feedforward_updates'] > 0
 
 
 def test_four_processes_run_a_three_by_three_plant_file(tmp_path):

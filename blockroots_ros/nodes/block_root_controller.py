@@ -3,10 +3,13 @@
 Takes ``state(k)``, ``innovation(k)`` (the observer's ``e_bar(k)``, for the
 ``protect_unstable`` rule), ``parameters(k)`` and ``r(k)``; publishes ``u(k)`` (efforts)
 and ``gains`` (``K_FB[i,j]``, ``K_FF[i,j]``, ``status/closed_loop``,
-``status/gain_updates``, the rejected-design counts ``rejected/<reason>``, and
+``status/gain_updates``, ``status/feedforward_updates`` (the steps on which ``K_FF`` was
+computed again for a kept ``K_FB``), the rejected-design counts ``rejected/<reason>``, and
 ``status/saturated_steps`` and ``status/protected_steps``: the steps whose ``u`` was
 beyond the limits, and those on which ``saturation: protect_unstable`` took the input
-that holds the model's unstable modes back).
+that holds the model's unstable modes back). ``gains`` at step k holds the design
+made from ``parameters(k)`` and the counts after it, before ``u(k)``: its saturation
+counts are those of steps 0 to k-1.
 
 In real time (``use_sim_time`` false) solvents are chosen on a worker thread, so
 that a smallest-gain choice (about a second) does not hold up ``u``; the loop keeps its
@@ -125,7 +128,8 @@ class BlockRootControllerNode(Node):
             solvent_executor=self._solvent_worker,
             saturation=self.get_parameter('saturation').value)
         self.gain_names = matrix_names('K_FB', self.m, self.order * self.p) + \
-            matrix_names('K_FF', self.m, self.p) + ['status/closed_loop', 'status/gain_updates'] \
+            matrix_names('K_FF', self.m, self.p) \
+            + ['status/closed_loop', 'status/gain_updates', 'status/feedforward_updates'] \
             + [f'rejected/{reason}' for reason in REJECTION_REASONS] \
             + ['status/saturated_steps', 'status/protected_steps']
         self.states: Dict[int, np.ndarray] = {}
@@ -133,7 +137,7 @@ class BlockRootControllerNode(Node):
         self.references: Dict[int, np.ndarray] = {}
         self.innovations: Dict[int, np.ndarray] = {}
         self.next_step = 0
-        self._gains_sent = False
+        self._unsent_gains: Optional[np.ndarray] = None
         self._drop = DropCounter(self)
         self.input_names = [f'u{i + 1}' for i in range(self.m)]
         self.u_publisher = LoopPublisher(self, 'u', self.input_names, self.dt, field='effort')
@@ -205,31 +209,32 @@ class BlockRootControllerNode(Node):
                     return
                 model, status, _ = self.models.pop(step)
                 self.controller.adapt(model, status)
-                self._gains_sent = False
+                self._unsent_gains = self._gain_values()  # before output(k), wherever sent
             if not (step in self.states and step in self.innovations
                     and step in self.references):
-                if not self._gains_sent:  # off the critical path while x_bar(k) is on its way
-                    self._publish_gains(step)
+                self._publish_gains(step)  # off the critical path while x_bar(k) is on its way
                 return
             u = self.controller.output(self.states.pop(step), self.references.pop(step),
                                        self.innovations.pop(step))
             self.u_publisher.publish(step, u)
-            if not self._gains_sent:
-                self._publish_gains(step)
+            self._publish_gains(step)
             self.next_step = step + 1
 
     def _publish_gains(self, step: int) -> None:
-        self._gains_sent = True
+        if self._unsent_gains is not None:
+            self.gain_publisher.publish(step, self._unsent_gains)
+            self._unsent_gains = None
+
+    def _gain_values(self) -> np.ndarray:
         design = self.controller.design
         counters = self.controller.counters
         K = design.K.ravel() if design is not None else np.full(self.m * self.order * self.p,
                                                                 np.nan)
         F = design.F.ravel() if design is not None else np.full(self.m * self.p, np.nan)
-        values = np.concatenate([K, F, [float(self.controller.closed_loop),
-                                        counters.gain_updates],
-                                 [counters.rejected[r] for r in REJECTION_REASONS],
-                                 [counters.saturated_steps, counters.protected_steps]])
-        self.gain_publisher.publish(step, values)
+        return np.concatenate([K, F, [float(self.controller.closed_loop),
+                                      counters.gain_updates, counters.feedforward_updates],
+                               [counters.rejected[r] for r in REJECTION_REASONS],
+                               [counters.saturated_steps, counters.protected_steps]])
 
 
 def main(args: Optional[List[str]] = None) -> int:
