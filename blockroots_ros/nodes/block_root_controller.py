@@ -8,8 +8,8 @@ computed again for a kept ``K_FB``), the rejected-design counts ``rejected/<reas
 ``status/saturated_steps`` and ``status/protected_steps``: the steps whose ``u`` was
 beyond the limits, and those on which ``saturation: protect_unstable`` took the input
 that holds the model's unstable modes back). ``gains`` at step k holds the design
-made from ``parameters(k)`` and the counts after it, before ``u(k)``: its saturation
-counts are those of steps 0 to k-1.
+sample k uses (made on ``parameters(k - estimate_delay)``) and the counts after it,
+taken before ``u(k)``: its saturation counts are those of steps 0 to k-1.
 
 In real time (``use_sim_time`` false) solvents are chosen on a worker thread, so
 that a smallest-gain choice (about a second) does not hold up ``u``; the loop keeps its
