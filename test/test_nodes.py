@@ -923,6 +923,46 @@ def test_lockstep_waits_longer_for_the_first_input(ros_node):
     assert max(np.diff(arrivals[1:4])) < 1.0
 
 
+@pytest.mark.parametrize('parameters_first', [True, False])
+def test_a_gains_message_holds_the_counts_taken_before_its_samples_input(ros_node,
+                                                                        parameters_first):
+    """Sample k's ``gains`` are taken right after ``adapt(k)``, whether ``x_bar(k)`` came
+    before ``parameters(k)`` or after, so its saturation count is that of samples 0 to
+    k-1 either way. (Until 2026-12-22 it was 0 to k when ``x_bar(k)`` came first.)"""
+    from rclpy.parameter import Parameter
+
+    from blockroots_ros.nodes.block_root_controller import BlockRootControllerNode
+    from blockroots_ros.nodes.joint_state_wire import WireSample
+    from blockroots_ros.nodes.ml_identifier import parameter_names
+    node = BlockRootControllerNode(namespace=unique_namespace(), parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('estimate_delay', value=0),
+        Parameter('u_min', value=[-0.1, -0.1]), Parameter('u_max', value=[0.1, 0.1])])
+    try:
+        gains, inputs = [], []
+        node.gain_publisher.publish = lambda step, values: gains.append(
+            (step, dict(zip(node.gain_names, values))))
+        node.u_publisher.publish = lambda step, values: inputs.append((step, values))
+        names = parameter_names(2, 2, 2)
+        estimate = dict.fromkeys(names, 0.0)  # not ready: the loop stays open on any model
+        estimate['status/xi_estimate'] = 1.0
+        for k in range(3):
+            stamp = k * 50_000_000  # k T, T = 0.05 s
+            model = (node.on_parameters, WireSample(
+                stamp, names, np.array([estimate[name] for name in names])))
+            rest = [(callback, WireSample(stamp, (), np.zeros(size))) for callback, size in (
+                (node.on_state, 4), (node.on_innovation, 2), (node.on_reference, 2))]
+            for callback, sample in [model] + rest if parameters_first else rest + [model]:
+                callback(sample)
+        # the start-up PRBS of 1 against limits of 0.1: every sample saturates
+        assert [step for step, _ in inputs] == [0, 1, 2]
+        np.testing.assert_allclose(np.abs([u for _, u in inputs]), 0.1, rtol=0, atol=1e-15)
+        assert [step for step, _ in gains] == [0, 1, 2]
+        assert [values['status/saturated_steps'] for _, values in gains] == [0, 1, 2]
+        assert node.controller.counters.saturated_steps == 3
+    finally:
+        node.destroy_node()
+
+
 @pytest.mark.parametrize('sim_time', [True, False])
 @pytest.mark.parametrize('node_module, node_class, executor_of', [
     ('block_root_controller', 'BlockRootControllerNode',
