@@ -237,6 +237,86 @@ def test_change_detector_restarts_once_after_a_jump(seed):
 
 
 @pytest.mark.parametrize('seed', [0, 1])
+def test_a_requested_restart_is_the_restart_a_detected_change_makes(seed):
+    """With detection off, request_restart() before the sample at which the detector
+    restarts the estimator gives that run's estimates at every sample after, through
+    the re-fits and the new warm start; without the request the recursion crawls."""
+    jumped = jumped_example2()
+    data = example2_data(np.random.default_rng(seed), samples=4000)
+    y = simulate_switched([data.model, jumped], [2000], data.u, data.e)
+    detected = RecursiveArmax(2, 2, 2, change_threshold=8.0)
+    estimates = []
+    for k in range(y.shape[0]):
+        feed(detected, y, data.u, k, k + 1)
+        estimates.append((detected.restarts, detected.theta, detected.P))
+    restart = [restarts for restarts, _, _ in estimates].index(1)
+    assert 2000 <= restart < 2020
+    requested, alone = RecursiveArmax(2, 2, 2), RecursiveArmax(2, 2, 2)
+    for k in range(y.shape[0]):
+        if k == restart:
+            assert not requested.restart_requested
+            requested.request_restart()
+            requested.request_restart()  # a second request before the restart: no change
+            assert requested.restart_requested
+        for estimator in (requested, alone):
+            feed(estimator, y, data.u, k, k + 1)
+        np.testing.assert_allclose(requested.theta, estimates[k][1], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(requested.P, estimates[k][2], rtol=1e-12, atol=1e-14)
+    assert detected.restarts == requested.restarts == requested.requested_restarts == 1
+    assert detected.requested_restarts == 0 and not requested.restart_requested
+    assert requested.warm_started and requested.refits == detected.refits > 0
+    xi = {name: relative_parameter_error(jumped.theta, estimator.theta)
+          for name, estimator in (('requested', requested), ('alone', alone))}
+    print(f'seed {seed}: restart requested at {restart}; xi at 4000: {xi}')
+    assert xi['requested'] < 0.01 and xi['requested'] < 0.5 * xi['alone']
+
+
+def test_a_requested_restart_waits_for_a_finite_sample_and_reset_forgets_it(rng):
+    data = example2_data(rng, samples=400)
+    estimator = RecursiveArmax(2, 2, 2, warmup=240)
+    feed(estimator, data.y, data.u, 0, 300)
+    theta = estimator.theta.copy()
+    estimator.request_restart()
+    estimator.update([np.nan, 0.0], data.u[299])  # a lost sample: skipped, no restart yet
+    assert estimator.restarts == 0 and estimator.restart_requested
+    feed(estimator, data.y, data.u, 301, 302)
+    assert estimator.restarts == estimator.requested_restarts == 1
+    assert not estimator.restart_requested and not estimator.warm_started
+    np.testing.assert_allclose(estimator.covariance, np.eye(estimator.dimension) * 1.0)
+    assert relative_parameter_error(theta, estimator.theta) < 1e-3  # from where it was
+    estimator.request_restart()
+    estimator.reset()
+    assert not estimator.restart_requested and estimator.restarts == 0
+    feed(estimator, data.y, data.u, 0, 10)
+    assert estimator.restarts == 0
+
+
+@pytest.mark.parametrize('delay', [1, 40])
+def test_a_restart_requested_while_a_fit_is_pending_comes_with_the_same_sample(rng, delay):
+    """The request made at sample 250, while the warm start of samples 0-239 runs on
+    the executor, keeps its place among the samples replayed from the fit."""
+    data = example2_data(rng, samples=900)
+    executor = HeldExecutor()
+    deferred = RecursiveArmax(2, 2, 2, warmup=240, fit_executor=executor)
+    in_line = RecursiveArmax(2, 2, 2, warmup=240)
+    for k in range(900):
+        if k == 250:
+            assert deferred.fit_pending and not deferred.restart_requested
+            for estimator in (deferred, in_line):
+                estimator.request_restart()
+            assert deferred.restart_requested and deferred.restarts == 0
+        if executor.held and k >= 250 + delay:  # and the new warm start's at once
+            executor.release()
+        for estimator in (deferred, in_line):
+            feed(estimator, data.y, data.u, k, k + 1)
+        if k > 250 + delay and not executor.held and not deferred.fit_pending:
+            np.testing.assert_allclose(deferred.theta, in_line.theta, rtol=1e-10, atol=1e-12)
+    assert deferred.requested_restarts == in_line.requested_restarts == 1
+    assert deferred.warm_started and in_line.warm_started  # the new warm start, from 250
+    np.testing.assert_allclose(deferred.theta, in_line.theta, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize('seed', [0, 1])
 def test_a_restart_refits_a_and_b_by_least_squares_on_the_samples_since(seed):
     """20 samples after the restart, A and B are the least-squares ARX fit of those
     samples and D - A (the Kalman gain, eq. 39) is the one from before the change, and

@@ -20,7 +20,9 @@ samples the state is replaced once by the batch ML fit of those samples
 (``theta``, ``P`` = its covariance, ``Lambda`` = its residual covariance) and
 the recursion continues from there. A change detector (``change_threshold``)
 restarts it when the plant jumps; ``A`` and ``B`` are then re-fitted by least
-squares on the samples since the change until a new warm start takes over.
+squares on the samples since the change until a new warm start takes over;
+:meth:`RecursiveArmax.request_restart` does the same on a caller's word, e.g.
+an operator's after a change of the plant that they know of.
 With a ``fit_executor`` the warm-start fit runs there, off the caller's
 thread, and the samples that come meanwhile are replayed from it once it is
 in, so the estimates are the same as with the fit in line, only later.
@@ -177,7 +179,12 @@ class RecursiveArmax:
     warmup_retries : int
         Warm-start fits put off for lack of data.
     restarts : int
-        Restarts after a detected change (see ``change_threshold``).
+        Restarts after a detected change (see ``change_threshold``) or on
+        request (:meth:`request_restart`).
+    requested_restarts : int
+        Those of the restarts that :meth:`request_restart` asked for.
+    restart_requested : bool
+        A requested restart is still to come (with the next finite sample).
     refits : int
         Least-squares re-fits after restarts (see ``refit_samples``).
     batch_replacements : int
@@ -331,6 +338,8 @@ class RecursiveArmax:
         self.halved_updates = 0
         self.warmup_retries = 0
         self.restarts = 0
+        self.requested_restarts = 0
+        self._restart_requested = False
         self.refits = 0
         self.batch_replacements = 0
         self.last_check_statistic = float('nan')
@@ -369,8 +378,36 @@ class RecursiveArmax:
         """Mean of ``e' Lambda^-1 e`` over the last ``change_window`` samples, or NaN."""
         return self._change_detector.statistic
 
+    @property
+    def restart_requested(self) -> bool:
+        """A :meth:`request_restart` whose restart is still to come."""
+        return self._restart_requested or (
+            self._pending is not None and _RESTART in self._pending.samples)
+
+    def request_restart(self) -> None:
+        """Restart with the next sample, as a detected change of the plant does.
+
+        The next :meth:`update` with a finite sample restarts the estimator
+        from its current estimate, with ``P = restart_covariance I``, a new
+        innovation covariance, the re-fits of ``refit_samples`` and a new warm
+        start on the samples from there on (see ``change_threshold``), whether
+        or not change detection is on. It is for a change that the caller
+        knows of, such as a new payload, or one that the detector misses. It
+        is counted in :attr:`restarts` and :attr:`requested_restarts`.
+
+        While a fit runs on ``fit_executor``, the request keeps its place
+        among the samples queued for the replay, so that the restart comes
+        with the same sample as with the fit in line. A second request before
+        the restart has happened changes nothing.
+        """
+        if self._pending is not None:
+            if _RESTART not in self._pending.samples:
+                self._pending.samples.append(_RESTART)
+        else:
+            self._restart_requested = True
+
     def _restart(self) -> None:
-        """Start again from the current estimate after a detected change."""
+        """Start again from the current estimate after a change (detected or requested)."""
         gain = self._kalman_gain_coefficients(self.theta)
         self._start(self.theta, self.restart_covariance)
         self._checks_left = 0  # the batch checks are for the first warm start only
@@ -508,11 +545,13 @@ class RecursiveArmax:
                 'diverged do; the estimate is left as it was')
         # judged after the overflow check, so that a diverged loop's sample raises
         # rather than restarting the estimator (a restart cannot follow such data)
-        if self._change_threshold is not None and (self.warm_started or self.warmup == 0) \
-                and self._detect_change(error):
+        requested, self._restart_requested = self._restart_requested, False
+        if requested or self._change_threshold is not None and (
+                self.warm_started or self.warmup == 0) and self._detect_change(error):
             # the plant changed: restart from here; y(k) begins the new history and the
             # record of the next warm start
             self._restart()
+            self.requested_restarts += requested
             self._u_history[0] = control
             self._push(output, np.zeros(self.p), np.zeros_like(regressor))
             if self.warmup:
@@ -609,8 +648,11 @@ class RecursiveArmax:
         pending, self._pending = self._pending, None
         vars(self).update(pending.state)
         pending.take(pending.y, pending.u, pending.future.result())
-        for output, control in pending.samples:
-            self.update(output, control)
+        for sample in pending.samples:
+            if sample is _RESTART:
+                self.request_restart()
+            else:
+                self.update(*sample)
 
     def _take_check(self, y: NDArray, u: NDArray, result) -> None:
         """Take the check's fit if the data reject the estimate (see ``batch_checks``)."""
@@ -711,6 +753,10 @@ class RecursiveArmax:
         return history
 
 
+#: Where :meth:`RecursiveArmax.request_restart` came among a pending fit's samples.
+_RESTART = object()
+
+
 class _PendingFit(NamedTuple):
     """A batch fit (warm start or check) running on the executor, and what taking it needs."""
 
@@ -718,5 +764,6 @@ class _PendingFit(NamedTuple):
     state: Dict[str, Any]  # the estimator's state at the fit's sample
     y: NDArray
     u: NDArray
-    samples: List[Tuple[NDArray, NDArray]]  # (y, u_prev) of the updates since
+    # (y, u_prev) of the updates since, and _RESTART where request_restart() came
+    samples: List[Any]
     take: Callable[[NDArray, NDArray, Any], None]  # _take_warm_start or _take_check
