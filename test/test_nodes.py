@@ -963,6 +963,66 @@ def test_a_gains_message_holds_the_counts_taken_before_its_samples_input(ros_nod
         node.destroy_node()
 
 
+def test_the_identifiers_restart_service_restarts_it_with_the_next_sample(ros_node):
+    """``~/restart`` (``std_srvs/srv/Trigger``, as ``ros2 service call`` sends it) between
+    ``y(299)`` and ``y(300)``: the published estimates are those of a
+    :class:`RecursiveArmax` whose ``request_restart()`` came there, and not those of one
+    left alone. Example 2's process, warm-started at 240, change detection off."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from std_srvs.srv import Trigger
+
+    from blockroots_ros.config import DEFAULTS
+    from blockroots_ros.core import RecursiveArmax, example2_data, relative_parameter_error
+    from blockroots_ros.nodes.joint_state_wire import WireSample
+    from blockroots_ros.nodes.ml_identifier import MlIdentifierNode
+    namespace = unique_namespace()
+    node = MlIdentifierNode(namespace=namespace, parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('warmup', value=240),
+        Parameter('change_threshold', value=0.0)])
+    executor = SingleThreadedExecutor()
+    try:
+        published = {}
+        node.publisher.publish = lambda step, values: published.update({step: values.copy()})
+        # as `ros2 service list -t` finds it
+        assert spin_until(ros_node, lambda: (f'{namespace}/ml_identifier/restart',
+                                             ['std_srvs/srv/Trigger']) in
+                          ros_node.get_service_names_and_types(), 10)
+        executor.add_node(node)
+        executor.add_node(ros_node)
+        client = ros_node.create_client(Trigger, f'{namespace}/ml_identifier/restart')
+        assert client.wait_for_service(timeout_sec=10)
+        data = example2_data(np.random.default_rng(7), samples=600)
+        settings = dict(warmup=240, dt=node.dt, restart_covariance=DEFAULTS[
+            'restart_covariance'], batch_checks=DEFAULTS['batch_checks'])
+        requested, alone = RecursiveArmax(2, 2, 2, **settings), RecursiveArmax(2, 2, 2, **settings)
+        responses = []
+        for k in range(600):
+            if k == 300:
+                for _ in range(2):  # the second call finds the restart already requested
+                    future = client.call_async(Trigger.Request())
+                    executor.spin_until_future_complete(future, timeout_sec=10)
+                    responses.append(future.result())
+                requested.request_restart()
+            stamp = round(k * node.dt * 1e9)
+            if k:
+                node.on_input(WireSample(round((k - 1) * node.dt * 1e9), (), data.u[k - 1]))
+            node.on_output(WireSample(stamp, (), data.y[k]))
+            previous = data.u[k - 1] if k else np.zeros(2)
+            requested.update(data.y[k], previous)
+            alone.update(data.y[k], previous)
+            np.testing.assert_allclose(published[k][:24], requested.theta, rtol=1e-12,
+                                       atol=1e-14)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    assert all(response.success for response in responses)
+    assert [response.message.endswith('k >= 300') for response in responses] == [True, False]
+    assert responses[1].message.endswith('k >= 300 (already requested)')
+    assert node.estimator.restarts == node.estimator.requested_restarts == 1
+    assert relative_parameter_error(alone.theta, published[599][:24]) > 1e-3
+
+
 @pytest.mark.parametrize('sim_time', [True, False])
 @pytest.mark.parametrize('node_module, node_class, executor_of', [
     ('block_root_controller', 'BlockRootControllerNode',

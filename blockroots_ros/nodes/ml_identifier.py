@@ -13,6 +13,11 @@ estimator's status (``status/ready``, ``status/xi_estimate``,
 fit whose open loop is unstable beyond its error bars, which the controller's
 start-up rule needs).
 
+Offers ``~/restart`` (``std_srvs/srv/Trigger``): the estimator restarts from its
+current estimate with the next sample, as after a detected change of the plant
+(:meth:`RecursiveArmax.request_restart`), for a change the operator knows of or
+one that ``change_threshold`` misses or is off for.
+
 In real time (``use_sim_time`` false) the warm-start fits run on a worker
 thread, so that a fit (up to seconds) does not hold up ``parameters``; the
 samples that come meanwhile are replayed from the fit once it is in
@@ -27,6 +32,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
 from ..config import DEFAULTS
 from ..core.anfis_identifier import AnfisArmax
@@ -133,6 +139,7 @@ class MlIdentifierNode(Node):
                 DaemonExecutor('warm_start_fit'))
         self.unstable_evidence = self.get_parameter('unstable_evidence').value
         self._restarts_reported = 0
+        self._requested_restarts_reported = 0
         self._replacements_reported = 0
         self.identifier = AnfisArmax(self.estimator, enabled=self.get_parameter('anfis').value)
         self.names = parameter_names(self.p, self.m, self.order)
@@ -147,6 +154,7 @@ class MlIdentifierNode(Node):
         self.publisher = LoopPublisher(self, 'parameters', self.names, self.dt)
         loop_subscription(self, 'y', self.on_output)
         loop_subscription(self, 'u_applied', self.on_input, field='effort')
+        self.create_service(Trigger, '~/restart', self.on_restart)
         # applies input_timeout while waiting; on the steady clock, since the timeout is in
         # wall seconds and simulated time stands still while the loop waits
         self.create_timer(0.05, self._process, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -194,6 +202,18 @@ class MlIdentifierNode(Node):
             self._input_seen = True
             self._process()
 
+    def on_restart(self, request: Trigger.Request, response: Trigger.Response
+                   ) -> Trigger.Response:
+        """``~/restart``: restart the estimator with the next finite sample it takes."""
+        again = self.estimator.restart_requested
+        self.estimator.request_restart()
+        response.success = True
+        response.message = (
+            f'the estimator restarts from its current estimate with the first finite y(k), '
+            f'k >= {self.next_step}' + (' (already requested)' if again else ''))
+        self.get_logger().info(f'~/restart: {response.message}')
+        return response
+
     def _process(self) -> None:
         timeout = self.get_parameter('input_timeout').value
         if not self._input_seen:  # u(0) needs the whole loop discovered: allow for that
@@ -220,6 +240,12 @@ class MlIdentifierNode(Node):
             del self.arrived[step]
             model = self.identifier.update(y, previous)  # y(k), u(k-1)
             self._busy_until = time.monotonic()
+            if self.estimator.requested_restarts != self._requested_restarts_reported:
+                self._requested_restarts_reported = self.estimator.requested_restarts
+                self._restarts_reported = self.estimator.restarts
+                self.get_logger().info(
+                    f'y({step}): the estimator restarts from its current estimate, as '
+                    f'~/restart asked ({self.estimator.restarts} restarts so far)')
             if self.estimator.restarts != self._restarts_reported:
                 self._restarts_reported = self.estimator.restarts
                 self.get_logger().warning(
