@@ -398,6 +398,28 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
     after = np.array([gains[moved_at][n] for n in matrix_names('K_FB', 2, 4)])
     assert np.abs(after - before).max() > 1e-3  # new gains were published
 
+    # `ros2 service list -t` and `ros2 service call .../ml_identifier/restart`: the
+    # identifier starts a new warm start (status/ready 0 until it is in); the loop stays closed
+    from std_srvs.srv import Trigger
+    service = f'{namespace}/ml_identifier/restart'
+    assert (service, ['std_srvs/srv/Trigger']) in ros_node.get_service_names_and_types()
+    ready = {}
+    ros_node.create_subscription(
+        JointState, f'{namespace}/parameters', lambda m: ready.__setitem__(
+            stamp_step(m.header.stamp, 0.05), named_values(m)['status/ready']), LOOP_QOS)
+    trigger = ros_node.create_client(Trigger, service)
+    assert trigger.wait_for_service(timeout_sec=10)
+    answer = call(ros_node, trigger.call_async(Trigger.Request()))
+    assert answer.success and 'restarts from its current estimate' in answer.message
+    asked_at = int(answer.message.rsplit('k >= ', 1)[1])
+    assert spin_until(ros_node, lambda: any(k >= asked_at and not value
+                                            for k, value in ready.items()), 30)
+    restarted_at = min(k for k, value in ready.items() if k >= asked_at and not value)
+    assert spin_until(ros_node, lambda: any(k > restarted_at and value
+                                            for k, value in ready.items()), 60), \
+        'the new warm start never came'
+    assert all(gains[k]['status/closed_loop'] for k in gains if k >= asked_at)
+
 
 @pytest.mark.parametrize('name', EXECUTABLES)
 def test_shutdown_on_sigint_is_clean_and_quick(name, ros_node):
