@@ -65,6 +65,7 @@ DEFAULTS: Dict[str, Any] = {
     'batch_check_level': BATCH_CHECK_LEVEL,
     'unstable_evidence': UNSTABLE_EVIDENCE,
     'saturation': 'clip',
+    'adaptation': True,
     'reference_amplitude': [0.5, 0.25],
     'reference_period': 600,
     'reference_start': 0,
@@ -432,7 +433,8 @@ def build_controller(parameters: Mapping, plant: StateSpacePlant) -> SelfTuningC
             batch_check_level=_setting(parameters, 'batch_check_level'),
             unstable_evidence=_setting(parameters, 'unstable_evidence'),
             saturation=str(_setting(parameters, 'saturation')),
-            excitation_hold=_setting(parameters, 'excitation_hold'))
+            excitation_hold=_setting(parameters, 'excitation_hold'),
+            adaptation=_setting(parameters, 'adaptation'))
     except ValueError as error:
         raise ConfigError(str(error)) from error
 

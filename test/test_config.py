@@ -142,6 +142,7 @@ def test_the_simulator_runs_a_shipped_config_by_name(tmp_path):
 @pytest.mark.parametrize('key, value', [
     ('close_loop_xi', 0.02), ('max_gain_norm', 5e3), ('rechoose_change', 0.3),
     ('rechoose_change', float('inf')), ('rechoose_interval', 20), ('excitation_hold', 3),
+    ('adaptation', False),
 ])
 def test_a_files_controller_settings_reach_the_controller(tmp_path, key, value):
     assert DEFAULTS[key] != value

@@ -420,6 +420,30 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
         'the new warm start never came'
     assert all(gains[k]['status/closed_loop'] for k in gains if k >= asked_at)
 
+    # `ros2 param set .../block_root_controller adaptation false`: while the estimate
+    # moves after that restart, the gains stay those in force; true again re-designs
+    k_names = matrix_names('K_FB', 2, 4) + matrix_names('K_FF', 2, 2)
+
+    def boolean(name, value):
+        return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_BOOL,
+                                                         bool_value=value))
+
+    assert call(ros_node, client.set_parameters([boolean('adaptation', False)])).results[
+        0].successful
+    set_at = max(gains)
+    before = min(k for k in gains if k >= set_at - 100)
+    assert gains[set_at]['status/gain_updates'] > gains[before]['status/gain_updates']
+    assert spin_until(ros_node, lambda: max(gains) >= set_at + 300, 60)
+    held_count = gains[max(gains)]['status/gain_updates']
+    held = [k for k in sorted(gains) if k > set_at and gains[k]['status/gain_updates']
+            == held_count]
+    assert held[-1] - held[0] >= 200, 'the gains did not stay for 200 samples'
+    assert len({tuple(gains[k][name] for name in k_names) for k in held}) == 1
+    assert call(ros_node, client.set_parameters([boolean('adaptation', True)])).results[
+        0].successful
+    assert spin_until(ros_node, lambda: gains[max(gains)]['status/gain_updates'] > held_count,
+                      30), 'no re-design once adaptation was on again'
+
 
 @pytest.mark.parametrize('name', EXECUTABLES)
 def test_shutdown_on_sigint_is_clean_and_quick(name, ros_node):

@@ -725,6 +725,66 @@ def test_use_fixed_model_designs_on_it_from_the_next_step():
         controller.step(plant.output()[:, None], np.array([0.5, 0.25]))
 
 
+def _robot_loop(overrides):
+    """The robot config's plant, engine and square-wave references."""
+    from blockroots_ros.config import build_reference
+    parameters = load_parameters(ROBOT, {'seed': 0, **overrides})
+    plant = build_plant(parameters)
+    return plant, build_controller(parameters, plant), build_reference(parameters, 1200, 2)
+
+
+def test_adaptation_off_holds_the_gains_in_force_and_on_again_redesigns():
+    """Off at step 800 (the loop closed at 480): the design in force stays, K_FB and
+    K_FF with it, while the estimate moves and new desired poles come in; on again at
+    1000, that step re-designs and places the new poles."""
+    plant, controller, reference = _robot_loop({})
+    engine = controller.controller
+    assert engine.adaptation is True  # the config's default
+    new_poles = [0.6, 0.55, 0.5, 0.45]
+    for k in range(1100):
+        if k == 800:
+            assert controller.closed_at is not None and controller.closed_at < 800
+            engine.adaptation = False
+            held, counts = controller.design, (controller.counters.gain_updates,
+                                               controller.counters.feedforward_updates)
+            K, F, theta = held.K.copy(), held.F.copy(), controller.estimator.theta.copy()
+        if k == 900:
+            engine.desired = DesiredRoots.from_eigenvalues(new_poles, 2, latent='unit')
+        if k == 1000:
+            assert controller.design is held
+            np.testing.assert_array_equal(held.K, K)
+            np.testing.assert_array_equal(held.F, F)
+            assert (controller.counters.gain_updates,
+                    controller.counters.feedforward_updates) == counts
+            moved = relative_parameter_error(theta, controller.estimator.theta)
+            assert moved > 1e-6  # the identifier went on
+            engine.adaptation = True
+        plant.step(controller.step(plant.output(), reference[k]))
+        if k == 1000:
+            assert controller.design.step == 1000
+            assert controller.counters.gain_updates == counts[0] + 1
+            np.testing.assert_allclose(np.sort(controller.design.placed.real), sorted(new_poles),
+                                       rtol=0, atol=1e-8)
+    print(f'the estimate moved by {moved:.3g} of |theta| while adaptation was off')
+    assert controller.closed_loop
+
+
+def test_adaptation_off_keeps_an_open_loop_open_until_it_is_on_again():
+    plant, controller, reference = _robot_loop({'adaptation': False})
+    assert controller.controller.adaptation is False
+    for k in range(700):
+        plant.step(controller.step(plant.output(), reference[k]))
+    assert not controller.closed_loop and controller.design is None
+    assert controller.estimator.warm_started  # ready long since (the loop closes at 480)
+    controller.controller.adaptation = True
+    plant.step(controller.step(plant.output(), reference[700]))
+    assert controller.closed_at == 700 and controller.design.step == 700
+    for bad in (0, 'yes', None):
+        with pytest.raises(ValueError, match='adaptation must be'):
+            controller.controller.adaptation = bad
+    assert controller.controller.adaptation is True
+
+
 def test_rejected_designs_keep_the_last_good_gains():
     plant = two_link_robot()
     desired = DesiredRoots.from_eigenvalues([0.85, 0.8, 0.75, 0.7], 2, latent='unit')

@@ -11,6 +11,14 @@ observer now uses, and a ``K_FF`` kept from an older estimate misses it by as mu
 as that estimate missed the plant's DC gain. Otherwise, and on an uncertain estimate
 (the one a restart after a plant change leaves), the kept ``K_FF`` stays.
 
+``adaptation`` (on by default; may change at run time) is the self-tuner's
+usual switch: off, :meth:`BlockRootController.adapt` leaves the design alone,
+so ``K_FB`` and ``K_FF`` stay those in force, an open loop stays open on its
+start-up excitation, and the steps make no re-design and no solvent choice.
+Desired roots set meanwhile (with the solvents chosen for them) and a
+background choice that came in take effect with the first re-design once it
+is back on.
+
 Start-up rule: the loop stays open, driven by a PRBS of amplitude
 ``excitation`` whose levels are held ``excitation_hold`` samples, until all of
 these hold, and is closed for good at that step:
@@ -83,8 +91,8 @@ from .saturation import (SATURATION_MODES, UnstableModes, protect_unstable_modes
 from .signals import prbs
 from .solvent_rechoice import ChoiceRecord, ChoiceRequest, SolventProposal, propose_solvents
 from .solvents import solvent_eigenvalues
-from .validation import (as_real_array, check_amplitudes, check_choice, check_integer,
-                         check_limits, check_number)
+from .validation import (as_real_array, check_amplitudes, check_bool, check_choice,
+                         check_integer, check_limits, check_number)
 
 __all__ = ['BlockRootController', 'Design', 'REJECTION_REASONS', 'DESIGN_METHODS',
            'SOLVENT_OBJECTIVES', 'check_max_gain_norm']
@@ -174,7 +182,7 @@ class BlockRootController:
                  solvent_objective: str = 'robust', rechoose_change: float = 0.1,
                  rechoose_interval: int = 50,
                  solvent_executor: Optional[concurrent.futures.Executor] = None,
-                 saturation: Literal['clip', 'scale'] = 'clip'):
+                 saturation: Literal['clip', 'scale'] = 'clip', adaptation: bool = True):
         self.p, self.m, self.order = (
             check_integer(name, value, 'a positive integer', 1)
             for name, value in (('outputs', outputs), ('inputs', inputs), ('order', order)))
@@ -207,9 +215,19 @@ class BlockRootController:
         self.rechoose_change = rechoose_change
         self.rechoose_interval = rechoose_interval
         self.saturation = saturation
+        self.adaptation = adaptation
         self.reset()
 
     # ---------------------------------------------------------------- settings
+    @property
+    def adaptation(self) -> bool:
+        """Whether :meth:`adapt` re-designs on the estimates (module notes); may change."""
+        return self._adaptation
+
+    @adaptation.setter
+    def adaptation(self, value: bool) -> None:
+        self._adaptation = check_bool('adaptation', value)
+
     @property
     def close_loop_xi(self) -> float:
         """The start-up rule's level for the estimator's ``xi_hat``; may change at run time."""
@@ -563,7 +581,8 @@ class BlockRootController:
         It needs only the step's model, so a node can run it as soon as the
         parameters of step ``k`` arrive, while the observer is still computing
         ``x_bar(k)``; :meth:`output` then finishes the step. ``adapt`` followed by
-        ``output`` is exactly :meth:`control`.
+        ``output`` is exactly :meth:`control`. With :attr:`adaptation` off it
+        only takes the model's ``L_o`` for :meth:`output` (module notes).
 
         Parameters
         ----------
@@ -578,6 +597,9 @@ class BlockRootController:
                                  'output() to finish the step')
         form = model.innovations_form() if form is None else form
         self._step_form = form  # its L_o for the innovation term of output()
+        if not self._adaptation:  # the gains in force stay, and an open loop stays open
+            self._adapted_step = self.k
+            return
         self._collect_choice(model, form)
         if self._redesign_now or self.k % self.design_interval == 0:
             if self.redesign(model, form) is not None:

@@ -158,6 +158,11 @@ class SelfTuningController:
         *Adaptive Control*, on implementation). Sample 0 has no earlier
         estimate and uses the one after ``y(0)``. ``1`` needs ``anfis`` off:
         the correction of ``y(k)`` is made by the identifier's update.
+    adaptation : bool
+        Re-design ``K_FB`` and ``K_FF`` on the estimates (default). ``False``
+        holds the gains in force, and an open loop open, while the identifier
+        and the observer go on; may change at run time, on ``.controller``
+        (see :mod:`~blockroots_ros.core.block_root_controller`).
     """
 
     def __init__(self, outputs: int, inputs: int, order: int, desired: DesiredRoots,
@@ -176,7 +181,8 @@ class SelfTuningController:
                  refit_samples: Optional[int] = None, batch_checks: int = 3,
                  batch_check_level: float = BATCH_CHECK_LEVEL,
                  unstable_evidence: float = UNSTABLE_EVIDENCE,
-                 saturation: Literal['clip', 'scale'] = 'clip', excitation_hold: int = 1):
+                 saturation: Literal['clip', 'scale'] = 'clip', excitation_hold: int = 1,
+                 adaptation: bool = True):
         if not is_integer(estimate_delay) or estimate_delay not in (0, 1):
             raise ParameterError(f'estimate_delay must be 0 or 1, got {estimate_delay!r}')
         anfis = check_bool('anfis', anfis)
@@ -207,7 +213,7 @@ class SelfTuningController:
             close_loop_xi=close_loop_xi, min_open_loop_steps=min_open_loop_steps,
             max_gain_norm=max_gain_norm, seed=seed, solvent_objective=solvent_objective,
             rechoose_change=rechoose_change, rechoose_interval=rechoose_interval,
-            saturation=saturation, excitation_hold=excitation_hold)
+            saturation=saturation, excitation_hold=excitation_hold, adaptation=adaptation)
         self.observer = AdaptiveBlockObserver(outputs, order)
         self.p, self.m, self.order = self.controller.p, self.controller.m, self.controller.order
         self.n = self.controller.n

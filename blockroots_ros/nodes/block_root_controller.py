@@ -52,7 +52,7 @@ DESIGN_PARAMETERS = ('desired_poles_real', 'desired_poles_imag', 'desired_solven
 #: Runtime parameters that are the core controller's settings of the same name.
 CONTROLLER_SETTINGS = ('design_method', 'saturation', 'dither', 'excitation',
                        'excitation_hold', 'close_loop_xi', 'max_gain_norm', 'rechoose_change',
-                       'rechoose_interval')
+                       'rechoose_interval', 'adaptation')
 
 
 class BlockRootControllerNode(Node):
@@ -101,6 +101,9 @@ class BlockRootControllerNode(Node):
                 "limits: 'clip' each input, 'scale' the whole vector (keeps its direction), "
                 "or 'protect_unstable' (scale unless that lets an unstable mode of the model "
                 "grow; then the input that holds the unstable modes back)")
+        declare(self, 'adaptation', DEFAULTS['adaptation'], 're-design K_FB and K_FF on the '
+                'estimates; false holds the gains in force (and an open loop open) until it is '
+                'true again')
         declare(self, 'seed', DEFAULTS['seed'], 'PRBS seed', True, 0, 2 ** 31)
         declare(self, 'warmup', -1, 'the identifier warm-up (start-up rule minimum); -1 auto',
                 True, -1, 10 ** 7)
@@ -126,7 +129,8 @@ class BlockRootControllerNode(Node):
             min_open_loop_steps=minimum, seed=self.get_parameter('seed').value,
             solvent_objective='robust' if choice == 'unit' else choice,
             solvent_executor=self._solvent_worker,
-            saturation=self.get_parameter('saturation').value)
+            saturation=self.get_parameter('saturation').value,
+            adaptation=self.get_parameter('adaptation').value)
         self.gain_names = matrix_names('K_FB', self.m, self.order * self.p) + \
             matrix_names('K_FF', self.m, self.p) \
             + ['status/closed_loop', 'status/gain_updates', 'status/feedforward_updates'] \
