@@ -96,6 +96,7 @@ class LoopMonitor:
         self.r = np.full((steps, outputs), np.nan)
         self.u = np.full((steps, inputs), np.nan)
         self.theta: Dict[int, np.ndarray] = {}
+        self.identifier_restarts: Dict[int, float] = {}  # status/restarts, where it is sent
         self.gains: Dict[int, Dict[str, float]] = {}
         self.truth: List = []  # (from_step, theta)
         self.y_time = np.full(steps, np.nan)
@@ -169,6 +170,9 @@ class LoopMonitor:
         if step is not None:
             self.counts['parameters'] += 1
             self.theta[step] = np.array(message.position)
+            if 'status/restarts' in message.name:  # not in logs from before 2026-12-22
+                self.identifier_restarts[step] = message.position[
+                    message.name.index('status/restarts')]
 
     def _on_gains(self, message) -> None:
         from .nodes.common import named_values
@@ -242,6 +246,8 @@ class LoopMonitor:
             closed_at=int(closed_steps[0]) if closed_steps.size else None)
         if 'status/feedforward_updates' in last:  # the controller's count, as summarize's
             record.final['feedforward_updates'] = int(last['status/feedforward_updates'])
+        if self.steps - 1 in self.identifier_restarts:  # the identifier's, after y(N-1)
+            record.final['identifier_restarts'] = int(self.identifier_restarts[self.steps - 1])
         if last.get('status/closed_loop') and self.true_theta(self.steps - 1) is not None:
             plant = ArmaxModel.from_theta(self.true_theta(self.steps - 1), self.p, self.m,
                                           self.order).innovations_form()

@@ -123,7 +123,8 @@ def nodes_against_engine(tmp_path, params_file, steps):
     np.testing.assert_array_equal(signals['u'], record.u)
     assert summary['closed_at'] == record.closed_at
     assert summary['exit_codes'] == [0, 0, 0, 0]
-    for counter in ('gain_updates', 'feedforward_updates'):  # from the gains topic
+    # from the gains topic, and the identifier's from parameters
+    for counter in ('gain_updates', 'feedforward_updates', 'identifier_restarts'):
         assert summary[counter] == summarize(record)[counter], counter
     return parameters, summary, record
 
@@ -223,12 +224,13 @@ def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
     params_file.write_text(text.replace('    seed: 0\n', "    seed: 122\n"
                                         "    schedule: ['unstable_real@1500']\n", 1).replace(
         '    excitation: [0.5, 2.5]\n', '    excitation: 1.0\n'))
-    parameters, _, record = nodes_against_engine(tmp_path, params_file, steps)
+    parameters, summary, record = nodes_against_engine(tmp_path, params_file, steps)
     assert parameters['seed'] == 122 and parameters['schedule'] == ['unstable_real@1500']
     assert parameters['excitation'] == 1.0
     assert 1500 < record.closed_at < steps
     assert parameters['saturation'] == 'protect_unstable'
     assert record.final['protected_steps'] > 0  # 8 of 34 saturated steps here
+    assert summary['identifier_restarts'] == record.final['identifier_restarts'] >= 1
 
 
 @pytest.fixture
@@ -1007,6 +1009,31 @@ def test_a_gains_message_holds_the_counts_taken_before_its_samples_input(ros_nod
         assert node.controller.counters.saturated_steps == 3
     finally:
         node.destroy_node()
+
+
+def test_parameters_are_read_by_name_and_from_logs_without_the_restart_count(rng):
+    """``status/restarts`` came on 2026-12-22: a logged ``parameters`` message without it
+    still gives its model and status; one without another entry is refused."""
+    from blockroots_ros.core import example2_model
+    from blockroots_ros.nodes.block_observer import model_from_message
+    from blockroots_ros.nodes.joint_state_wire import WireSample
+    from blockroots_ros.nodes.ml_identifier import parameter_names
+    names = parameter_names(2, 2, 2)
+    assert 'status/restarts' in names
+    model = example2_model()
+    values = dict(zip(names, np.zeros(len(names))))
+    values.update(zip(names[:24], model.theta))
+    values.update({'status/ready': 1.0, 'status/xi_estimate': 0.003, 'status/restarts': 2.0})
+    ours = model_from_message(WireSample(0, names, np.array(list(values.values()))), 2, 2, 2)
+    older = [name for name in reversed(names) if name != 'status/restarts']
+    logged = model_from_message(WireSample(0, tuple(older), np.array(
+        [values[name] for name in older])), 2, 2, 2)
+    for parsed in (ours, logged):
+        np.testing.assert_array_equal(parsed[0].theta, model.theta)
+        assert parsed[1].ready and parsed[1].xi_estimate == 0.003 and not parsed[1].unstable
+    incomplete = [name for name in names if name != 'status/ready']
+    assert model_from_message(WireSample(0, tuple(incomplete), np.array(
+        [values[name] for name in incomplete])), 2, 2, 2) is None
 
 
 def test_the_identifiers_restart_service_restarts_it_with_the_next_sample(ros_node):

@@ -29,7 +29,7 @@ from .common import (
     valid_message,
 )
 from .joint_state_wire import WireSample
-from .ml_identifier import STATUS_NAMES, declare_shape, parameter_names
+from .ml_identifier import LATER_STATUS_NAMES, STATUS_NAMES, declare_shape, parameter_names
 
 __all__ = ['BlockObserverNode', 'model_from_message', 'declare_estimate_delay', 'take_parameters',
            'main']
@@ -66,7 +66,9 @@ def model_from_message(message: WireSample, outputs: int, inputs: int, order: in
                        ) -> Optional[Tuple[ArmaxModel, EstimatorStatus, np.ndarray]]:
     """``(ArmaxModel, EstimatorStatus, correction)`` from decoded ``parameters``, or ``None``.
 
-    The values are taken by name when the names are not exactly ours in our order.
+    The values are taken by name when the names are not exactly ours in our order;
+    a status entry added since a log was written (``LATER_STATUS_NAMES``) may be
+    missing, and reads NaN.
     """
     names = parameter_names(outputs, inputs, order)
     ordered = message.values
@@ -74,9 +76,9 @@ def model_from_message(message: WireSample, outputs: int, inputs: int, order: in
         if len(message.names) != len(ordered):
             return None
         values = dict(zip(message.names, ordered))
-        if not all(name in values for name in names):
+        if not all(name in values or name in LATER_STATUS_NAMES for name in names):
             return None
-        ordered = np.array([values[name] for name in names])
+        ordered = np.array([values.get(name, np.nan) for name in names])
     size = theta_size(outputs, inputs, order)
     theta = ordered[:size]
     if not valid_message(theta, size):

@@ -11,7 +11,8 @@ Publishes ``parameters`` for every sample: theta in eq. 42's order (names
 estimator's status (``status/ready``, ``status/xi_estimate``,
 ``status/skipped_samples``, ``status/unstable``: whether the estimate is a batch
 fit whose open loop is unstable beyond its error bars, which the controller's
-start-up rule needs).
+start-up rule needs; ``status/restarts``: the estimator's restarts so far, after
+detected changes and on ``~/restart``).
 
 Offers ``~/restart`` (``std_srvs/srv/Trigger``): the estimator restarts from its
 current estimate with the next sample, as after a detected change of the plant
@@ -60,7 +61,10 @@ from .joint_state_wire import WireSample
 
 __all__ = ['MlIdentifierNode', 'parameter_names', 'main']
 
-STATUS_NAMES = ['status/ready', 'status/xi_estimate', 'status/skipped_samples', 'status/unstable']
+STATUS_NAMES = ['status/ready', 'status/xi_estimate', 'status/skipped_samples', 'status/unstable',
+                'status/restarts']
+#: Status entries that ``parameters`` messages logged before they existed do not hold.
+LATER_STATUS_NAMES = frozenset({'status/restarts'})
 
 
 def correction_names(outputs: int) -> List[str]:
@@ -260,7 +264,7 @@ class MlIdentifierNode(Node):
             status = EstimatorStatus.of(self.estimator, self.unstable_evidence)
             values = np.concatenate([model.theta, model.noise_cov.ravel(), [
                 float(status.ready), status.xi_estimate, self.estimator.skipped_samples,
-                float(status.unstable)],
+                float(status.unstable), self.estimator.restarts],
                 self.identifier.correction])
             self.publisher.publish(step, values)
             self.next_step = step + 1
