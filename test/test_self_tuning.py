@@ -785,6 +785,30 @@ def test_adaptation_off_keeps_an_open_loop_open_until_it_is_on_again():
     assert controller.controller.adaptation is True
 
 
+def test_a_background_choice_done_while_adaptation_is_off_is_taken_once_it_is_on():
+    import concurrent.futures
+    from blockroots_ros.core.plants import jet
+    from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
+    model = jet(snr_db=80.0).innovations_model()
+    poles = DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2)
+    ready = EstimatorStatus(True, 0.0)
+    in_line = BlockRootController(2, 2, 2, poles, solvent_objective='gain')
+    in_line.control(np.zeros(4), model, np.zeros(2), ready)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=1) as executor:
+        background = BlockRootController(2, 2, 2, poles, solvent_objective='gain',
+                                         solvent_executor=executor)
+        background.control(np.zeros(4), model, np.zeros(2), ready)  # starts the choice
+        background.adaptation = False
+        background._pending_choice.result(timeout=60)
+        for _ in range(3):
+            background.control(np.zeros(4), model, np.zeros(2), ready)
+        assert not background.closed_loop and background.counters.solvent_choices == 0
+        background.adaptation = True
+        background.control(np.zeros(4), model, np.zeros(2), ready)
+        assert background.closed_at == 4 and background.counters.solvent_choices == 1
+        np.testing.assert_allclose(background.design.K, in_line.design.K, rtol=1e-9)
+
+
 def test_rejected_designs_keep_the_last_good_gains():
     plant = two_link_robot()
     desired = DesiredRoots.from_eigenvalues([0.85, 0.8, 0.75, 0.7], 2, latent='unit')
