@@ -1036,7 +1036,7 @@ def test_parameters_are_read_by_name_and_from_logs_without_the_restart_count(rng
         [values[name] for name in incomplete])), 2, 2, 2) is None
 
 
-def test_the_identifiers_restart_service_restarts_it_with_the_next_sample(ros_node):
+def test_the_identifiers_restart_service_restarts_it_with_the_next_sample(ros_node, capfd):
     """``~/restart`` (``std_srvs/srv/Trigger``, as ``ros2 service call`` sends it) between
     ``y(299)`` and ``y(300)``: the published estimates are those of a
     :class:`RecursiveArmax` whose ``request_restart()`` came there, and not those of one
@@ -1094,6 +1094,10 @@ def test_the_identifiers_restart_service_restarts_it_with_the_next_sample(ros_no
     assert responses[1].message.endswith('k >= 300 (already requested)')
     assert node.estimator.restarts == node.estimator.requested_restarts == 1
     assert relative_parameter_error(alone.theta, published[599][:24]) > 1e-3
+    log = capfd.readouterr().err  # the restart is logged once, as asked for, not detected
+    assert log.count('y(300): the estimator restarts from its current estimate, as '
+                     '~/restart asked (1 restarts so far)') == 1
+    assert 'signals a change' not in log
 
 
 @pytest.mark.parametrize('sim_time', [True, False])

@@ -244,14 +244,16 @@ class MlIdentifierNode(Node):
             del self.arrived[step]
             model = self.identifier.update(y, previous)  # y(k), u(k-1)
             self._busy_until = time.monotonic()
-            if self.estimator.requested_restarts != self._requested_restarts_reported:
-                self._requested_restarts_reported = self.estimator.requested_restarts
-                self._restarts_reported = self.estimator.restarts
+            # a fit handed over late can replay several restarts in one update
+            requested = self.estimator.requested_restarts - self._requested_restarts_reported
+            detected = self.estimator.restarts - self._restarts_reported - requested
+            self._requested_restarts_reported = self.estimator.requested_restarts
+            self._restarts_reported = self.estimator.restarts
+            if requested:
                 self.get_logger().info(
                     f'y({step}): the estimator restarts from its current estimate, as '
                     f'~/restart asked ({self.estimator.restarts} restarts so far)')
-            if self.estimator.restarts != self._restarts_reported:
-                self._restarts_reported = self.estimator.restarts
+            if detected:
                 self.get_logger().warning(
                     f'y({step}) signals a change of the plant: the estimator restarts from its '
                     f'current estimate ({self.estimator.restarts} restarts so far)')
