@@ -96,7 +96,8 @@ class LoopMonitor:
         self.r = np.full((steps, outputs), np.nan)
         self.u = np.full((steps, inputs), np.nan)
         self.theta: Dict[int, np.ndarray] = {}
-        self.identifier_restarts: Dict[int, float] = {}  # status/restarts, where it is sent
+        #: status/restarts of parameters(N-1), the identifier's count for the whole run
+        self.identifier_restarts: Optional[float] = None
         self.gains: Dict[int, Dict[str, float]] = {}
         self.truth: List = []  # (from_step, theta)
         self.y_time = np.full(steps, np.nan)
@@ -170,8 +171,9 @@ class LoopMonitor:
         if step is not None:
             self.counts['parameters'] += 1
             self.theta[step] = np.array(message.position)
-            if 'status/restarts' in message.name:  # not in logs from before 2026-12-22
-                self.identifier_restarts[step] = message.position[
+            # the last sample's count is the run's (not in logs from before 2026-12-22)
+            if step == self.steps - 1 and 'status/restarts' in message.name:
+                self.identifier_restarts = message.position[
                     message.name.index('status/restarts')]
 
     def _on_gains(self, message) -> None:
@@ -246,8 +248,8 @@ class LoopMonitor:
             closed_at=int(closed_steps[0]) if closed_steps.size else None)
         if 'status/feedforward_updates' in last:  # the controller's count, as summarize's
             record.final['feedforward_updates'] = int(last['status/feedforward_updates'])
-        if self.steps - 1 in self.identifier_restarts:  # the identifier's, after y(N-1)
-            record.final['identifier_restarts'] = int(self.identifier_restarts[self.steps - 1])
+        if self.identifier_restarts is not None:  # the identifier's, after y(N-1)
+            record.final['identifier_restarts'] = int(self.identifier_restarts)
         if last.get('status/closed_loop') and self.true_theta(self.steps - 1) is not None:
             plant = ArmaxModel.from_theta(self.true_theta(self.steps - 1), self.p, self.m,
                                           self.order).innovations_form()
