@@ -7,13 +7,15 @@ import rclpy
 import rclpy.signals
 from sensor_msgs.msg import JointState
 
+from blockroots_ros.nodes.block_root_controller import gain_names
 from blockroots_ros.nodes.common import LOOP_QOS, vector_message
 from blockroots_ros.nodes.ml_identifier import parameter_names
 
 TOPICS = ('y', 'u', 'r', 'state', 'innovation', 'parameters', 'gains', 'observer_gain')
 #: Values per message, as in the robot's loop (p = m = 2, l = 2).
 SIZES = {'y': 2, 'u': 2, 'r': 2, 'state': 4, 'innovation': 2,
-         'parameters': len(parameter_names(2, 2, 2)), 'gains': 19, 'observer_gain': 8}
+         'parameters': len(parameter_names(2, 2, 2)), 'gains': len(gain_names(2, 2, 2)),
+         'observer_gain': 8}
 
 
 def main():

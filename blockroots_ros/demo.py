@@ -99,6 +99,9 @@ class LoopMonitor:
         #: status/restarts of parameters(N-1), the identifier's count for the whole run
         self.identifier_restarts: Optional[float] = None
         self.gains: Dict[int, Dict[str, float]] = {}
+        #: gains(N), which the controller sends when estimate_delay >= 1 (designed on
+        #: parameters(N - estimate_delay)): its saturation counts are the whole run's
+        self.gains_after_run: Optional[Dict[str, float]] = None
         self.truth: List = []  # (from_step, theta)
         self.y_time = np.full(steps, np.nan)
         self.u_time = np.full(steps, np.nan)
@@ -177,11 +180,13 @@ class LoopMonitor:
                     message.name.index('status/restarts')]
 
     def _on_gains(self, message) -> None:
-        from .nodes.common import named_values
+        from .nodes.common import named_values, stamp_step
         step = self._step(message)
         if step is not None:
             self.counts['gains'] += 1
             self.gains[step] = named_values(message)
+        elif stamp_step(message.header.stamp, self.dt) == self.steps:
+            self.gains_after_run = named_values(message)
 
     def _on_truth(self, message) -> None:
         from .nodes.common import stamp_step
@@ -246,8 +251,12 @@ class LoopMonitor:
             rejected_designs={reason: int(last.get(f'rejected/{reason}', 0))
                               for reason in REJECTION_REASONS},
             closed_at=int(closed_steps[0]) if closed_steps.size else None)
-        if 'status/feedforward_updates' in last:  # the controller's count, as summarize's
-            record.final['feedforward_updates'] = int(last['status/feedforward_updates'])
+        for counter in ('feedforward_updates', 'solvent_choices', 'solvent_searches'):
+            if f'status/{counter}' in last:  # the controller's counts after adapting step N-1
+                record.final[counter] = int(last[f'status/{counter}'])
+        for counter in ('saturated_steps', 'protected_steps'):  # those of steps 0 to N-1
+            if self.gains_after_run and f'status/{counter}' in self.gains_after_run:
+                record.final[counter] = int(self.gains_after_run[f'status/{counter}'])
         if self.identifier_restarts is not None:  # the identifier's, after y(N-1)
             record.final['identifier_restarts'] = int(self.identifier_restarts)
         if last.get('status/closed_loop') and self.true_theta(self.steps - 1) is not None:
@@ -332,8 +341,8 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
     """Run the 4-process demo; write and return the summary."""
     import rclpy
 
-    from .config import build_plant, check_loop_parameters, config_path, desired_roots
-    from .config import load_parameters
+    from .config import DEFAULTS, build_plant, check_loop_parameters, config_path
+    from .config import desired_roots, load_parameters
     from .core.simulation import summarize
     from .plots import write_run
 
@@ -383,9 +392,12 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
             elif time.monotonic() - last_progress > stall_timeout:
                 raise RuntimeError(f'the loop stalled at {last_count} of {steps} steps; '
                                    f'message counts {monitor.counts}; logs in {out}')
+        # gains(N) holds the whole run's saturation counts; none comes without a delay
+        gains_after_run = int(parameters.get('estimate_delay', DEFAULTS['estimate_delay'])) > 0
         for _ in range(40):  # the plant's final /diagnostics and anything still in flight
             executor.spin_once(timeout_sec=0.05)
-            if monitor.plant_diagnostics.get('done') == 'True':
+            if monitor.plant_diagnostics.get('done') == 'True' and (
+                    monitor.gains_after_run is not None or not gains_after_run):
                 break
         # the logger looks for topics every discovery_period, so it may have matched one
         # after the run began: it catches up from the writers' transient-local history,

@@ -156,8 +156,13 @@ def test_report_reads_the_log_like_the_demo(demo_run, tmp_path):
     out, _, result = demo_run
     assert main([str(out / 'run.mcap'), '--out', str(tmp_path), '--refit']) == 0
     report = json.loads((tmp_path / 'summary.json').read_text())
-    for key in ('xi_final', 'tracking_rms', 'gain_updates', 'closed_at', 'rejected_designs'):
+    for key in ('xi_final', 'tracking_rms', 'gain_updates', 'closed_at', 'rejected_designs',
+                'solvent_choices', 'saturated_steps', 'protected_steps',
+                'identifier_restarts'):
         assert report[key] == result[key], key
+    # the log holds gains(400) (estimate_delay 1), with the whole run's saturation counts;
+    # the loop is still open at 400, before any solvent choice (test_nodes checks counts)
+    assert result['saturated_steps'] == 0 and result['solvent_choices'] == 0
     assert report['refit']['converged']
     assert (tmp_path / 'report.png').stat().st_size > 10000
 

@@ -22,7 +22,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from blockroots_ros.config import build_controller, build_plant, build_reference  # noqa: E402
-from blockroots_ros.config import config_path, load_parameters  # noqa: E402
+from blockroots_ros.config import DEFAULTS, config_path, load_parameters  # noqa: E402
 from blockroots_ros.core.simulation import simulate, summarize  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -124,8 +124,14 @@ def nodes_against_engine(tmp_path, params_file, steps):
     assert summary['closed_at'] == record.closed_at
     assert summary['exit_codes'] == [0, 0, 0, 0]
     # from the gains topic, and the identifier's from parameters
-    for counter in ('gain_updates', 'feedforward_updates', 'identifier_restarts'):
-        assert summary[counter] == summarize(record)[counter], counter
+    engine = summarize(record)
+    for counter in ('gain_updates', 'feedforward_updates', 'solvent_choices',
+                    'solvent_searches', 'identifier_restarts'):
+        assert summary[counter] == engine[counter], counter
+    # the whole run's saturation counts come with gains(N), sent only with a delay
+    delay = load_parameters(str(params_file)).get('estimate_delay', DEFAULTS['estimate_delay'])
+    for counter in ('saturated_steps', 'protected_steps'):
+        assert summary[counter] == (engine[counter] if delay else None), counter
     return parameters, summary, record
 
 
@@ -229,7 +235,8 @@ def test_four_processes_close_an_open_loop_that_a_jump_made_unstable(tmp_path):
     assert parameters['excitation'] == 1.0
     assert 1500 < record.closed_at < steps
     assert parameters['saturation'] == 'protect_unstable'
-    assert record.final['protected_steps'] > 0  # 8 of 34 saturated steps here
+    assert summary['protected_steps'] == record.final['protected_steps'] > 0  # 8 of 34 here
+    assert summary['saturated_steps'] == record.final['saturated_steps'] > 0
     assert summary['identifier_restarts'] == record.final['identifier_restarts'] >= 1
 
 
@@ -280,6 +287,9 @@ def test_inspection_like_ros2_topic_and_param(running_loop, ros_node):
                                             gains.values()), 90), 'the loop never closed'
     last = gains[max(gains)]
     assert last['status/saturated_steps'] >= 0 and last['status/protected_steps'] >= 0
+    # the loop closed on a choice of solvents (taken on the worker thread, in real time)
+    assert 1 <= last['status/solvent_choices'] and 0 <= last['status/solvent_searches'] <= \
+        last['status/solvent_choices']
 
     client = AsyncParameterClient(ros_node, f'{namespace}/block_root_controller')
     assert client.wait_for_services(10.0)
@@ -1045,7 +1055,6 @@ def test_the_identifiers_restart_service_restarts_it_with_the_next_sample(ros_no
     from rclpy.parameter import Parameter
     from std_srvs.srv import Trigger
 
-    from blockroots_ros.config import DEFAULTS
     from blockroots_ros.core import RecursiveArmax, example2_data, relative_parameter_error
     from blockroots_ros.nodes.joint_state_wire import WireSample
     from blockroots_ros.nodes.ml_identifier import MlIdentifierNode

@@ -406,8 +406,10 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     (the change detector's), ``saturated_steps``, ``protected_steps`` (the saturated
     steps on which ``saturation='protect_unstable'`` took the input that holds the
     unstable modes back), ``solvent_choices`` and ``solvent_searches`` (the full
-    searches among the choices); these six are ``None`` when the record does not say
-    (the ROS demo's).
+    searches among the choices); these six are ``None`` when the record does not say (the
+    ROS demo's gives its saturation counts only with ``estimate_delay`` 1 or more, from
+    the controller's ``gains`` of step N; a log from before 2026-12-22 has no solvent
+    counts).
 
     Parameters
     ----------

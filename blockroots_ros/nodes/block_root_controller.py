@@ -4,12 +4,14 @@ Takes ``state(k)``, ``innovation(k)`` (the observer's ``e_bar(k)``, for the
 ``protect_unstable`` rule), ``parameters(k)`` and ``r(k)``; publishes ``u(k)`` (efforts)
 and ``gains`` (``K_FB[i,j]``, ``K_FF[i,j]``, ``status/closed_loop``,
 ``status/gain_updates``, ``status/feedforward_updates`` (the steps on which ``K_FF`` was
-computed again for a kept ``K_FB``), the rejected-design counts ``rejected/<reason>``, and
-``status/saturated_steps`` and ``status/protected_steps``: the steps whose ``u`` was
+computed again for a kept ``K_FB``), the rejected-design counts ``rejected/<reason>``,
+``status/saturated_steps`` and ``status/protected_steps`` (the steps whose ``u`` was
 beyond the limits, and those on which ``saturation: protect_unstable`` took the input
-that holds the model's unstable modes back). ``gains`` at step k holds the design
-sample k uses (made on ``parameters(k - estimate_delay)``) and the counts after it,
-taken before ``u(k)``: its saturation counts are those of steps 0 to k-1.
+that holds the model's unstable modes back), and ``status/solvent_choices`` and
+``status/solvent_searches`` (the solvent choices taken, and the full searches among
+them); :func:`gain_names`). ``gains`` at step k holds the design sample k uses (made on
+``parameters(k - estimate_delay)``) and the counts after it, taken before ``u(k)``: its
+saturation counts are those of steps 0 to k-1.
 
 In real time (``use_sim_time`` false) solvents are chosen on a worker thread, so
 that a smallest-gain choice (about a second) does not hold up ``u``; the loop keeps its
@@ -45,7 +47,7 @@ from .common import (
 from .joint_state_wire import WireSample
 from .ml_identifier import declare_shape
 
-__all__ = ['BlockRootControllerNode', 'main']
+__all__ = ['BlockRootControllerNode', 'gain_names', 'main']
 
 DESIGN_PARAMETERS = ('desired_poles_real', 'desired_poles_imag', 'desired_solvents',
                      'solvent_choice')
@@ -53,6 +55,15 @@ DESIGN_PARAMETERS = ('desired_poles_real', 'desired_poles_imag', 'desired_solven
 CONTROLLER_SETTINGS = ('design_method', 'saturation', 'dither', 'excitation',
                        'excitation_hold', 'close_loop_xi', 'max_gain_norm', 'rechoose_change',
                        'rechoose_interval', 'adaptation')
+
+
+def gain_names(outputs: int, inputs: int, order: int) -> List[str]:
+    """Names of the ``gains`` message entries, in order (the module notes say what they are)."""
+    return (matrix_names('K_FB', inputs, order * outputs) + matrix_names('K_FF', inputs, outputs)
+            + ['status/closed_loop', 'status/gain_updates', 'status/feedforward_updates']
+            + [f'rejected/{reason}' for reason in REJECTION_REASONS]
+            + ['status/saturated_steps', 'status/protected_steps',
+               'status/solvent_choices', 'status/solvent_searches'])
 
 
 class BlockRootControllerNode(Node):
@@ -131,11 +142,7 @@ class BlockRootControllerNode(Node):
             solvent_executor=self._solvent_worker,
             saturation=self.get_parameter('saturation').value,
             adaptation=self.get_parameter('adaptation').value)
-        self.gain_names = matrix_names('K_FB', self.m, self.order * self.p) + \
-            matrix_names('K_FF', self.m, self.p) \
-            + ['status/closed_loop', 'status/gain_updates', 'status/feedforward_updates'] \
-            + [f'rejected/{reason}' for reason in REJECTION_REASONS] \
-            + ['status/saturated_steps', 'status/protected_steps']
+        self.gain_names = gain_names(self.p, self.m, self.order)
         self.states: Dict[int, np.ndarray] = {}
         self.models: Dict[int, Tuple[ArmaxModel, EstimatorStatus, np.ndarray]] = {}
         self.references: Dict[int, np.ndarray] = {}
@@ -238,7 +245,8 @@ class BlockRootControllerNode(Node):
         return np.concatenate([K, F, [float(self.controller.closed_loop),
                                       counters.gain_updates, counters.feedforward_updates],
                                [counters.rejected[r] for r in REJECTION_REASONS],
-                               [counters.saturated_steps, counters.protected_steps]])
+                               [counters.saturated_steps, counters.protected_steps,
+                                counters.solvent_choices, counters.solvent_searches]])
 
 
 def main(args: Optional[List[str]] = None) -> int:
