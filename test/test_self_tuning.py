@@ -420,11 +420,10 @@ def test_a_search_on_the_model_known_better_finds_its_smallest_gain():
     assert found <= kept
 
 
-def test_solvents_chosen_on_an_executor_keep_the_loop_running_until_they_are_in():
-    """With a solvent_executor the choice runs off the control path: the loop stays open
-    (and keeps stepping) until it is done, then closes on the same solvents an in-line
-    choice finds; a choice made for desired roots since replaced is dropped."""
-    import concurrent.futures
+@pytest.fixture(scope='module')
+def jet_in_line_choice():
+    """``(model, poles, ready, in_line)``: the jet's 80 dB model, four desired roots, a
+    ready status and a controller that chose its solvents in line (smallest gain)."""
     from blockroots_ros.core.plants import jet
     from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
     model = jet(snr_db=80.0).innovations_model()
@@ -432,6 +431,17 @@ def test_solvents_chosen_on_an_executor_keep_the_loop_running_until_they_are_in(
     ready = EstimatorStatus(True, 0.0)
     in_line = BlockRootController(2, 2, 2, poles, solvent_objective='gain')
     in_line.control(np.zeros(4), model, np.zeros(2), ready)
+    return model, poles, ready, in_line
+
+
+def test_solvents_chosen_on_an_executor_keep_the_loop_running_until_they_are_in(
+        jet_in_line_choice):
+    """With a solvent_executor the choice runs off the control path: the loop stays open
+    (and keeps stepping) until it is done, then closes on the same solvents an in-line
+    choice finds; a choice made for desired roots since replaced is dropped."""
+    import concurrent.futures
+    from blockroots_ros.core.self_tuning import BlockRootController
+    model, poles, ready, in_line = jet_in_line_choice
     assert in_line.closed_loop and in_line.counters.solvent_choices == 1
     with concurrent.futures.ThreadPoolExecutor(max_workers=1) as executor:
         background = BlockRootController(2, 2, 2, poles, solvent_objective='gain',
@@ -785,15 +795,11 @@ def test_adaptation_off_keeps_an_open_loop_open_until_it_is_on_again():
     assert controller.controller.adaptation is True
 
 
-def test_a_background_choice_done_while_adaptation_is_off_is_taken_once_it_is_on():
+def test_a_background_choice_done_while_adaptation_is_off_is_taken_once_it_is_on(
+        jet_in_line_choice):
     import concurrent.futures
-    from blockroots_ros.core.plants import jet
-    from blockroots_ros.core.self_tuning import BlockRootController, EstimatorStatus
-    model = jet(snr_db=80.0).innovations_model()
-    poles = DesiredRoots.from_eigenvalues([0.95, 0.9, 0.86, 0.82], 2)
-    ready = EstimatorStatus(True, 0.0)
-    in_line = BlockRootController(2, 2, 2, poles, solvent_objective='gain')
-    in_line.control(np.zeros(4), model, np.zeros(2), ready)
+    from blockroots_ros.core.self_tuning import BlockRootController
+    model, poles, ready, in_line = jet_in_line_choice
     with concurrent.futures.ThreadPoolExecutor(max_workers=1) as executor:
         background = BlockRootController(2, 2, 2, poles, solvent_objective='gain',
                                          solvent_executor=executor)
