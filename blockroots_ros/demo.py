@@ -393,11 +393,12 @@ def run_demo(steps: int, out: str, params_file: Optional[str] = None,
                 raise RuntimeError(f'the loop stalled at {last_count} of {steps} steps; '
                                    f'message counts {monitor.counts}; logs in {out}')
         # gains(N) holds the whole run's saturation counts; none comes without a delay
-        gains_after_run = int(parameters.get('estimate_delay', DEFAULTS['estimate_delay'])) > 0
+        expect_gains_after_run = int(parameters.get('estimate_delay',
+                                                    DEFAULTS['estimate_delay'])) > 0
         for _ in range(40):  # the plant's final /diagnostics and anything still in flight
             executor.spin_once(timeout_sec=0.05)
             if monitor.plant_diagnostics.get('done') == 'True' and (
-                    monitor.gains_after_run is not None or not gains_after_run):
+                    monitor.gains_after_run is not None or not expect_gains_after_run):
                 break
         # the logger looks for topics every discovery_period, so it may have matched one
         # after the run began: it catches up from the writers' transient-local history,
