@@ -170,14 +170,14 @@ class LoopMonitor:
                       flush=True)
 
     def _on_parameters(self, message) -> None:
+        from .nodes.common import named_values
         step = self._step(message)
         if step is not None:
             self.counts['parameters'] += 1
             self.theta[step] = np.array(message.position)
-            # the last sample's count is the run's (not in logs from before 2026-12-22)
-            if step == self.steps - 1 and 'status/restarts' in message.name:
-                self.identifier_restarts = message.position[
-                    message.name.index('status/restarts')]
+            if step == self.steps - 1:  # the last sample's count is the run's
+                # (not in logs from before 2026-12-22)
+                self.identifier_restarts = named_values(message).get('status/restarts')
 
     def _on_gains(self, message) -> None:
         from .nodes.common import named_values, stamp_step

@@ -402,14 +402,14 @@ def summarize(record: SimulationRecord, extra: Optional[Dict[str, Any]] = None
     the run did not diverge), ``diverged_at`` (the step at which the run stopped
     because the loop diverged, or ``None``), ``gain_updates, rejected_designs,
     closed_at, switch_steps``, ``feedforward_updates`` (the rejected re-designs that
-    computed ``K_FF`` again for the kept ``K_FB``), ``identifier_restarts``
-    (the change detector's), ``saturated_steps``, ``protected_steps`` (the saturated
-    steps on which ``saturation='protect_unstable'`` took the input that holds the
-    unstable modes back), ``solvent_choices`` and ``solvent_searches`` (the full
-    searches among the choices); these six are ``None`` when the record does not say (the
-    ROS demo's gives its saturation counts only with ``estimate_delay`` 1 or more, from
-    the controller's ``gains`` of step N; a log from before 2026-12-22 has no solvent
-    counts).
+    computed ``K_FF`` again for the kept ``K_FB``), ``identifier_restarts`` (the
+    estimator's restarts: detected changes and ``request_restart``), ``saturated_steps``,
+    ``protected_steps`` (the saturated steps on which ``saturation='protect_unstable'``
+    took the input that holds the unstable modes back), ``solvent_choices`` and
+    ``solvent_searches`` (the full searches among the choices); these six are ``None``
+    when the record does not say (the ROS demo's gives its saturation counts only with
+    ``estimate_delay`` 1 or more, from the controller's ``gains`` of step N; a log from
+    before 2026-12-22 has no solvent counts).
 
     Parameters
     ----------
